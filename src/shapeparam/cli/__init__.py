@@ -1,0 +1,1 @@
+"""shapeparam.cli."""

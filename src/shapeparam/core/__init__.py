@@ -1,0 +1,1 @@
+"""Core interfaces and the solver: Deformer, Energy, ShapeParameter, ShapeModel."""

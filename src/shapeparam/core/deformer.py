@@ -1,0 +1,288 @@
+r"""The deformer interface: deformation parameters ``D`` → displaced points.
+
+A deformer is set up once on a rest configuration and maps its parameters ``D`` to displacements
+of *any* point set embedded in it.  Every backend shipped with shapeparam (lattice FFD, RBF,
+surface-based) is linear in ``D``:
+
+.. math::  T(D) = T_0 + W D,
+
+with ``W`` a sparse ``(n, n_control)`` *scalar* basis shared by the d coordinate directions and
+``D`` an ``(n_control, d)`` array of control displacements.  Flattened, ``D`` is C-ordered (control
+point major): entry ``c * d + j`` is the ``j``-th coordinate of control ``c``.  The paper's
+``dT/dD`` is then ``W ⊗ I_d``.
+
+Set-up (finding each point's place in the deformer and computing its row of ``W``) is done once
+per point set by :meth:`Deformer.embed`, which returns an :class:`Embedding`; evaluations after
+that are cheap.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+from ..geometry import Geometry, as_points
+
+__all__ = ["Deformer", "Embedding", "CompositeDeformer", "expand_basis"]
+
+
+def expand_basis(basis: sps.sparray | sps.spmatrix, dim: int) -> sps.csr_array:
+    """Expand a scalar basis ``W`` ``(n, m)`` to the coordinate basis ``W ⊗ I_d`` ``(n d, m d)``.
+
+    Row ``i * d + j`` maps the flattened parameters (control major) to coordinate ``j`` of
+    point ``i``.
+    """
+    return sps.csr_array(sps.kron(sps.csr_array(basis), sps.identity(dim, format="csr")))
+
+
+class Embedding:
+    """A point set embedded in a deformer: its rest coordinates and its basis rows.
+
+    Parameters
+    ----------
+    points : (n, d) ndarray
+        Rest coordinates ``T0``.
+    basis : (n, n_control) sparse array, optional
+        Scalar basis ``W``: ``T(D) = T0 + W @ D``.  Subclasses that can produce it lazily pass
+        ``None`` and implement :meth:`_compute_basis` (and usually a faster :meth:`rows`).
+
+    Notes
+    -----
+    Backends may subclass this to apply ``W`` faster than a sparse product (the lattice backend
+    exploits the tensor-product structure); :meth:`displacement`, :meth:`apply_transpose` and
+    :meth:`rows` must then agree with ``basis`` to rounding.
+    """
+
+    def __init__(self, points: NDArray, basis: sps.sparray | sps.spmatrix | None = None) -> None:
+        self.points = np.asarray(points, dtype=np.float64)
+        self._basis = None if basis is None else sps.csr_array(basis)
+        if self._basis is not None and self._basis.shape[0] != self.points.shape[0]:
+            raise InputError(
+                f"basis has {self._basis.shape[0]} rows for {self.points.shape[0]} points"
+            )
+
+    def _compute_basis(self) -> sps.csr_array:
+        """Build ``W`` on first use (subclasses with a lazy basis override this)."""
+        raise NotImplementedError
+
+    @property
+    def basis(self) -> sps.csr_array:
+        """Scalar basis ``W`` ``(n, n_control)``, sparse."""
+        if self._basis is None:
+            self._basis = sps.csr_array(self._compute_basis())
+        return self._basis
+
+    @property
+    def n_points(self) -> int:
+        """Number of embedded points n."""
+        return int(self.points.shape[0])
+
+    @property
+    def n_control(self) -> int:
+        """Number of controls (columns of ``W``)."""
+        return int(self.basis.shape[1])
+
+    def displacement(self, D: NDArray) -> NDArray:
+        """Displacements ``W @ D`` ``(n, d)`` for control displacements ``D`` ``(n_control, d)``."""
+        return np.asarray(self.basis @ D)
+
+    def apply(self, D: NDArray) -> NDArray:
+        """Deformed points ``T0 + W @ D`` ``(n, d)``."""
+        return self.points + self.displacement(D)
+
+    def apply_transpose(self, G: NDArray) -> NDArray:
+        """Pull a per-point field back to the controls: ``Wᵀ @ G`` ``(n_control, d)``.
+
+        This is the vector–Jacobian product of :meth:`apply`: for a scalar objective ``J`` with
+        gradient ``G = dJ/dT`` ``(n, d)``, ``dJ/dD = Wᵀ G``.
+        """
+        return np.asarray(self.basis.T @ G)
+
+    def rows(self, vertices: ArrayLike) -> sps.csr_array:
+        """Rows of ``W`` for a subset of vertices: ``(k, n_control)`` sparse."""
+        idx = np.asarray(vertices, dtype=np.int64)
+        return sps.csr_array(self.basis[idx])
+
+
+class Deformer(ABC):
+    """A linear deformation model ``T(D) = T0 + W D``.
+
+    Subclasses implement :meth:`basis` and the three properties; everything else has a sound
+    default.  A backend registers its class under a name (see :mod:`shapeparam.registry`) and
+    builds instances around a geometry with :meth:`for_geometry`.
+
+    Attributes
+    ----------
+    name : str
+        Registry name of the backend, e.g. ``"lattice"``.
+    """
+
+    name: ClassVar[str] = "deformer"
+
+    # ------------------------------------------------------------------ required
+    @property
+    @abstractmethod
+    def dim(self) -> int:
+        """Spatial dimension d."""
+
+    @property
+    @abstractmethod
+    def n_control(self) -> int:
+        """Number of control points (rows of ``D``)."""
+
+    @property
+    @abstractmethod
+    def control_points(self) -> NDArray:
+        """Rest positions of the controls ``(n_control, d)`` (for energies and pictures)."""
+
+    @abstractmethod
+    def basis(self, points: NDArray) -> sps.csr_array:
+        """Scalar basis ``W`` ``(n, n_control)`` of arbitrary points ``(n, d)``.
+
+        Raises
+        ------
+        EmbeddingError
+            If a point cannot be embedded (the message names the first such point).
+        """
+
+    # ------------------------------------------------------------------ defaults
+    @classmethod
+    def for_geometry(cls, geometry: Geometry, **options: Any) -> Deformer:
+        """Build a deformer suited to ``geometry`` (used for selection by name)."""
+        raise InputError(f"deformer {cls.name!r} cannot be built from a geometry alone")
+
+    @property
+    def n_dof(self) -> int:
+        """Number of scalar deformation parameters, ``n_control * d``."""
+        return self.n_control * self.dim
+
+    @property
+    def parts(self) -> Sequence[Deformer]:
+        """The deformers this one is made of (itself, unless it is a composite)."""
+        return (self,)
+
+    def embed(self, points: ArrayLike) -> Embedding:
+        """Embed a point set ``(n, d)``: compute its basis once, for repeated evaluation."""
+        pts = as_points(points, dim=self.dim)
+        return Embedding(pts, self.basis(pts))
+
+    def deform(self, points: ArrayLike, D: ArrayLike) -> NDArray:
+        """Deform any point set ``(n, d)`` (a volume mesh, curve control nodes, ...) by ``D``."""
+        emb = self.embed(points)
+        return emb.apply(self.check_parameters(D))
+
+    def check_parameters(self, D: ArrayLike) -> NDArray:
+        """Validate control displacements; accepts ``(n_control, d)`` or flat ``(n_dof,)``."""
+        arr = np.asarray(D, dtype=np.float64)
+        if arr.size != self.n_dof:
+            raise InputError(
+                f"`D` must have {self.n_control} x {self.dim} entries, got shape {arr.shape}"
+            )
+        arr = arr.reshape(self.n_control, self.dim)
+        if not np.isfinite(arr).all():
+            raise InputError("`D` has a non-finite entry")
+        return arr
+
+    def rebuilt(self, geometry: Geometry) -> Deformer:
+        """A fresh (rest) deformer for a new baseline geometry (design-time rebase).
+
+        The default rebuilds through :meth:`for_geometry` with the options this instance was
+        made with, when it recorded them (``self._options``), else returns ``self`` unchanged:
+        a deformer holds no deformation state, so ``self`` *is* a reset deformer.
+        """
+        options = getattr(self, "_options", None)
+        if options is not None:
+            return type(self).for_geometry(geometry, **options)
+        return self
+
+    def describe(self) -> dict[str, Any]:
+        """A small JSON-able description for reports."""
+        return {"name": self.name, "dim": self.dim, "n_control": self.n_control}
+
+
+class CompositeDeformer(Deformer):
+    """Several deformers acting together; the parameters are the union.
+
+    ``T(D) = T0 + Σ_p W_p D_p``, i.e. ``W = [W_1 W_2 ...]`` and ``D`` stacks the parts' ``D_p``
+    in order.  Used for a global lattice plus a local one over the leading edge (paper Fig. 1b).
+
+    Parameters
+    ----------
+    parts : sequence of Deformer
+        At least one; all of the same dimension.
+    """
+
+    name: ClassVar[str] = "composite"
+
+    def __init__(self, parts: Sequence[Deformer]) -> None:
+        parts = tuple(parts)
+        if not parts:
+            raise InputError("CompositeDeformer needs at least one part")
+        dims = {p.dim for p in parts}
+        if len(dims) != 1:
+            raise InputError(f"all parts must have the same dimension, got {sorted(dims)}")
+        self._parts = parts
+        self._offsets = np.cumsum([0] + [p.n_control for p in parts])
+
+    @property
+    def dim(self) -> int:
+        return self._parts[0].dim
+
+    @property
+    def n_control(self) -> int:
+        return int(self._offsets[-1])
+
+    @property
+    def control_points(self) -> NDArray:
+        return np.concatenate([p.control_points for p in self._parts])
+
+    @property
+    def parts(self) -> Sequence[Deformer]:
+        return self._parts
+
+    def basis(self, points: NDArray) -> sps.csr_array:
+        return sps.csr_array(sps.hstack([p.basis(points) for p in self._parts], format="csr"))
+
+    def embed(self, points: ArrayLike) -> Embedding:
+        pts = as_points(points, dim=self.dim)
+        return _CompositeEmbedding(pts, [p.embed(pts) for p in self._parts], self._offsets)
+
+    def rebuilt(self, geometry: Geometry) -> Deformer:
+        return CompositeDeformer([p.rebuilt(geometry) for p in self._parts])
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "parts": [p.describe() for p in self._parts]}
+
+
+class _CompositeEmbedding(Embedding):
+    """Embedding in a composite: delegates to the parts' (possibly fast) embeddings."""
+
+    def __init__(self, points: NDArray, parts: list[Embedding], offsets: NDArray) -> None:
+        super().__init__(points)
+        self._parts = parts
+        self._offsets = offsets
+
+    def _compute_basis(self) -> sps.csr_array:
+        return sps.csr_array(sps.hstack([e.basis for e in self._parts], format="csr"))
+
+    @property
+    def n_control(self) -> int:
+        return int(self._offsets[-1])
+
+    def rows(self, vertices: ArrayLike) -> sps.csr_array:
+        return sps.csr_array(sps.hstack([e.rows(vertices) for e in self._parts], format="csr"))
+
+    def displacement(self, D: NDArray) -> NDArray:
+        out = np.zeros_like(self.points)
+        for e, a, b in zip(self._parts, self._offsets[:-1], self._offsets[1:]):
+            out += e.displacement(D[a:b])
+        return out
+
+    def apply_transpose(self, G: NDArray) -> NDArray:
+        return np.concatenate([e.apply_transpose(G) for e in self._parts])

@@ -1,0 +1,184 @@
+r"""The shape-parameter (constraint) interface.
+
+A shape parameter is a small function ``f(T)`` of a few surface vertices (paper Eq. 1–2).  Design
+variables and constraints are the same objects: only the optimizer tells them apart, by bounds.
+
+A parameter reads the vertices :attr:`ShapeParameter.vertices` ``(k,)`` and sees their coordinates
+as a ``(k, d)`` array ``P``.  It returns
+
+* :meth:`value` — ``(size,)`` values ``f(P)``;
+* :meth:`jacobian` — ``(size, k d)`` derivatives, columns ordered vertex major (``v * d + j``);
+* :meth:`hessian` — for nonlinear parameters, ``Σ_i w_i ∇² f_i`` ``(k d, k d)``, used for exact
+  implicit-function sensitivities and Newton steps.  The default differentiates the jacobian by
+  central differences; exact parameters override it.
+
+Everything a parameter computes is local to the vertices it reads; the model maps its columns to
+the global vertex set and chains them with the deformer's basis (paper Eq. 4).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+from ..geometry import Geometry
+
+__all__ = ["ShapeParameter", "Constraint", "parse_components", "AXES"]
+
+AXES = "xyz"
+
+
+def parse_components(components: str | ArrayLike | None, dim: int, *, what: str) -> NDArray:
+    """Parse a component selection ("xz", [0, 2], None = all) into sorted unique indices.
+
+    Raises
+    ------
+    InputError
+        Unknown letter or index, or an empty selection; the message names ``what``.
+    """
+    if components is None:
+        return np.arange(dim)
+    if isinstance(components, str):
+        letters = components.lower().replace(",", "").replace(" ", "")
+        out = []
+        for ch in letters:
+            if ch not in AXES[:dim]:
+                raise InputError(
+                    f"{what}: unknown component {ch!r}; choose from {AXES[:dim]!r}"
+                )
+            out.append(AXES.index(ch))
+    else:
+        out = [int(c) for c in np.atleast_1d(np.asarray(components)).ravel()]
+        for c in out:
+            if not 0 <= c < dim:
+                raise InputError(f"{what}: unknown component {c}; choose from 0..{dim - 1}")
+    if not out:
+        raise InputError(f"{what}: empty component selection")
+    if len(set(out)) != len(out):
+        raise InputError(f"{what}: repeated component in {components!r}")
+    return np.array(sorted(out), dtype=np.int64)
+
+
+class ShapeParameter(ABC):
+    """A shape parameter ``f(T)`` of a few vertices; a design variable or a constraint.
+
+    Subclasses set :attr:`linear`, store the vertices they read, and implement :meth:`value`
+    and :meth:`jacobian`.  Parameters are bound to a dimension when added to a model
+    (:meth:`bind`), which validates them against the geometry.
+
+    Attributes
+    ----------
+    kind : str
+        Registry name, e.g. ``"pilot-point"``.
+    linear : bool
+        True when ``f`` is linear in the vertex coordinates (constant jacobian).
+    name : str or None
+        User label; the model assigns ``"<kind>-<n>"`` when None.
+    """
+
+    kind: ClassVar[str] = "parameter"
+    linear: ClassVar[bool] = False
+
+    def __init__(self, vertices: ArrayLike, *, name: str | None = None) -> None:
+        idx = np.asarray(vertices)
+        if idx.dtype.kind not in "iu":
+            raise InputError(f"{self.kind}: vertex indices must be integers, got {idx.dtype}")
+        self._vertices = idx.astype(np.int64).ravel()
+        if self._vertices.size == 0:
+            raise InputError(f"{self.kind}: needs at least one vertex")
+        self.name = name
+        self.dim: int | None = None
+
+    # ------------------------------------------------------------------ binding
+    @property
+    def vertices(self) -> NDArray:
+        """Indices ``(k,)`` of the vertices this parameter reads."""
+        return self._vertices
+
+    def bind(self, geometry: Geometry) -> None:
+        """Validate against ``geometry`` and fix the dimension; raises :class:`InputError`."""
+        label = self.label
+        geometry.check_vertices(self._vertices, what=label)
+        self.dim = geometry.dim
+        self._bind(geometry)
+
+    def _bind(self, geometry: Geometry) -> None:
+        """Hook for subclasses: parse components, check topology (default: nothing)."""
+
+    @property
+    def label(self) -> str:
+        """Name for messages: the user's name, else the kind."""
+        return f"parameter {self.name!r}" if self.name else f"{self.kind} parameter"
+
+    # ------------------------------------------------------------------ the function
+    @property
+    @abstractmethod
+    def size(self) -> int:
+        """Number of scalar components of ``f``."""
+
+    @abstractmethod
+    def value(self, P: NDArray) -> NDArray:
+        """Values ``(size,)`` at vertex coordinates ``P`` ``(k, d)``."""
+
+    @abstractmethod
+    def jacobian(self, P: NDArray) -> NDArray | sps.sparray:
+        """Jacobian ``(size, k d)`` at ``P`` ``(k, d)``; columns vertex major."""
+
+    def hessian(self, P: NDArray, weights: NDArray) -> NDArray | sps.sparray:
+        """Weighted Hessian ``Σ_i weights[i] ∇² f_i`` ``(k d, k d)`` at ``P``.
+
+        Linear parameters return zeros.  The default for nonlinear ones is a central difference
+        of :meth:`jacobian` (step ``1e-6`` times the vertex scale); exact parameters override it.
+        """
+        kd = P.size
+        if self.linear:
+            return sps.csr_array((kd, kd))
+        w = np.asarray(weights, dtype=np.float64)
+        scale = max(1.0, float(np.abs(P).max()))
+        h = 1e-6 * scale
+        H = np.zeros((kd, kd))
+        flat = P.reshape(-1).astype(np.float64)
+        for c in range(kd):
+            e = np.zeros(kd)
+            e[c] = h
+            jp = _dense(self.jacobian((flat + e).reshape(P.shape)))
+            jm = _dense(self.jacobian((flat - e).reshape(P.shape)))
+            H[:, c] = w @ (jp - jm) / (2 * h)
+        return 0.5 * (H + H.T)
+
+    def labels(self) -> list[str]:
+        """One label per component, e.g. ``["y"]`` or ``["x", "y"]``."""
+        return [str(i) for i in range(self.size)]
+
+    def check_target(self, target: ArrayLike) -> NDArray:
+        """Validate a target value; returns ``(size,)`` float64."""
+        arr = np.asarray(target, dtype=np.float64).reshape(-1)
+        if arr.size == 1 and self.size > 1:
+            raise InputError(
+                f"{self.label}: target needs {self.size} values ({', '.join(self.labels())}), got 1"
+            )
+        if arr.size != self.size:
+            raise InputError(f"{self.label}: target needs {self.size} values, got {arr.size}")
+        if not np.isfinite(arr).all():
+            raise InputError(f"{self.label}: target {arr.tolist()} is not finite")
+        return arr
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-able description (kind, name, vertices) for reports and parameter files."""
+        return {"kind": self.kind, "name": self.name, "vertices": self._vertices.tolist()}
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name or ''} vertices={self._vertices.tolist()[:6]}>"
+
+
+def _dense(a: Any) -> NDArray:
+    return a.toarray() if sps.issparse(a) else np.asarray(a, dtype=np.float64)
+
+
+#: The paper's word for a parameter used to restrict the design space; the same class.
+Constraint = ShapeParameter

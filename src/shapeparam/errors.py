@@ -1,0 +1,87 @@
+"""The exception hierarchy of shapeparam.
+
+Every error the library raises on purpose derives from :class:`ShapeParamError`, so a caller can
+catch one class.  Messages name the culprit: the parameter, the vertex, the file and line, the
+plugin.  Where the error is also a plain ``ValueError``/``KeyError`` in spirit, the subclass
+inherits from that builtin too, so generic handlers keep working.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "ShapeParamError",
+    "InputError",
+    "EmbeddingError",
+    "RegistryError",
+    "UnknownNameError",
+    "PluginError",
+    "EnergyNotApplicableError",
+    "SolveError",
+    "FileFormatError",
+]
+
+
+class ShapeParamError(Exception):
+    """Root of every error shapeparam raises on purpose."""
+
+
+class InputError(ShapeParamError, ValueError):
+    """An argument is malformed: wrong shape, NaN, index out of range, unknown component."""
+
+
+class EmbeddingError(InputError):
+    """Points cannot be embedded in a deformer (e.g. outside a clamped lattice box)."""
+
+
+class RegistryError(ShapeParamError):
+    """A problem with the plugin registry."""
+
+
+class UnknownNameError(RegistryError, KeyError):
+    """A backend, energy or constraint name that no installed plugin registered."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message otherwise
+        return str(self.args[0]) if self.args else ""
+
+
+class PluginError(RegistryError):
+    """A plugin registered something invalid (duplicate name, abstract class, bad hook)."""
+
+
+class EnergyNotApplicableError(InputError):
+    """An energy cannot be defined on the chosen deformer (e.g. a lattice stencil on an RBF)."""
+
+
+class SolveError(ShapeParamError):
+    """A solve failed; the model is left exactly as it was before the call.
+
+    Attributes
+    ----------
+    residuals : dict
+        Per-parameter residuals (target minus achieved) at the last iterate, when known.
+    history : list of float
+        Residual norm at each iteration, when the solve was iterative.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        residuals: dict[str, Any] | None = None,
+        history: list[float] | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.residuals = residuals or {}
+        self.history = history or []
+
+
+class FileFormatError(InputError):
+    """A file cannot be read or written; the message names the file and the position."""
+
+    def __init__(self, path: Any, message: str, *, line: int | None = None) -> None:
+        where = f"{path}" if line is None else f"{path}:{line}"
+        super().__init__(f"{where}: {message}")
+        self.path = path
+        self.line = line

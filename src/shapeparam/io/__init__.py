@@ -1,0 +1,1 @@
+"""Mesh, airfoil and lattice file formats."""

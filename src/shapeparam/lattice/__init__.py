@@ -1,0 +1,1 @@
+"""Lattice FFD backend: cubic B-spline lattices (clamped or Blender convention) and their energies."""
