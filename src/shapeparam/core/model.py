@@ -1,0 +1,687 @@
+r"""The shape model: geometry + deformer + energy + shape parameters → solve, sensitivities.
+
+A :class:`ShapeModel` owns a baseline geometry ``T0``, a deformer (``T = T0 + W D``), an energy
+``K`` and an ordered set of shape parameters ``F`` with target values ``X``.  :meth:`ShapeModel.solve`
+finds the deformation from the baseline
+
+.. math::  D^* = \arg\min_D D^T K D \quad\text{s.t.}\quad F(T_0 + W D) = X
+
+(best least-squares fit of ``X`` where it cannot be met), paper Eq. 2–8.  Only the rows of ``W``
+for the vertices that parameters read are ever used in the solve; the full surface is touched
+once, to apply the result.
+
+Linear parameters with a quadratic energy are solved in one step with a factorization cached per
+parameter *set*: new target values cost a matrix–vector product.  Otherwise the Newton–KKT
+iteration of Eq. 8 re-linearises at each iterate, with a backtracking line search on the residual.
+
+Sensitivities ``dT/dX`` are exact: for the linear case ``D = A (X − F(T0))`` with a fixed ``A``;
+at a converged nonlinear solution the implicit-function theorem on the KKT conditions gives ``A``
+(with the parameters' curvature weighted by the Lagrange multipliers).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError, ShapeParamError, SolveError
+from ..geometry import Geometry
+from .deformer import Deformer, Embedding, expand_basis
+from .energy import Energy
+from .parameter import ShapeParameter
+from .result import SolveResult
+from .solver import KKTFactorization, factorize
+
+__all__ = ["ShapeModel"]
+
+Handle = ShapeParameter | str
+
+
+@dataclass
+class _System:
+    """Everything that depends on the parameter *set* (not on the target values)."""
+
+    verts: NDArray  # (k,) union of the vertices read, sorted
+    local: list[NDArray]  # per parameter: positions of its vertices in `verts`
+    offsets: NDArray  # (p+1,) start of each parameter in X
+    W: sps.csr_array  # (k, n_control) basis rows of `verts`
+    Wx: sps.csr_array  # (k d, N) = W ⊗ I_d
+    P0: NDArray  # (k, d) rest coordinates of `verts`
+    linear: bool  # all parameters linear and the energy quadratic
+    F0: NDArray | None = None  # (m,) values at rest (linear case)
+    J: sps.csr_array | None = None  # (m, N) dF/dD (linear case)
+    fac: KKTFactorization | None = None  # cached factorization (linear case)
+
+
+class ShapeModel:
+    """A constraint-based shape parameterization of one geometry.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The baseline surface ``T0``.
+    deformer : Deformer or str
+        A deformer instance, or a registry name (``"lattice"``) built with
+        ``Deformer.for_geometry(geometry, **deformer_options)``.
+    energy : Energy or str
+        An energy instance or a registry name: ``"least-squares"``, ``"laplacian"``,
+        ``"elastic"`` (and whatever plugins add).
+    deformer_options, energy_options : dict, optional
+        Keyword arguments when ``deformer``/``energy`` are names.
+    solver : {"auto", "dense", "sparse"}
+        Factorization (see :mod:`shapeparam.core.solver`).
+    tol : float
+        Nonlinear solves stop when the step and the residual are below ``tol`` times the
+        geometry's size.
+    max_iter : int
+        Iteration cap of nonlinear solves.
+    registry : Registry, optional
+        Where names are looked up; default the process-wide registry.
+
+    Examples
+    --------
+    >>> import shapeparam as sp
+    >>> foil = sp.airfoil.naca4("0012", n=61)
+    >>> model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(6, 4)), energy="laplacian")
+    >>> le = model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
+    >>> top = model.add(sp.PilotPoint(foil.nearest((0.4, 0.06)), components="y"), name="top")
+    >>> res = model.solve({"top": 0.08})
+    >>> round(float(res.values["top"][0]), 12), res.max_residual < 1e-12
+    (0.08, True)
+    """
+
+    def __init__(
+        self,
+        geometry: Geometry,
+        deformer: Deformer | str = "lattice",
+        energy: Energy | str = "least-squares",
+        *,
+        deformer_options: Mapping[str, Any] | None = None,
+        energy_options: Mapping[str, Any] | None = None,
+        solver: str = "auto",
+        tol: float = 1e-11,
+        max_iter: int = 50,
+        registry: Any = None,
+    ) -> None:
+        if not isinstance(geometry, Geometry):
+            raise InputError(f"`geometry` must be a shapeparam Geometry, got {type(geometry)!r}")
+        self._registry = registry
+        self._geometry = geometry
+        self._deformer = self._resolve_deformer(deformer, deformer_options)
+        self._energy = self._resolve_energy(energy, energy_options)
+        if self._deformer.dim != geometry.dim:
+            raise InputError(
+                f"deformer is {self._deformer.dim}D but the geometry is {geometry.dim}D"
+            )
+        self.solver = solver
+        self.tol = float(tol)
+        self.max_iter = int(max_iter)
+        self._embedding = self._deformer.embed(geometry.points)
+        self._K: sps.csr_array | None = None
+        self._params: list[ShapeParameter] = []
+        self._targets: dict[int, NDArray] = {}
+        self._D = np.zeros((self._deformer.n_control, self._deformer.dim))
+        self._points = np.array(geometry.points)
+        self._system: _System | None = None
+        self._gain: NDArray | None = None
+        self._counter = 0
+        self.result: SolveResult | None = None
+
+    # ------------------------------------------------------------------ resolution by name
+    def _get_registry(self) -> Any:
+        if self._registry is None:
+            from ..registry import get_registry
+
+            self._registry = get_registry()
+        return self._registry
+
+    def _resolve_deformer(self, deformer: Any, options: Mapping[str, Any] | None) -> Deformer:
+        if isinstance(deformer, Deformer):
+            if options:
+                raise InputError("`deformer_options` only apply when `deformer` is a name")
+            return deformer
+        if isinstance(deformer, str):
+            cls = self._get_registry().deformer(deformer)
+            return cls.for_geometry(self._geometry, **dict(options or {}))
+        raise InputError(f"`deformer` must be a Deformer or a registry name, got {deformer!r}")
+
+    def _resolve_energy(self, energy: Any, options: Mapping[str, Any] | None) -> Energy:
+        if isinstance(energy, Energy):
+            if options:
+                raise InputError("`energy_options` only apply when `energy` is a name")
+            return energy
+        if isinstance(energy, str):
+            cls = self._get_registry().energy(energy)
+            try:
+                return cls(**dict(options or {}))
+            except TypeError as exc:
+                raise InputError(f"energy {energy!r}: bad options {dict(options or {})}: {exc}") from exc
+        raise InputError(f"`energy` must be an Energy or a registry name, got {energy!r}")
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def geometry(self) -> Geometry:
+        """The baseline geometry ``T0``."""
+        return self._geometry
+
+    @property
+    def deformer(self) -> Deformer:
+        """The deformer (at rest; its displacements are :attr:`D`)."""
+        return self._deformer
+
+    @property
+    def energy(self) -> Energy:
+        """The energy whose minimum picks the deformation."""
+        return self._energy
+
+    @property
+    def embedding(self) -> Embedding:
+        """The baseline surface embedded in the deformer."""
+        return self._embedding
+
+    @property
+    def K(self) -> sps.csr_array:
+        """The energy matrix ``(N, N)``, built on first use."""
+        if self._K is None:
+            self._K = sps.csr_array(self._energy.matrix(self._deformer))
+            if self._K.shape != (self._deformer.n_dof,) * 2:
+                raise ShapeParamError(
+                    f"energy {self._energy.name!r} returned K of shape {self._K.shape}, "
+                    f"expected {(self._deformer.n_dof,) * 2}"
+                )
+        return self._K
+
+    @property
+    def D(self) -> NDArray:
+        """Current control displacements ``(n_control, d)`` (a copy)."""
+        return self._D.copy()
+
+    @property
+    def points(self) -> NDArray:
+        """Current deformed surface ``(n, d)`` (a copy)."""
+        return self._points.copy()
+
+    @property
+    def parameters(self) -> list[ShapeParameter]:
+        """The shape parameters, in the order they were added."""
+        return list(self._params)
+
+    @property
+    def names(self) -> list[str]:
+        """Parameter names, in order."""
+        return [p.name for p in self._params]
+
+    @property
+    def n_values(self) -> int:
+        """Total number of scalar parameter values ``m`` (length of ``X``)."""
+        return int(sum(p.size for p in self._params))
+
+    def labels(self) -> list[str]:
+        """One label per scalar value of ``X``: ``"name.component"``."""
+        return [f"{p.name}.{c}" for p in self._params for c in p.labels()]
+
+    def slices(self) -> dict[str, slice]:
+        """Where each parameter's values sit in ``X`` (and in sensitivity columns)."""
+        out, start = {}, 0
+        for p in self._params:
+            out[p.name] = slice(start, start + p.size)
+            start += p.size
+        return out
+
+    def deformed_geometry(self, name: str | None = None) -> Geometry:
+        """The current deformed surface as a :class:`Geometry` (same connectivity)."""
+        return self._geometry.with_points(self._points, name=name)
+
+    # ------------------------------------------------------------------ parameters
+    def add(
+        self,
+        parameter: ShapeParameter,
+        *,
+        name: str | None = None,
+        target: ArrayLike | None = None,
+    ) -> ShapeParameter:
+        """Add a shape parameter; returns it, to be used as a handle.
+
+        Parameters
+        ----------
+        parameter : ShapeParameter
+            A design variable or constraint (they are the same to the engine).
+        name : str, optional
+            Overrides ``parameter.name``; default ``"<kind>-<n>"``.
+        target : array_like, optional
+            Target value(s); default its value on the *current* surface, so adding a parameter
+            never changes the shape (design-time re-parameterization keeps the work done).
+
+        Raises
+        ------
+        InputError
+            Invalid vertex, component or target; duplicate name or parameter.
+        """
+        if not isinstance(parameter, ShapeParameter):
+            raise InputError(f"expected a ShapeParameter, got {type(parameter)!r}")
+        if any(p is parameter for p in self._params):
+            raise InputError(f"{parameter.label} is already in the model")
+        final = name or parameter.name
+        if final is None:
+            self._counter += 1
+            final = f"{parameter.kind}-{self._counter}"
+            while final in self.names:
+                self._counter += 1
+                final = f"{parameter.kind}-{self._counter}"
+        if final in self.names:
+            raise InputError(f"a parameter named {final!r} is already in the model")
+        old_name = parameter.name
+        parameter.name = final
+        try:
+            parameter.bind(self._geometry)
+            value = self._value_of(parameter, self._points)
+            tgt = value if target is None else parameter.check_target(target)
+        except Exception:
+            parameter.name = old_name
+            raise
+        self._params.append(parameter)
+        self._targets[id(parameter)] = tgt
+        self._invalidate()
+        return parameter
+
+    def remove(self, handle: Handle) -> ShapeParameter:
+        """Remove a parameter (by handle or name); the shape is kept until the next solve."""
+        p = self[handle]
+        self._params = [q for q in self._params if q is not p]
+        del self._targets[id(p)]
+        self._invalidate()
+        return p
+
+    def __getitem__(self, handle: Handle) -> ShapeParameter:
+        if isinstance(handle, ShapeParameter):
+            for p in self._params:
+                if p is handle:
+                    return p
+            raise InputError(f"{handle.label} is not in this model")
+        if isinstance(handle, str):
+            for p in self._params:
+                if p.name == handle:
+                    return p
+            raise InputError(
+                f"no parameter named {handle!r}; parameters: {', '.join(self.names) or 'none'}"
+            )
+        raise InputError(f"a parameter handle is a ShapeParameter or a name, got {handle!r}")
+
+    def __contains__(self, handle: Handle) -> bool:
+        try:
+            self[handle]
+        except InputError:
+            return False
+        return True
+
+    @property
+    def targets(self) -> dict[str, NDArray]:
+        """Current target values by name (copies)."""
+        return {p.name: self._targets[id(p)].copy() for p in self._params}
+
+    def set_targets(self, targets: Mapping[Handle, ArrayLike]) -> None:
+        """Set target values (validated all first; nothing changes on error)."""
+        new = self._checked_targets(targets)
+        self._targets.update(new)
+
+    def _checked_targets(self, targets: Mapping[Handle, ArrayLike] | None) -> dict[int, NDArray]:
+        if targets is None:
+            return {}
+        if not isinstance(targets, Mapping):
+            raise InputError("`targets` must be a mapping of parameter (or name) to value")
+        out = {}
+        for key, val in targets.items():
+            p = self[key]
+            out[id(p)] = p.check_target(val)
+        return out
+
+    def target_vector(self) -> NDArray:
+        """``X`` ``(m,)``: all targets concatenated in parameter order."""
+        if not self._params:
+            return np.zeros(0)
+        return np.concatenate([self._targets[id(p)] for p in self._params])
+
+    def values(self, points: NDArray | None = None) -> dict[str, NDArray]:
+        """Parameter values ``F(T)`` on the current surface (or on ``points`` ``(n, d)``)."""
+        pts = self._points if points is None else np.asarray(points, dtype=np.float64)
+        return {p.name: self._value_of(p, pts) for p in self._params}
+
+    @staticmethod
+    def _value_of(p: ShapeParameter, points: NDArray) -> NDArray:
+        val = np.asarray(p.value(points[p.vertices]), dtype=np.float64).reshape(-1)
+        if val.size != p.size:
+            raise ShapeParamError(f"{p.label} returned {val.size} values, expected {p.size}")
+        return val
+
+    def _invalidate(self) -> None:
+        self._system = None
+        self._gain = None
+
+    # ------------------------------------------------------------------ the system
+    def _build_system(self) -> _System:
+        if self._system is not None:
+            return self._system
+        d = self._deformer.dim
+        if self._params:
+            verts, inverse = np.unique(
+                np.concatenate([p.vertices for p in self._params]), return_inverse=True
+            )
+        else:
+            verts, inverse = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        local, start = [], 0
+        for p in self._params:
+            k = p.vertices.size
+            local.append(inverse[start : start + k])
+            start += k
+        offsets = np.cumsum([0] + [p.size for p in self._params])
+        W = self._embedding.rows(verts) if verts.size else sps.csr_array((0, self._deformer.n_control))
+        Wx = expand_basis(W, d)
+        linear = all(p.linear for p in self._params) and self._energy.is_quadratic
+        sys = _System(verts, local, offsets, W, Wx, self._geometry.points[verts], linear)
+        if linear:
+            sys.F0 = self._stack_values(sys, sys.P0)
+            sys.J = sps.csr_array(self._stack_jacobian(sys, sys.P0) @ Wx)
+            sys.fac = factorize(self.K, sys.J, method=self.solver)
+        self._system = sys
+        return sys
+
+    def _stack_values(self, sys: _System, P: NDArray) -> NDArray:
+        if not self._params:
+            return np.zeros(0)
+        return np.concatenate([
+            self._checked(p, p.value(P[loc]), "value") for p, loc in zip(self._params, sys.local)
+        ])
+
+    @staticmethod
+    def _checked(p: ShapeParameter, val: Any, what: str) -> NDArray:
+        arr = np.asarray(val, dtype=np.float64).reshape(-1)
+        if not np.isfinite(arr).all():
+            raise SolveError(f"{p.label} has a non-finite {what}")
+        return arr
+
+    def _stack_jacobian(self, sys: _System, P: NDArray) -> sps.csr_array:
+        """``dF/dT`` restricted to the vertices read: ``(m, k d)`` sparse."""
+        d = P.shape[1]
+        rows, cols, vals = [], [], []
+        for p, loc, off in zip(self._params, sys.local, sys.offsets[:-1]):
+            Jp = sps.coo_array(p.jacobian(P[loc]))
+            if Jp.shape != (p.size, loc.size * d):
+                raise ShapeParamError(
+                    f"{p.label} returned a jacobian of shape {Jp.shape}, "
+                    f"expected {(p.size, loc.size * d)}"
+                )
+            rows.append(Jp.row + off)
+            cols.append(loc[Jp.col // d] * d + Jp.col % d)
+            vals.append(Jp.data)
+        m = int(sys.offsets[-1])
+        if not rows:
+            return sps.csr_array((m, sys.verts.size * d))
+        return sps.csr_array(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(m, sys.verts.size * d),
+        )
+
+    def _stack_hessian(self, sys: _System, P: NDArray, lam: NDArray) -> sps.csr_array:
+        """``Σ_i λ_i ∇²_T F_i`` on the vertices read, ``(k d, k d)`` sparse."""
+        d = P.shape[1]
+        kd = sys.verts.size * d
+        H = sps.csr_array((kd, kd))
+        for p, loc, a, b in zip(self._params, sys.local, sys.offsets[:-1], sys.offsets[1:]):
+            if p.linear:
+                continue
+            Hp = sps.coo_array(p.hessian(P[loc], lam[a:b]))
+            g = loc[Hp.row // d] * d + Hp.row % d
+            h = loc[Hp.col // d] * d + Hp.col % d
+            H = H + sps.csr_array((Hp.data, (g, h)), shape=(kd, kd))
+        return H
+
+    # ------------------------------------------------------------------ solve
+    def solve(
+        self,
+        targets: Mapping[Handle, ArrayLike] | None = None,
+        *,
+        tol: float | None = None,
+        max_iter: int | None = None,
+    ) -> SolveResult:
+        """Deform the baseline so the parameters meet their targets, with minimal energy.
+
+        Parameters
+        ----------
+        targets : mapping of parameter (or name) to value, optional
+            New targets; the other parameters keep theirs.
+        tol, max_iter : optional
+            Override the model's nonlinear tolerance and iteration cap for this call.
+
+        Returns
+        -------
+        SolveResult
+
+        Raises
+        ------
+        InputError
+            A bad target (NaN, wrong size, unknown parameter).
+        SolveError
+            No convergence; the residuals are attached.  In every error case the model —
+            targets, deformation, surface — is left exactly as it was.
+        """
+        new_targets = self._checked_targets(targets)
+        saved = dict(self._targets)
+        self._targets.update(new_targets)
+        try:
+            result = self._solve(tol=self.tol if tol is None else tol,
+                                 max_iter=self.max_iter if max_iter is None else max_iter)
+        except BaseException:
+            self._targets = saved
+            raise
+        self._D = result.D.copy()
+        self._points = result.points.copy()
+        self._gain = None
+        self.result = result
+        return result
+
+    def _solve(self, *, tol: float, max_iter: int) -> SolveResult:
+        t0 = time.perf_counter()
+        sys = self._build_system()
+        t1 = time.perf_counter()
+        X = self.target_vector()
+        if sys.linear:
+            flat = sys.fac.solve(X - sys.F0)
+            D = flat.reshape(self._D.shape)
+            iterations, history, converged = 1, [], True
+        else:
+            D, iterations, history, converged = self._newton(sys, X, tol=tol, max_iter=max_iter)
+        t2 = time.perf_counter()
+        points = self._embedding.apply(D)
+        t3 = time.perf_counter()
+        P = points[sys.verts]
+        vals = self._stack_values(sys, P) if self._params else np.zeros(0)
+        if sys.linear:
+            history = [float(np.abs(X - vals).max()) if X.size else 0.0]
+        flat = D.reshape(-1)
+        energy = float(flat @ (self.K @ flat))
+        names = self.names
+        sl = [slice(a, b) for a, b in zip(sys.offsets[:-1], sys.offsets[1:])]
+        return SolveResult(
+            points=points,
+            D=D,
+            targets={n: X[s].copy() for n, s in zip(names, sl)},
+            values={n: vals[s].copy() for n, s in zip(names, sl)},
+            residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
+            energy=energy,
+            iterations=iterations,
+            converged=converged,
+            history=history,
+            timings={"factorize": t1 - t0, "solve": t2 - t1, "apply": t3 - t2},
+        )
+
+    def _scale(self) -> float:
+        b = self._geometry.bounds
+        return max(float(np.max(b[1] - b[0])), 1e-300)
+
+    def _newton(
+        self, sys: _System, X: NDArray, *, tol: float, max_iter: int
+    ) -> tuple[NDArray, int, list[float], bool]:
+        """Newton–KKT iteration of Eq. 8 with a backtracking line search on ``|X − F|``."""
+        K = self.K
+        D = self._D.reshape(-1).copy()
+        scale = self._scale()
+        history: list[float] = []
+
+        def residual(Dflat: NDArray) -> NDArray:
+            P = sys.P0 + sys.W @ Dflat.reshape(self._D.shape)
+            return X - self._stack_values(sys, P)
+
+        r = residual(D)
+        for it in range(1, max_iter + 1):
+            P = sys.P0 + sys.W @ D.reshape(self._D.shape)
+            J = sps.csr_array(self._stack_jacobian(sys, P) @ sys.Wx)
+            fac = factorize(K, J, method=self.solver)
+            b = self._energy.linear_term(self._deformer, D.reshape(self._D.shape))
+            g = K @ D if b is None else K @ D - b
+            step = fac.solve(r, g)
+            # the part of r that the linearisation can reach (best fit), for the merit
+            merit0 = float(np.linalg.norm(r))
+            alpha = 1.0
+            while True:
+                trial = D + alpha * step
+                r_trial = residual(trial)
+                if not np.isfinite(r_trial).all():
+                    ok = False
+                else:
+                    ok = np.linalg.norm(r_trial) <= (1 - 1e-4 * alpha) * merit0 or merit0 <= tol * scale
+                if ok or alpha < 1e-6:
+                    break
+                alpha *= 0.5
+            if not np.isfinite(r_trial).all():
+                break
+            D, r = trial, r_trial
+            history.append(float(np.abs(r).max()) if r.size else 0.0)
+            step_norm = alpha * float(np.abs(step).max()) if step.size else 0.0
+            if step_norm <= tol * scale and (history[-1] <= 1e3 * tol * scale or alpha == 1.0):
+                return D.reshape(self._D.shape), it, history, True
+        residuals = {p.name: r[a:b] for p, a, b in zip(self._params, sys.offsets[:-1], sys.offsets[1:])}
+        raise SolveError(
+            f"the nonlinear solve did not converge in {max_iter} iterations "
+            f"(max residual {history[-1] if history else float('nan'):.3e}); model left unchanged",
+            residuals=residuals,
+            history=history,
+        )
+
+    # ------------------------------------------------------------------ sensitivities
+    def gain(self) -> NDArray:
+        """``dD/dX`` ``(N, m)``: exact sensitivity of the control displacements to the targets.
+
+        For linear problems this is the cached solve operator; after a nonlinear solve it is
+        the implicit-function derivative at the converged solution (the KKT system with the
+        Lagrangian's curvature).
+        """
+        if self._gain is not None:
+            return self._gain
+        sys = self._build_system()
+        if sys.linear:
+            self._gain = sys.fac.gain()
+            return self._gain
+        D = self._D.reshape(-1)
+        P = sys.P0 + sys.W @ self._D
+        J = sps.csr_array(self._stack_jacobian(sys, P) @ sys.Wx)
+        K = self.K
+        b = self._energy.linear_term(self._deformer, self._D)
+        grad = 2 * (K @ D - (0 if b is None else b))
+        lam = factorize(K, J, method=self.solver).multipliers(grad)
+        Hs = self._stack_hessian(sys, P, lam)
+        H = K + 0.5 * sps.csr_array(sys.Wx.T @ Hs @ sys.Wx)
+        self._gain = factorize(H, J, method=self.solver).gain()
+        return self._gain
+
+    def _columns(self, params: Iterable[Handle] | None) -> NDArray:
+        if params is None:
+            return np.arange(self.n_values)
+        sl = self.slices()
+        cols = [np.arange(sl[self[h].name].start, sl[self[h].name].stop) for h in params]
+        return np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
+
+    def sensitivities(
+        self,
+        params: Iterable[Handle] | None = None,
+        *,
+        vertices: ArrayLike | None = None,
+    ) -> NDArray:
+        """Exact surface sensitivities ``dT/dX``.
+
+        Parameters
+        ----------
+        params : iterable of parameter handles or names, optional
+            Columns to compute (default all, in :meth:`labels` order).
+        vertices : (k,) array_like of int, optional
+            Rows to compute (default every vertex).
+
+        Returns
+        -------
+        (n d, m_sel) ndarray
+            Row ``i * d + j`` is coordinate ``j`` of vertex ``i``; column per parameter value.
+        """
+        A = self.gain()[:, self._columns(params)]
+        d = self._deformer.dim
+        nc = self._deformer.n_control
+        W = self._embedding.basis if vertices is None else self._embedding.rows(vertices)
+        A3 = A.reshape(nc, d * A.shape[1])
+        out = np.asarray(W @ A3).reshape(W.shape[0], d, A.shape[1])
+        return out.reshape(W.shape[0] * d, A.shape[1])
+
+    def vjp(self, dJ_dT: ArrayLike, params: Iterable[Handle] | None = None) -> NDArray:
+        """Vector–Jacobian product: ``dJ/dX = (dT/dX)ᵀ dJ/dT`` for an adjoint CFD code.
+
+        Parameters
+        ----------
+        dJ_dT : (n, d) array_like
+            Gradient of a scalar objective with respect to the surface vertices.
+
+        Returns
+        -------
+        (m_sel,) ndarray
+        """
+        G = np.asarray(dJ_dT, dtype=np.float64)
+        if G.shape != self._points.shape:
+            raise InputError(f"`dJ_dT` must have shape {self._points.shape}, got {G.shape}")
+        gD = self._embedding.apply_transpose(G).reshape(-1)
+        return self.gain()[:, self._columns(params)].T @ gD
+
+    # ------------------------------------------------------------------ design-time changes
+    def rebase(self, *, reset_deformer: bool = True) -> None:
+        """Make the current deformed surface the new baseline (paper §5.B.4).
+
+        The parameters are kept, with their targets set to their current values, so the shape
+        does not change; the deformation restarts from zero on a fresh deformer
+        (``Deformer.rebuilt``, e.g. a reset lattice around the new surface).  Nothing changes if
+        an error is raised.
+        """
+        geometry = self.deformed_geometry()
+        deformer = self._deformer.rebuilt(geometry) if reset_deformer else self._deformer
+        embedding = deformer.embed(geometry.points)
+        targets = {id(p): self._value_of(p, geometry.points) for p in self._params}
+        self._geometry = geometry
+        self._deformer = deformer
+        self._embedding = embedding
+        self._K = None
+        self._D = np.zeros((deformer.n_control, deformer.dim))
+        self._points = np.array(geometry.points)
+        self._targets = targets
+        self._invalidate()
+        self.result = None
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-able summary (deformer, energy, parameters)."""
+        return {
+            "geometry": {"name": self._geometry.name, "n_points": self._geometry.n_points,
+                         "dim": self._geometry.dim},
+            "deformer": self._deformer.describe(),
+            "energy": self._energy.describe(),
+            "parameters": [dict(p.describe(), target=self._targets[id(p)].tolist())
+                           for p in self._params],
+        }

@@ -1,0 +1,233 @@
+r"""Factorizations of the constrained energy minimisation (paper Eq. 3 and Eq. 8).
+
+Each step of the solve is the quadratic programme
+
+.. math::  \min_{Δ}\; (D^k + Δ)^T K (D^k + Δ) - 2 b^T (D^k + Δ)
+           \quad\text{s.t.}\quad J Δ = r,
+
+with ``J = dF/dD`` ``(m, N)``, ``r = X − F(D^k)`` the change of the parameter values, ``K`` the energy
+``(N, N)`` and ``b`` the linear term of a local–global energy (zero for quadratic energies).  For
+linear parameters and a quadratic energy one step from ``D = 0`` is the exact solution.
+
+Over- or inconsistently constrained systems are handled as the paper asks: the targets are first
+met in the least-squares sense (``J Δ`` is the projection of ``r`` on the range of ``J``), then,
+among all those best fits, the energy-minimal one is chosen, and among energy-minimal ones the
+smallest (this last tie-break only matters where ``K`` has a null space that the parameters do not
+fix, e.g. a Laplacian energy with a single pilot point).  Redundant parameters (a pilot point
+given twice) are rank deficiency and cost nothing.
+
+Two implementations share one interface (:class:`KKTFactorization`):
+
+:class:`DenseNullSpace`
+    SVD of ``J``; the energy is minimised on the null space of ``J``.  Exact and robust for any
+    rank; ``O(N³)`` set-up, so for lattice- and RBF-sized problems (``N`` up to a few thousand).
+    After set-up a solve is two small matrix–vector products.
+:class:`SparseKKT`
+    Sparse LU of the saddle-point matrix ``[[K, Jᵀ], [J, 0]]`` (Eq. 8), for surface-based
+    backends whose ``N`` grows with the surface.  Exactly repeated parameter rows are merged
+    (their targets averaged, which is their least-squares fit).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from ..errors import SolveError
+
+__all__ = ["KKTFactorization", "DenseNullSpace", "SparseKKT", "factorize", "DENSE_LIMIT"]
+
+#: Above this many unknowns ``N`` the sparse KKT factorization is used by default.
+DENSE_LIMIT = 4000
+
+
+class KKTFactorization(ABC):
+    """A factorization for fixed ``K`` and ``J``; :meth:`solve` costs a back-substitution."""
+
+    n_dof: int
+    n_rows: int
+
+    @abstractmethod
+    def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
+        """Step ``Δ`` ``(N,)`` minimising ``ΔᵀKΔ + 2 gᵀΔ`` subject to ``JΔ = r`` (best fit).
+
+        Parameters
+        ----------
+        r : (m,) ndarray
+            Requested change of the parameter values.
+        g : (N,) ndarray, optional
+            ``K Dᵏ − b``: the energy gradient (halved) at the current iterate; zero from rest.
+        """
+
+    @abstractmethod
+    def gain(self) -> NDArray:
+        """``dΔ/dr`` ``(N, m)`` dense: the exact sensitivity of the step to the targets."""
+
+    @abstractmethod
+    def multipliers(self, grad: NDArray) -> NDArray:
+        """Lagrange multipliers ``λ`` ``(m,)`` with ``Jᵀλ ≈ −grad`` (least squares)."""
+
+
+class DenseNullSpace(KKTFactorization):
+    """Null-space method on a dense SVD of ``J``.
+
+    Parameters
+    ----------
+    K : (N, N) sparse or ndarray
+        Symmetric positive semi-definite energy matrix.
+    J : (m, N) sparse or ndarray
+        Parameter jacobian ``dF/dD``.
+    rcond : float
+        Singular values of ``J`` below ``rcond * max(σ)`` count as zero (redundant rows), and
+        likewise for the reduced energy ``Zᵀ K Z``.
+    """
+
+    def __init__(self, K, J, *, rcond: float = 1e-10) -> None:
+        Jd = J.toarray() if sps.issparse(J) else np.asarray(J, dtype=np.float64)
+        Kd = K.toarray() if sps.issparse(K) else np.asarray(K, dtype=np.float64)
+        m, N = Jd.shape
+        self.n_rows, self.n_dof = m, N
+        if m:
+            U, s, Vt = sla.svd(Jd, full_matrices=True, lapack_driver="gesdd")
+            tol = rcond * (s[0] if s.size else 0.0)
+            k = int(np.sum(s > tol)) if s.size and s[0] > 0 else 0
+        else:
+            U = np.zeros((0, 0))
+            s = np.zeros(0)
+            Vt = np.eye(N)
+            k = 0
+        self.rank = k
+        Vk = Vt[:k].T  # (N, k) row space of J
+        self._Z = Vt[k:].T  # (N, N-k) null space of J
+        # particular solution: pseudo-inverse J⁺ = V_k Σ⁻¹ U_kᵀ
+        self._Jpinv = (Vk / s[:k]) @ U[:, :k].T if k else np.zeros((N, m))
+        # reduced energy on the null space
+        Z = self._Z
+        H = Z.T @ Kd @ Z
+        H = 0.5 * (H + H.T)
+        self._Hpinv = _sym_pinv(H, rcond)
+        self._K = Kd
+        self._gain: NDArray | None = None
+
+    def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
+        r = np.asarray(r, dtype=np.float64)
+        dp = self._Jpinv @ r
+        rhs = self._K @ dp
+        if g is not None:
+            rhs = rhs + g
+        z = -self._Hpinv @ (self._Z.T @ rhs)
+        return dp + self._Z @ z
+
+    def gain(self) -> NDArray:
+        if self._gain is None:
+            ZH = self._Z @ self._Hpinv
+            self._gain = self._Jpinv - ZH @ (self._Z.T @ (self._K @ self._Jpinv))
+        return self._gain
+
+    def multipliers(self, grad: NDArray) -> NDArray:
+        # Jᵀ λ = −grad in least squares: λ = −(J⁺)ᵀ grad
+        return -(self._Jpinv.T @ grad)
+
+
+def _sym_pinv(H: NDArray, rcond: float) -> NDArray:
+    """Pseudo-inverse of a symmetric matrix (eigenvalues below ``rcond·max|w|`` dropped)."""
+    if H.size == 0:
+        return np.zeros_like(H)
+    w, V = sla.eigh(H)
+    wmax = float(np.abs(w).max())
+    keep = np.abs(w) > rcond * wmax if wmax > 0 else np.zeros_like(w, dtype=bool)
+    return (V[:, keep] / w[keep]) @ V[:, keep].T
+
+
+class SparseKKT(KKTFactorization):
+    """Sparse LU of the saddle-point matrix ``[[K, Jᵀ], [J, 0]]`` (paper Eq. 8).
+
+    Exactly repeated rows of ``J`` are merged first (their targets averaged).  ``K`` must be
+    positive definite on the null space of the remaining ``J``, otherwise :class:`SolveError`.
+    """
+
+    def __init__(self, K, J, *, rcond: float = 1e-10) -> None:
+        K = sps.csc_array(K)
+        J = sps.csr_array(J)
+        m, N = J.shape
+        self.n_rows, self.n_dof = m, N
+        keep, inverse = _unique_rows(J)
+        self._merge = sps.csr_array(
+            (np.ones(m), (inverse, np.arange(m))), shape=(keep.size, m)
+        )
+        counts = np.asarray(self._merge.sum(axis=1)).ravel()
+        self._merge = sps.csr_array(sps.diags(1.0 / counts) @ self._merge)
+        Ju = sps.csr_array(J[keep])
+        self._J = Ju
+        A = sps.bmat([[K, Ju.T], [Ju, None]], format="csc")
+        try:
+            self._lu = spla.splu(A)
+        except RuntimeError as exc:
+            raise SolveError(
+                "the KKT matrix is singular: the energy does not fix the deformation on the "
+                "parameters' null space, or the parameters are dependent; add parameters, "
+                f"choose another energy, or use the dense solver ({exc})"
+            ) from exc
+        self._N = N
+        self._mu = keep.size
+        self._gain: NDArray | None = None
+
+    def _solve_full(self, r: NDArray, g: NDArray | None) -> tuple[NDArray, NDArray]:
+        ru = self._merge @ r
+        top = np.zeros(self._N) if g is None else -np.asarray(g, dtype=np.float64)
+        sol = self._lu.solve(np.concatenate([top, ru]))
+        return sol[: self._N], sol[self._N :]
+
+    def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
+        return self._solve_full(np.asarray(r, dtype=np.float64), g)[0]
+
+    def gain(self) -> NDArray:
+        if self._gain is None:
+            rhs = np.zeros((self._N + self._mu, self._mu))
+            rhs[self._N :] = np.eye(self._mu)
+            self._gain = self._lu.solve(rhs)[: self._N] @ self._merge.toarray()
+        return self._gain
+
+    def multipliers(self, grad: NDArray) -> NDArray:
+        lam, *_ = spla.lsqr(self._J.T, -np.asarray(grad))[:1]
+        return self._merge.T @ lam
+
+
+def _unique_rows(J: sps.csr_array) -> tuple[NDArray, NDArray]:
+    keys = {}
+    keep = []
+    inverse = np.empty(J.shape[0], dtype=np.int64)
+    for i in range(J.shape[0]):
+        a, b = J.indptr[i], J.indptr[i + 1]
+        key = (J.indices[a:b].tobytes(), J.data[a:b].tobytes())
+        j = keys.get(key)
+        if j is None:
+            j = keys[key] = len(keep)
+            keep.append(i)
+        inverse[i] = j
+    return np.array(keep, dtype=np.int64), inverse
+
+
+def factorize(K, J, *, method: str = "auto", rcond: float = 1e-10) -> KKTFactorization:
+    """Factorize the constrained minimisation for ``K`` ``(N, N)`` and ``J`` ``(m, N)``.
+
+    Parameters
+    ----------
+    method : {"auto", "dense", "sparse"}
+        ``"auto"`` picks dense up to :data:`DENSE_LIMIT` unknowns.
+    """
+    N = J.shape[1]
+    if method == "auto":
+        method = "dense" if N <= DENSE_LIMIT else "sparse"
+    if method == "dense":
+        return DenseNullSpace(K, J, rcond=rcond)
+    if method == "sparse":
+        return SparseKKT(K, J, rcond=rcond)
+    from ..errors import InputError
+
+    raise InputError(f"unknown solver method {method!r}; choose 'auto', 'dense' or 'sparse'")

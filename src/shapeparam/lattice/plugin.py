@@ -1,0 +1,31 @@
+"""Built-in plugin: the lattice FFD backend and its energies (Laplacian, elastic)."""
+
+from __future__ import annotations
+
+from ..hookspecs import hookimpl
+from ..registry import Registry
+
+
+@hookimpl
+def shapeparam_register_deformers(registry: Registry) -> None:
+    """Register the cubic B-spline lattice (clamped or Blender convention)."""
+    registry.add_deformer(
+        "lattice",
+        "shapeparam.lattice.lattice:Lattice",
+        description="cubic B-spline lattice FFD (clamped or Blender convention)",
+    )
+
+
+@hookimpl
+def shapeparam_register_energies(registry: Registry) -> None:
+    """Register the lattice Laplacian (Eq. 9-10) and elastic (Eq. 11-13) energies."""
+    registry.add_energy(
+        "laplacian",
+        "shapeparam.lattice.energies:LaplacianEnergy",
+        description="lattice Laplacian K = LᵀL (Eq. 9-10)",
+    )
+    registry.add_energy(
+        "elastic",
+        "shapeparam.lattice.energies:ElasticEnergy",
+        description="lattice linear elasticity K = SᵀBS (Eq. 11-13)",
+    )

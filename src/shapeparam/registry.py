@@ -1,0 +1,348 @@
+"""The plugin registry: deformers, energies and shape parameters by name.
+
+The registry is built lazily by :func:`get_registry` on first use: the built-in plugins (listed in
+:data:`DEFAULT_PLUGINS`, registered through the very same hooks as outside plugins) and every
+entry point of the group ``shapeparam`` are loaded, and their hooks called with the
+:class:`Registry`.  Tests build a fresh one with :func:`build_registry`.
+
+Environment
+-----------
+``SHAPEPARAM_DISABLE_PLUGINS``
+    Comma-separated entry-point or distribution names to skip.
+``SHAPEPARAM_DISABLE_PLUGIN_AUTOLOAD``
+    If set (to anything but ``""``/``"0"``), no entry points are loaded, only built-ins.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Any
+
+import pluggy
+
+from .errors import PluginError, UnknownNameError
+from .hookspecs import PROJECT, ShapeparamHookSpecs
+
+__all__ = [
+    "DEFAULT_PLUGINS",
+    "Entry",
+    "Registry",
+    "build_registry",
+    "get_registry",
+    "reset_registry",
+]
+
+#: Built-in plugin modules, registered exactly like outside plugins.
+DEFAULT_PLUGINS: tuple[str, ...] = (
+    "shapeparam.core.plugin",
+    "shapeparam.lattice.plugin",
+    "shapeparam.constraints.plugin",
+)
+
+_KINDS = ("deformer", "energy", "constraint")
+
+
+def _base_class(kind: str) -> type:
+    if kind == "deformer":
+        from .core.deformer import Deformer
+
+        return Deformer
+    if kind == "energy":
+        from .core.energy import Energy
+
+        return Energy
+    from .core.parameter import ShapeParameter
+
+    return ShapeParameter
+
+
+@dataclass
+class Entry:
+    """One registered name.
+
+    Attributes
+    ----------
+    kind : {"deformer", "energy", "constraint"}
+    name : str
+        The name users select it by.
+    target : type or str
+        The class, or an import path ``"module:attr"`` loaded on first use.
+    plugin : str
+        Name of the plugin that registered it.
+    distribution : str or None
+        Distribution (package) that provides the plugin, with ``version``.
+    description : str
+        One line for listings.
+    """
+
+    kind: str
+    name: str
+    target: Any
+    plugin: str
+    distribution: str | None = None
+    version: str | None = None
+    description: str = ""
+    error: BaseException | None = field(default=None, repr=False)
+
+    @property
+    def source(self) -> str:
+        """Human-readable origin: distribution and version, or the plugin name."""
+        if self.distribution:
+            return f"{self.distribution} {self.version or ''}".strip() + f" (plugin {self.plugin})"
+        return f"plugin {self.plugin}"
+
+    @property
+    def available(self) -> bool:
+        """Whether the target loads (imports) and passes validation."""
+        try:
+            self.load()
+        except Exception:  # noqa: BLE001 - any failure makes it unavailable
+            return False
+        return True
+
+    def load(self) -> type:
+        """The registered class, importing it on first use.
+
+        Raises
+        ------
+        PluginError
+            The import failed (the original exception is chained) or the class is invalid.
+        """
+        if self.error is not None:
+            raise PluginError(
+                f"{self.kind} {self.name!r} from {self.source} is unavailable: {self.error}"
+            ) from self.error
+        if isinstance(self.target, str):
+            module, _, attr = self.target.partition(":")
+            try:
+                obj = getattr(importlib.import_module(module), attr)
+            except Exception as exc:  # noqa: BLE001
+                self.error = exc
+                raise PluginError(
+                    f"{self.kind} {self.name!r} from {self.source} is unavailable: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from exc
+            try:
+                _validate_class(self.kind, self.name, obj, self.source)
+            except PluginError as exc:
+                self.error = exc
+                raise
+            self.target = obj
+        return self.target
+
+
+def _validate_class(kind: str, name: str, obj: Any, source: str) -> None:
+    base = _base_class(kind)
+    if not (inspect.isclass(obj) and issubclass(obj, base)):
+        raise PluginError(
+            f"{source} registered {kind} {name!r} as {obj!r}, which is not a subclass of "
+            f"{base.__module__}.{base.__qualname__}"
+        )
+    if inspect.isabstract(obj):
+        missing = sorted(getattr(obj, "__abstractmethods__", ()))
+        raise PluginError(
+            f"{source} registered {kind} {name!r} as {obj.__qualname__}, which leaves abstract "
+            f"methods unimplemented: {', '.join(missing)}"
+        )
+
+
+class Registry:
+    """Names of deformers, energies and shape parameters, filled by plugin hooks.
+
+    Plugins call :meth:`add_deformer`, :meth:`add_energy` and :meth:`add_constraint`; users call
+    :meth:`deformer`, :meth:`energy`, :meth:`constraint` (the class), :meth:`entries` and
+    :meth:`available`.
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[str, dict[str, Entry]] = {k: {} for k in _KINDS}
+        self._current: tuple[str, str | None, str | None] = ("<direct>", None, None)
+        self.failed_plugins: dict[str, BaseException] = {}
+
+    # ------------------------------------------------------------------ plugin side
+    def add_deformer(self, name: str, cls: type | str, *, description: str = "") -> None:
+        """Register a deformer class (or ``"module:Class"``) under ``name``."""
+        self._add("deformer", name, cls, description)
+
+    def add_energy(self, name: str, cls: type | str, *, description: str = "") -> None:
+        """Register an energy class (or ``"module:Class"``) under ``name``."""
+        self._add("energy", name, cls, description)
+
+    def add_constraint(self, name: str, cls: type | str, *, description: str = "") -> None:
+        """Register a shape-parameter class (or ``"module:Class"``) under ``name``."""
+        self._add("constraint", name, cls, description)
+
+    def _add(self, kind: str, name: str, target: Any, description: str) -> None:
+        plugin, dist, version = self._current
+        entry = Entry(kind, str(name), target, plugin, dist, version, description)
+        if not isinstance(name, str) or not name:
+            raise PluginError(f"{entry.source} registered a {kind} with an invalid name {name!r}")
+        if not isinstance(target, str):
+            _validate_class(kind, name, target, entry.source)
+        elif ":" not in target:
+            raise PluginError(
+                f"{entry.source} registered {kind} {name!r} as {target!r}; "
+                "an import path must look like 'package.module:Class'"
+            )
+        old = self._entries[kind].get(name)
+        if old is not None:
+            raise PluginError(
+                f"{kind} {name!r} is registered twice: by {old.source} and by {entry.source}"
+            )
+        if not description and not isinstance(target, str):
+            doc = inspect.getdoc(target) or ""
+            entry.description = doc.splitlines()[0] if doc else ""
+        self._entries[kind][name] = entry
+
+    # ------------------------------------------------------------------ user side
+    def entries(self, kind: str | None = None) -> list[Entry]:
+        """All entries (available or not), sorted by kind then name."""
+        kinds = _KINDS if kind is None else (kind,)
+        return [self._entries[k][n] for k in kinds for n in sorted(self._entries[k])]
+
+    def available(self, kind: str | None = None) -> list[str]:
+        """Names whose class loads, for one kind (``"deformer"`` ...) or all kinds."""
+        return [e.name for e in self.entries(kind) if e.available]
+
+    def get(self, kind: str, name: str) -> Entry:
+        """The entry registered as ``name``; :class:`UnknownNameError` lists the choices."""
+        if kind not in _KINDS:
+            raise UnknownNameError(f"unknown registry kind {kind!r}; choose from {_KINDS}")
+        try:
+            return self._entries[kind][name]
+        except KeyError:
+            choices = ", ".join(sorted(self._entries[kind])) or "none installed"
+            raise UnknownNameError(
+                f"unknown {kind} {name!r}; available: {choices}"
+            ) from None
+
+    def deformer(self, name: str) -> type:
+        """The deformer class registered as ``name``."""
+        return self.get("deformer", name).load()
+
+    def energy(self, name: str) -> type:
+        """The energy class registered as ``name``."""
+        return self.get("energy", name).load()
+
+    def constraint(self, name: str) -> type:
+        """The shape-parameter class registered as ``name``."""
+        return self.get("constraint", name).load()
+
+
+def _disabled() -> set[str]:
+    raw = os.environ.get("SHAPEPARAM_DISABLE_PLUGINS", "")
+    return {s.strip() for s in raw.split(",") if s.strip()}
+
+
+def _load_entry_points(
+    pm: pluggy.PluginManager, registry: Registry, origins: dict[str, tuple[str, str]]
+) -> None:
+    disabled = _disabled()
+    for ep in metadata.entry_points(group=PROJECT):
+        dist = getattr(ep, "dist", None)
+        dist_name = dist.metadata["name"] if dist is not None else None
+        if ep.name in disabled or (dist_name and dist_name in disabled):
+            continue
+        if pm.has_plugin(ep.name) or pm.is_blocked(ep.name):
+            continue
+        try:
+            plugin = ep.load()
+        except Exception as exc:  # noqa: BLE001 - a broken plugin must not break shapeparam
+            registry.failed_plugins[ep.name] = exc
+            continue
+        pm.register(plugin, name=ep.name)
+        if dist is not None:
+            origins[ep.name] = (dist_name, dist.version)
+
+
+def build_registry(
+    plugins: Iterable[Any] = (),
+    *,
+    builtins: bool = True,
+    entry_points: bool | None = None,
+) -> Registry:
+    """Build a fresh registry.
+
+    Parameters
+    ----------
+    plugins : iterable
+        Extra plugin objects or modules to register (tests use this).
+    builtins : bool
+        Register :data:`DEFAULT_PLUGINS`.
+    entry_points : bool, optional
+        Load the ``shapeparam`` entry-point group; default: unless
+        ``SHAPEPARAM_DISABLE_PLUGIN_AUTOLOAD`` is set.
+
+    Returns
+    -------
+    Registry
+
+    Raises
+    ------
+    PluginError
+        A plugin registered something invalid or a duplicate name, or implements a hook that
+        does not exist (pluggy ``check_pending``).
+    """
+    pm = pluggy.PluginManager(PROJECT)
+    pm.add_hookspecs(ShapeparamHookSpecs)
+    registry = Registry()
+    origins: dict[str, tuple[str, str]] = {}  # plugin name -> (distribution, version)
+    if builtins:
+        from . import __version__
+
+        for modname in DEFAULT_PLUGINS:
+            pm.register(importlib.import_module(modname), name=modname)
+            origins[modname] = ("shapeparam", __version__)
+    for i, plugin in enumerate(plugins):
+        name = getattr(plugin, "__name__", None) or f"{type(plugin).__name__}-{i}"
+        pm.register(plugin, name=name)
+    if entry_points is None:
+        entry_points = os.environ.get("SHAPEPARAM_DISABLE_PLUGIN_AUTOLOAD", "") in ("", "0")
+    if entry_points:
+        _load_entry_points(pm, registry, origins)
+    try:
+        pm.check_pending()
+    except pluggy.PluginValidationError as exc:
+        raise PluginError(f"invalid shapeparam plugin: {exc}") from exc
+    for hook_name in (
+        "shapeparam_register_deformers",
+        "shapeparam_register_energies",
+        "shapeparam_register_constraints",
+    ):
+        caller = getattr(pm.hook, hook_name)
+        for impl in reversed(caller.get_hookimpls()):  # registration order
+            dist, version = origins.get(impl.plugin_name, (None, None))
+            registry._current = (impl.plugin_name, dist, version)  # noqa: SLF001
+            try:
+                impl.function(registry=registry)
+            except PluginError:
+                raise
+            except Exception as exc:  # noqa: BLE001
+                raise PluginError(
+                    f"plugin {impl.plugin_name} failed in {hook_name}: {type(exc).__name__}: {exc}"
+                ) from exc
+            finally:
+                registry._current = ("<direct>", None, None)  # noqa: SLF001
+    return registry
+
+
+_REGISTRY: Registry | None = None
+
+
+def get_registry() -> Registry:
+    """The process-wide registry, built on first call."""
+    global _REGISTRY
+    if _REGISTRY is None:
+        _REGISTRY = build_registry()
+    return _REGISTRY
+
+
+def reset_registry() -> None:
+    """Forget the process-wide registry (the next :func:`get_registry` rebuilds it)."""
+    global _REGISTRY
+    _REGISTRY = None
