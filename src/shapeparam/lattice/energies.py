@@ -483,6 +483,7 @@ class LaplacianEnergy(Energy):
         """
         L = self.laplacian(deformer)
         LtL = sps.csr_array(L.T @ L)
+        LtL = sps.csr_array(0.5 * (LtL + LtL.T))  # exactly symmetric whatever the product order
         return sps.csr_array(sps.kron(LtL, sps.identity(int(deformer.dim)), format="csr"))
 
     def describe(self) -> dict[str, Any]:
