@@ -114,8 +114,10 @@ class Entry:
             The import failed (the original exception is chained) or the class is invalid.
         """
         if self.error is not None:
+            reason = (self.error if isinstance(self.error, PluginError)
+                      else f"{type(self.error).__name__}: {self.error}")
             raise PluginError(
-                f"{self.kind} {self.name!r} from {self.source} is unavailable: {self.error}"
+                f"{self.kind} {self.name!r} from {self.source} is unavailable: {reason}"
             ) from self.error
         if isinstance(self.target, str):
             module, _, attr = self.target.partition(":")
@@ -315,7 +317,7 @@ def build_registry(
         "shapeparam_register_constraints",
     ):
         caller = getattr(pm.hook, hook_name)
-        for impl in reversed(caller.get_hookimpls()):  # registration order
+        for impl in caller.get_hookimpls():  # registration order
             dist, version = origins.get(impl.plugin_name, (None, None))
             registry._current = (impl.plugin_name, dist, version)  # noqa: SLF001
             try:
