@@ -1,0 +1,386 @@
+r"""The lattice free-form deformer: a tensor-product cubic B-spline volume (2D or 3D).
+
+A lattice is a box with origin :math:`o`, orthonormal axes :math:`R` (columns) and edge lengths
+:math:`L`; a point :math:`x` has local parameters
+
+.. math:: u = \operatorname{diag}(L)^{-1} R^{\mathsf T} (x - o) \in [0, 1]^d,
+
+and its displacement is the tensor-product B-spline blend of the control displacements,
+
+.. math:: T(x) = x + \sum_{i,j,k} N_i(u_0)\, N_j(u_1)\, N_k(u_2)\, D_{ijk},
+
+i.e. ``T = T0 + W D`` with the scalar basis ``W``.  Controls are numbered in C order over the
+lattice shape ``(n0, n1[, n2])``: control ``(i, j, k)`` is row ``(i * n1 + j) * n2 + k`` of ``D``.
+The 1D bases and the two boundary conventions (``clamped``, ``blender``) are described in
+:mod:`shapeparam.lattice.bspline`; fast application of ``W`` in
+:mod:`shapeparam.lattice.embedding`.
+
+Examples
+--------
+>>> import numpy as np
+>>> lat = Lattice(origin=(0.0, 0.0), lengths=(2.0, 1.0), shape=(4, 3))
+>>> lat.n_control, lat.degrees
+(12, (3, 2))
+>>> W = lat.basis([[0.5, 0.25], [2.0, 1.0]])
+>>> bool(np.allclose(W @ lat.control_points, [[0.5, 0.25], [2.0, 1.0]]))  # rest = identity
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import ArrayLike, NDArray
+
+from ..core.deformer import Deformer
+from ..errors import EmbeddingError, InputError
+from ..geometry import Geometry, as_points
+from .bspline import CONVENTIONS
+from .embedding import LatticeEmbedding, tensor_basis
+
+__all__ = ["Lattice"]
+
+#: relative tolerance for "inside the box" (in local parameters, scaled by the box position)
+INSIDE_RTOL = 1e-12
+#: tolerance of the orthonormality check of `rotation`
+ORTHONORMAL_TOL = 1e-10
+_OUTSIDE = ("error", "ignore", "extrapolate")
+
+
+def _vector(value: ArrayLike, name: str, d: int) -> NDArray:
+    arr = np.array(value, dtype=np.float64, copy=True).ravel()
+    if arr.shape != (d,):
+        raise InputError(f"`{name}` must have {d} entries (dimension {d}), got {arr.shape[0]}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"`{name}` has a non-finite entry: {arr.tolist()}")
+    return arr
+
+
+def _shape(shape: int | Sequence[int], d: int) -> tuple[int, ...]:
+    raw = (shape,) * d if np.isscalar(shape) else tuple(shape)  # type: ignore[arg-type]
+    if len(raw) != d:
+        raise InputError(f"`shape` must have {d} entries (dimension {d}), got {len(raw)}: {raw}")
+    out = []
+    for s in raw:
+        if isinstance(s, bool) or not float(s).is_integer():
+            raise InputError(f"`shape` entries must be integers, got {raw}")
+        out.append(int(s))
+    if min(out) < 2:
+        raise InputError(f"lattice shape must be >= 2 on every axis, got `shape`={tuple(out)}")
+    return tuple(out)
+
+
+def _rotation(rotation: ArrayLike | None, d: int) -> NDArray:
+    if rotation is None:
+        return np.eye(d)
+    R = np.array(rotation, dtype=np.float64, copy=True)
+    if R.shape != (d, d):
+        raise InputError(f"`rotation` must be a ({d}, {d}) matrix, got shape {R.shape}")
+    if not np.isfinite(R).all():
+        raise InputError("`rotation` has a non-finite entry")
+    err = float(np.abs(R.T @ R - np.eye(d)).max())
+    if err > ORTHONORMAL_TOL:
+        raise InputError(
+            f"`rotation` must be orthonormal (columns = lattice axes), |RᵀR - I| = {err:.3g}"
+        )
+    return R
+
+
+class Lattice(Deformer):
+    """A 2D or 3D lattice FFD with a cubic B-spline basis.
+
+    Parameters
+    ----------
+    origin : (d,) array_like
+        World position of the box corner with local parameters ``0``.
+    lengths : (d,) array_like
+        Edge lengths of the box along its axes (> 0).
+    shape : int or sequence of d int
+        Control points per axis (>= 2); the dimension ``d`` is that of ``origin``.
+    rotation : (d, d) array_like, optional
+        Orthonormal matrix whose columns are the lattice axes in the world frame (identity if
+        omitted).
+    convention : {"clamped", "blender"}
+        Boundary convention of the B-spline basis (see :mod:`shapeparam.lattice.bspline`).
+    outside : {"error", "ignore", "extrapolate"}, optional
+        What to do with points outside the box: raise :class:`EmbeddingError`, leave them
+        unmoved (zero rows of ``W``), or deform them by the extrapolated basis (``blender``
+        only, and its default; ``"error"`` is the default of ``clamped``).
+
+    Raises
+    ------
+    InputError
+        Wrong dimension, shape < 2 on an axis, nonpositive lengths, non-orthonormal rotation,
+        unknown convention or outside policy.
+
+    Notes
+    -----
+    With ``convention="clamped"`` the rest control points sit at the Greville abscissae, so the
+    rest lattice is the identity map and moving every control point by an affine map moves every
+    embedded point by that map.  With ``"blender"`` they are uniformly spaced and the
+    displacement reproduces Blender's lattice modifier.
+    """
+
+    name: ClassVar[str] = "lattice"
+
+    def __init__(
+        self,
+        origin: ArrayLike,
+        lengths: ArrayLike,
+        shape: int | Sequence[int],
+        *,
+        rotation: ArrayLike | None = None,
+        convention: str = "clamped",
+        outside: str | None = None,
+    ) -> None:
+        origin_arr = np.array(origin, dtype=np.float64).ravel()
+        d = origin_arr.shape[0]
+        if d not in (2, 3):
+            raise InputError(f"a lattice is 2D or 3D: `origin` has {d} entries")
+        self._origin = _vector(origin_arr, "origin", d)
+        self._lengths = _vector(lengths, "lengths", d)
+        if (self._lengths <= 0).any():
+            raise InputError(f"`lengths` must be positive, got {self._lengths.tolist()}")
+        self._shape = _shape(shape, d)
+        self._rotation = _rotation(rotation, d)
+        if convention not in CONVENTIONS:
+            raise InputError(
+                f"unknown lattice `convention` {convention!r}; choose one of {sorted(CONVENTIONS)}"
+            )
+        self._convention = CONVENTIONS[convention]
+        if outside is None:
+            outside = "extrapolate" if self._convention.extrapolates else "error"
+        if outside not in _OUTSIDE:
+            raise InputError(f"`outside` must be one of {list(_OUTSIDE)}, got {outside!r}")
+        if outside == "extrapolate" and not self._convention.extrapolates:
+            raise InputError(
+                f"`outside`='extrapolate' needs convention 'blender'; a {convention} lattice "
+                "can only raise ('error') or leave outside points unmoved ('ignore')"
+            )
+        self._outside = outside
+        corners = np.abs(self._origin) + np.abs(self._rotation) @ self._lengths
+        self._tol = INSIDE_RTOL * np.maximum(1.0, corners.max() / self._lengths)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def around(
+        cls,
+        geometry: Geometry | ArrayLike,
+        shape: int | Sequence[int],
+        padding: float | Sequence[float] = 0.1,
+        **kw: Any,
+    ) -> Lattice:
+        """A lattice whose box encloses a geometry, with a margin.
+
+        Parameters
+        ----------
+        geometry : Geometry or (n, d) array_like
+            What the lattice must contain.
+        shape : int or sequence of d int
+            Control points per axis.
+        padding : float or sequence of d float
+            Margin added on both sides of each axis, as a fraction of the largest extent of the
+            geometry (measured along the lattice axes); >= 0.
+        **kw
+            ``rotation``, ``convention``, ``outside``: passed to :class:`Lattice`.
+
+        Returns
+        -------
+        Lattice
+            Its :meth:`rebuilt` builds the same kind of lattice around a new geometry.
+        """
+        pts = geometry.points if isinstance(geometry, Geometry) else as_points(geometry)
+        if pts.shape[0] == 0:
+            raise InputError("`geometry` has no points to build a lattice around")
+        d = pts.shape[1]
+        R = _rotation(kw.get("rotation"), d)
+        pad = np.array(padding, dtype=np.float64).ravel()
+        if pad.size == 1:
+            pad = np.repeat(pad, d)
+        if pad.shape != (d,) or not np.isfinite(pad).all() or (pad < 0).any():
+            raise InputError(
+                f"`padding` must be a nonnegative number or {d} of them, got {padding!r}"
+            )
+        local = pts @ R  # coordinates along the lattice axes
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        extent = float((hi - lo).max())
+        if extent == 0.0:
+            raise InputError("`geometry` has zero extent: cannot size a lattice around one point")
+        margin = pad * extent
+        lengths = hi - lo + 2.0 * margin
+        if (lengths <= 0).any():
+            axis = int(np.flatnonzero(lengths <= 0)[0])
+            raise InputError(
+                f"`geometry` is flat along lattice axis {axis}: give that axis a positive "
+                "`padding`"
+            )
+        lattice = cls(R @ (lo - margin), lengths, shape, **kw)
+        options = {"shape": lattice.shape, "padding": padding, **kw}
+        lattice._options = options
+        return lattice
+
+    @classmethod
+    def for_geometry(cls, geometry: Geometry, **options: Any) -> Lattice:
+        """Build a lattice around ``geometry`` (selection by name).
+
+        Parameters
+        ----------
+        geometry : Geometry
+        **options
+            Those of :meth:`around`; ``shape`` defaults to 4 control points per axis.
+        """
+        options = dict(options)
+        shape = options.pop("shape", 4)
+        return cls.around(geometry, shape, **options)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dim(self) -> int:
+        """Spatial dimension d (2 or 3)."""
+        return len(self._shape)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Control points per axis ``(n0, n1[, n2])``."""
+        return self._shape
+
+    @property
+    def n_control(self) -> int:
+        """Number of control points ``Π shape``."""
+        return int(np.prod(self._shape))
+
+    @property
+    def degrees(self) -> tuple[int, ...]:
+        """Polynomial degree per axis (3, lowered on clamped axes with < 4 points)."""
+        return tuple(self._convention.degree(n) for n in self._shape)
+
+    @property
+    def convention(self) -> str:
+        """``"clamped"`` or ``"blender"``."""
+        return self._convention.name
+
+    @property
+    def outside(self) -> str:
+        """Policy for points outside the box: ``"error"``, ``"ignore"`` or ``"extrapolate"``."""
+        return self._outside
+
+    @property
+    def origin(self) -> NDArray:
+        """World position ``(d,)`` of the corner with local parameters 0."""
+        return self._origin.copy()
+
+    @property
+    def lengths(self) -> NDArray:
+        """Edge lengths ``(d,)`` of the box."""
+        return self._lengths.copy()
+
+    @property
+    def rotation(self) -> NDArray:
+        """Orthonormal ``(d, d)``; columns are the lattice axes in the world frame."""
+        return self._rotation.copy()
+
+    @property
+    def rest_parameters(self) -> tuple[NDArray, ...]:
+        """Local rest positions ``(n_a,)`` of the controls along each axis, in ``[0, 1]``."""
+        return tuple(self._convention.rest_parameters(n) for n in self._shape)
+
+    @property
+    def control_grid(self) -> NDArray:
+        """Rest control positions ``(*shape, d)`` in the world frame."""
+        axes = np.meshgrid(*self.rest_parameters, indexing="ij")
+        local = np.stack(axes, axis=-1) * self._lengths
+        return self._origin + local @ self._rotation.T
+
+    @property
+    def control_points(self) -> NDArray:
+        """Rest control positions ``(n_control, d)``, C order over :attr:`shape`."""
+        return self.control_grid.reshape(-1, self.dim)
+
+    # ------------------------------------------------------------------ embedding
+    def to_local(self, points: ArrayLike) -> NDArray:
+        """Local parameters of points (``[0, 1]^d`` inside the box, not clipped).
+
+        Parameters
+        ----------
+        points : (n, d) array_like
+
+        Returns
+        -------
+        (n, d) ndarray
+        """
+        pts = as_points(points, dim=self.dim)
+        return ((pts - self._origin) @ self._rotation) / self._lengths
+
+    def _factors(self, points: ArrayLike) -> tuple[NDArray, list, list, NDArray | None]:
+        """Validated points, per-axis (values, first) factors and the active mask (or None)."""
+        pts = as_points(points, dim=self.dim)
+        u = ((pts - self._origin) @ self._rotation) / self._lengths
+        active = None
+        if self._outside != "extrapolate":
+            inside = ((u >= -self._tol) & (u <= 1.0 + self._tol)).all(axis=1)
+            if not inside.all():
+                if self._outside == "error":
+                    bad = np.flatnonzero(~inside)
+                    i = int(bad[0])
+                    raise EmbeddingError(
+                        f"point {i} at {pts[i].tolist()} is outside the {self.convention} "
+                        f"lattice box (local coordinates {u[i].tolist()}); {bad.size} of "
+                        f"{pts.shape[0]} points are outside. Enlarge the lattice (e.g. a larger "
+                        "`padding`) or pass outside='ignore' to leave them unmoved"
+                    )
+                active = inside
+            np.clip(u, 0.0, 1.0, out=u)
+        values, first = [], []
+        for a, n_a in enumerate(self._shape):
+            v, f = self._convention.basis(u[:, a], n_a)
+            values.append(v)
+            first.append(f)
+        return pts, values, first, active
+
+    def basis(self, points: ArrayLike) -> sps.csr_array:
+        """Scalar basis ``W`` ``(n, n_control)`` of points ``(n, d)``.
+
+        Raises
+        ------
+        EmbeddingError
+            A point outside a lattice with ``outside="error"`` (the first one is named).
+        """
+        _, values, first, active = self._factors(points)
+        return tensor_basis(values, first, self._shape, active)
+
+    def embed(self, points: ArrayLike) -> LatticeEmbedding:
+        """Embed points ``(n, d)`` once; the result applies ``W`` fast (tensor-product blocks).
+
+        Raises
+        ------
+        EmbeddingError
+            A point outside a lattice with ``outside="error"`` (the first one is named).
+        """
+        pts, values, first, active = self._factors(points)
+        return LatticeEmbedding(pts, values, first, self._shape, active)
+
+    # ------------------------------------------------------------------ reports
+    def describe(self) -> dict[str, Any]:
+        """JSON-able description: shape, degrees, convention, box."""
+        return {
+            "name": self.name,
+            "dim": self.dim,
+            "n_control": self.n_control,
+            "shape": list(self._shape),
+            "degrees": list(self.degrees),
+            "convention": self.convention,
+            "outside": self._outside,
+            "origin": self._origin.tolist(),
+            "lengths": self._lengths.tolist(),
+            "rotation": self._rotation.tolist(),
+        }
+
+    def __repr__(self) -> str:
+        shape = "x".join(map(str, self._shape))
+        return (
+            f"Lattice({shape}, convention={self.convention!r}, origin={self._origin.tolist()}, "
+            f"lengths={self._lengths.tolist()})"
+        )
