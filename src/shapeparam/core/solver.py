@@ -135,9 +135,20 @@ class DenseNullSpace(KKTFactorization):
 
 
 def _sym_pinv(H: NDArray, rcond: float) -> NDArray:
-    """Pseudo-inverse of a symmetric matrix (eigenvalues below ``rcond·max|w|`` dropped)."""
+    """Pseudo-inverse of a symmetric matrix (eigenvalues below ``rcond·max|w|`` dropped).
+
+    The common case — ``H`` well-conditioned positive definite — is a Cholesky factorization;
+    only a (near-)singular or indefinite ``H`` pays for the eigendecomposition.
+    """
     if H.size == 0:
         return np.zeros_like(H)
+    try:
+        c, low = sla.cho_factor(H, lower=True, check_finite=False)
+        piv = np.diag(c) ** 2
+        if piv.min() > rcond * piv.max():
+            return sla.cho_solve((c, low), np.eye(H.shape[0]), check_finite=False)
+    except sla.LinAlgError:
+        pass
     w, V = sla.eigh(H)
     wmax = float(np.abs(w).max())
     keep = np.abs(w) > rcond * wmax if wmax > 0 else np.zeros_like(w, dtype=bool)

@@ -1,0 +1,1 @@
+"""Reproducible studies of the paper's examples: pure computation, no output."""
