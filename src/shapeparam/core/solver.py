@@ -89,7 +89,7 @@ class DenseNullSpace(KKTFactorization):
 
     def __init__(self, K, J, *, rcond: float = 1e-10) -> None:
         Jd = J.toarray() if sps.issparse(J) else np.asarray(J, dtype=np.float64)
-        Kd = K.toarray() if sps.issparse(K) else np.asarray(K, dtype=np.float64)
+        Kd = sps.csr_array(K) if sps.issparse(K) else np.asarray(K, dtype=np.float64)
         m, N = Jd.shape
         self.n_rows, self.n_dof = m, N
         if m:
@@ -108,25 +108,25 @@ class DenseNullSpace(KKTFactorization):
         self._Jpinv = (Vk / s[:k]) @ U[:, :k].T if k else np.zeros((N, m))
         # reduced energy on the null space
         Z = self._Z
-        H = Z.T @ Kd @ Z
+        H = Z.T @ np.asarray(Kd @ Z)
         H = 0.5 * (H + H.T)
-        self._Hpinv = _sym_pinv(H, rcond)
+        self._Hsolve = _sym_solver(H, rcond)
         self._K = Kd
-        self._gain: NDArray | None = None
+        # dΔ/dr, evaluated right to left: O(N² m), so a solve from rest is one product
+        self._gain = self._Jpinv - self._Z @ self._Hsolve(Z.T @ np.asarray(Kd @ self._Jpinv))
 
     def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
         r = np.asarray(r, dtype=np.float64)
+        if g is None:
+            return self._gain @ r
         dp = self._Jpinv @ r
-        rhs = self._K @ dp
+        rhs = np.asarray(self._K @ dp)
         if g is not None:
             rhs = rhs + g
-        z = -self._Hpinv @ (self._Z.T @ rhs)
+        z = -self._Hsolve(self._Z.T @ rhs)
         return dp + self._Z @ z
 
     def gain(self) -> NDArray:
-        if self._gain is None:
-            ZH = self._Z @ self._Hpinv
-            self._gain = self._Jpinv - ZH @ (self._Z.T @ (self._K @ self._Jpinv))
         return self._gain
 
     def multipliers(self, grad: NDArray) -> NDArray:
@@ -134,25 +134,28 @@ class DenseNullSpace(KKTFactorization):
         return -(self._Jpinv.T @ grad)
 
 
-def _sym_pinv(H: NDArray, rcond: float) -> NDArray:
-    """Pseudo-inverse of a symmetric matrix (eigenvalues below ``rcond·max|w|`` dropped).
+def _sym_solver(H: NDArray, rcond: float):
+    """``b ↦ H⁺ b`` for a symmetric ``H`` (eigenvalues below ``rcond·max|w|`` dropped).
 
     The common case — ``H`` well-conditioned positive definite — is a Cholesky factorization;
     only a (near-)singular or indefinite ``H`` pays for the eigendecomposition.
     """
     if H.size == 0:
-        return np.zeros_like(H)
+        return lambda b: np.zeros_like(b)
     try:
         c, low = sla.cho_factor(H, lower=True, check_finite=False)
         piv = np.diag(c) ** 2
         if piv.min() > rcond * piv.max():
-            return sla.cho_solve((c, low), np.eye(H.shape[0]), check_finite=False)
+            return lambda b: sla.cho_solve((c, low), b, check_finite=False)
     except sla.LinAlgError:
         pass
     w, V = sla.eigh(H)
     wmax = float(np.abs(w).max())
     keep = np.abs(w) > rcond * wmax if wmax > 0 else np.zeros_like(w, dtype=bool)
-    return (V[:, keep] / w[keep]) @ V[:, keep].T
+    Vk, wk = V[:, keep], w[keep]
+    if wk.ndim:
+        return lambda b: Vk @ ((Vk.T @ b) / (wk if np.ndim(b) == 1 else wk[:, None]))
+    return lambda b: np.zeros_like(b)
 
 
 class SparseKKT(KKTFactorization):
