@@ -1,4 +1,4 @@
-"""1D lattice bases: clamped B-splines against an independent recursion, Blender against its C loop."""
+"""1D lattice bases: clamped B-splines vs an independent recursion, Blender vs its C loop."""
 
 from __future__ import annotations
 
@@ -119,7 +119,9 @@ def test_clamped_short_axis_is_bernstein(n_ctrl):
     p = n_ctrl - 1
     u = np.linspace(0.0, 1.0, 23)
     values, first = clamped_basis(u, n_ctrl)
-    bern = np.array([[math.comb(p, i) * x**i * (1 - x) ** (p - i) for i in range(n_ctrl)] for x in u])
+    bern = np.array(
+        [[math.comb(p, i) * x**i * (1 - x) ** (p - i) for i in range(n_ctrl)] for x in u]
+    )
     np.testing.assert_allclose(dense(values, first, n_ctrl), bern, atol=1e-15)
     np.testing.assert_allclose(greville(n_ctrl), np.arange(n_ctrl) / p, atol=1e-15)
 

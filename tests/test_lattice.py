@@ -1,4 +1,4 @@
-"""The lattice deformer: mathematical properties, independent FFD references, fast embedding, errors."""
+"""The lattice deformer: mathematical properties, independent FFD references, fast embedding."""
 
 from __future__ import annotations
 

@@ -102,7 +102,7 @@ def greville(n_ctrl: int) -> NDArray:
 
 
 def uniform_positions(n_ctrl: int) -> NDArray:
-    """Uniform rest parameters ``i / (n - 1)`` ``(n_ctrl,)`` of a Blender axis (``[0]`` if n = 1)."""
+    """Uniform rest parameters ``i / (n - 1)`` ``(n_ctrl,)`` of a Blender axis (``[0]`` if n=1)."""
     n = _check_count(n_ctrl)
     if n == 1:
         return np.zeros(1)

@@ -218,7 +218,8 @@ class LatticeEmbedding(Embedding):
         axesT = [np.ascontiguousarray(v[sel].T) for v in self._values]  # (w_a, n_act)
         headT = np.ones((1, n_act))
         for vT in axesT[:-1]:
-            headT = (headT[:, None, :] * vT[None, :, :]).reshape(headT.shape[0] * vT.shape[0], n_act)
+            headT = headT[:, None, :] * vT[None, :, :]
+            headT = headT.reshape(headT.shape[0] * headT.shape[1], n_act)
         self._headT = headT  # (h, n_act): outer product of all axes but the last
         self._lastT = axesT[-1]  # (w_last, n_act)
 

@@ -50,8 +50,15 @@ ORTHONORMAL_TOL = 1e-10
 _OUTSIDE = ("error", "ignore", "extrapolate")
 
 
+def _floats(value: ArrayLike, name: str) -> NDArray:
+    try:
+        return np.array(value, dtype=np.float64, copy=True).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"`{name}` must be numbers, got {value!r}") from None
+
+
 def _vector(value: ArrayLike, name: str, d: int) -> NDArray:
-    arr = np.array(value, dtype=np.float64, copy=True).ravel()
+    arr = _floats(value, name)
     if arr.shape != (d,):
         raise InputError(f"`{name}` must have {d} entries (dimension {d}), got {arr.shape[0]}")
     if not np.isfinite(arr).all():
@@ -136,7 +143,7 @@ class Lattice(Deformer):
         convention: str = "clamped",
         outside: str | None = None,
     ) -> None:
-        origin_arr = np.array(origin, dtype=np.float64).ravel()
+        origin_arr = _floats(origin, "origin")
         d = origin_arr.shape[0]
         if d not in (2, 3):
             raise InputError(f"a lattice is 2D or 3D: `origin` has {d} entries")
