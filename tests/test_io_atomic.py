@@ -9,8 +9,7 @@ import pytest
 
 from shapeparam.errors import FileFormatError, InputError
 from shapeparam.geometry import Geometry
-from shapeparam.io import atomic_write, refuse_overwrite, write_tri
-from shapeparam.io import cart3d
+from shapeparam.io import atomic_write, cart3d, refuse_overwrite, write_tri
 
 
 def _leftovers(directory) -> list[str]:
@@ -39,20 +38,18 @@ def test_nothing_is_visible_before_the_block_ends(tmp_path):
 def test_failure_mid_write_keeps_the_old_file(tmp_path, exc):
     out = tmp_path / "a.txt"
     out.write_text("precious\n")
-    with pytest.raises(type(exc)):
-        with atomic_write(out) as fh:
-            fh.write("half of the new con")
-            raise exc
+    with pytest.raises(type(exc)), atomic_write(out) as fh:
+        fh.write("half of the new con")
+        raise exc
     assert out.read_text() == "precious\n"
     assert _leftovers(tmp_path) == []
 
 
 def test_failure_leaves_no_new_file(tmp_path):
     out = tmp_path / "new.txt"
-    with pytest.raises(ValueError):
-        with atomic_write(out) as fh:
-            fh.write("x")
-            raise ValueError
+    with pytest.raises(ValueError), atomic_write(out) as fh:
+        fh.write("x")
+        raise ValueError
     assert list(tmp_path.iterdir()) == []
 
 
@@ -76,9 +73,8 @@ def test_writer_failing_mid_way_keeps_existing_tri(tmp_path, monkeypatch):
 def test_no_overwrite(tmp_path):
     out = tmp_path / "a.txt"
     out.write_text("keep")
-    with pytest.raises(InputError, match="exists"):
-        with atomic_write(out, overwrite=False) as fh:
-            fh.write("x")
+    with pytest.raises(InputError, match="exists"), atomic_write(out, overwrite=False) as fh:
+        fh.write("x")
     assert out.read_text() == "keep"
     fresh = tmp_path / "b.txt"
     with atomic_write(fresh, overwrite=False) as fh:
@@ -89,24 +85,20 @@ def test_no_overwrite(tmp_path):
 def test_no_overwrite_race(tmp_path):
     """A file appearing while writing is not clobbered when overwrite=False."""
     out = tmp_path / "a.txt"
-    with pytest.raises(InputError, match="exists"):
-        with atomic_write(out, overwrite=False) as fh:
-            fh.write("mine")
-            out.write_text("theirs")
+    with pytest.raises(InputError, match="exists"), atomic_write(out, overwrite=False) as fh:
+        fh.write("mine")
+        out.write_text("theirs")
     assert out.read_text() == "theirs"
     assert _leftovers(tmp_path) == []
 
 
 def test_bad_mode_and_missing_directory(tmp_path):
-    with pytest.raises(InputError, match="mode"):
-        with atomic_write(tmp_path / "a", mode="a"):
-            pass
-    with pytest.raises(FileFormatError, match="does not exist"):
-        with atomic_write(tmp_path / "no" / "a.txt"):
-            pass
-    with pytest.raises(FileFormatError, match="directory"):
-        with atomic_write(tmp_path):
-            pass
+    with pytest.raises(InputError, match="mode"), atomic_write(tmp_path / "a", mode="a"):
+        pass
+    with pytest.raises(FileFormatError, match="does not exist"), atomic_write(tmp_path / "x" / "a"):
+        pass
+    with pytest.raises(FileFormatError, match="directory"), atomic_write(tmp_path):
+        pass
 
 
 def test_permissions_follow_the_umask(tmp_path):

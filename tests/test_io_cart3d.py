@@ -30,7 +30,9 @@ def triangulations(draw):
 def fortran_records(endian: str, *payloads: bytes) -> bytes:
     """Independent encoder of Fortran unformatted sequential records (struct based)."""
     e = "<" if endian == "little" else ">"
-    return b"".join(struct.pack(f"{e}i", len(p)) + p + struct.pack(f"{e}i", len(p)) for p in payloads)
+    return b"".join(
+        struct.pack(f"{e}i", len(p)) + p + struct.pack(f"{e}i", len(p)) for p in payloads
+    )
 
 
 @settings(max_examples=40, deadline=None)
@@ -103,15 +105,7 @@ def test_reads_an_independently_encoded_binary_file(tmp_path):
 def test_reads_a_hand_written_ascii_file(tmp_path):
     path = tmp_path / "two.tri"
     path.write_text(
-        "4 2\n"
-        "0.0 0.0 0.0\n"
-        "1.0 0.0 0.0\n"
-        "  1.0   1.0 0.0\n"
-        "0 1 1e-3\n"
-        "1 2 3\n"
-        "1 3 4\n"
-        "1\n"
-        "2\n"
+        "4 2\n0.0 0.0 0.0\n1.0 0.0 0.0\n  1.0   1.0 0.0\n0 1 1e-3\n1 2 3\n1 3 4\n1\n2\n"
     )
     g = read_tri(path)
     assert g.points.tolist() == [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 1e-3]]
@@ -164,6 +158,7 @@ def test_variant_is_kept_by_default(tmp_path):
         ("3 1\n0 0 0\n1 0 0\n", "ends after 2 of 3 vertices", 3),
         ("3 1\n0 0 0\n1 0\n0 1 0\n1 2 3\n", "vertex 1 has 2 values", 3),
         ("3 1\n0 0 0\n1 0 x\n0 1 0\n1 2 3\n", "vertex 1: 'x' is not a valid number", 3),
+        ("3 1\n\n0 0 0\n  \n1 0 x\n0 1 0\n1 2 3\n", "vertex 1: 'x'", 5),  # blank lines count
         ("3 1\n0 0 0\n1 0 nan\n0 1 0\n1 2 3\n", "vertex 1 has a non-finite", 3),
         ("3 1\n0 0 0\n1 0 inf\n0 1 0\n1 2 3\n", "non-finite", 3),
         ("3 1\n0 0 0\n1 0 0\n0 1 0\n", "ends after 0 of 1 triangles", 4),
@@ -208,14 +203,22 @@ def _valid_binary(endian="little") -> bytes:
         (lambda b: b[:16], "ends after the header"),
         (lambda b: b + b"\x01\x02", "truncated record marker"),
         (lambda b: b[:-4] + struct.pack("<i", 5), "does not match"),
-        (lambda b: b.replace(struct.pack("<3i", 1, 2, 3), struct.pack("<3i", 1, 2, 9)),
-         "references vertex 9 outside 1..3"),
-        (lambda b: b.replace(struct.pack("<d", 1.0), struct.pack("<d", float("nan")), 1),
-         "vertex 1 has a non-finite"),
-        (lambda b: b.replace(struct.pack("<2i", 3, 1), struct.pack("<2i", 4, 1)),
-         "vertex record .* 4 vertices"),
-        (lambda b: b.replace(struct.pack("<2i", 3, 1), struct.pack("<2i", 3, 2)),
-         "triangle record"),
+        (
+            lambda b: b.replace(struct.pack("<3i", 1, 2, 3), struct.pack("<3i", 1, 2, 9)),
+            "references vertex 9 outside 1..3",
+        ),
+        (
+            lambda b: b.replace(struct.pack("<d", 1.0), struct.pack("<d", float("nan")), 1),
+            "vertex 1 has a non-finite",
+        ),
+        (
+            lambda b: b.replace(struct.pack("<2i", 3, 1), struct.pack("<2i", 4, 1)),
+            "vertex record .* 4 vertices",
+        ),
+        (
+            lambda b: b.replace(struct.pack("<2i", 3, 1), struct.pack("<2i", 3, 2)),
+            "triangle record",
+        ),
         (lambda b: b + fortran_records("little", b"\x00" * 4), "unexpected record 4"),
     ],
 )

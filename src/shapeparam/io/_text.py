@@ -15,10 +15,57 @@ from numpy.typing import NDArray
 
 from ..errors import FileFormatError
 
-__all__ = ["read_bytes", "decode", "Row", "data_rows", "parse_rows", "fmt_float", "fmt_row"]
+__all__ = ["Row", "data_rows", "decode", "fmt_float", "fmt_row", "parse_rows", "read_bytes"]
 
 Row = tuple[int, str]
 """A line of text with its 1-based line number."""
+
+
+class Rows(Sequence[Row]):
+    """The non-blank lines of a text, as ``(line number, text)`` pairs.
+
+    Slicing gives a cheap contiguous view; line numbers are only worked out when asked for (they
+    are needed for error messages), so parsing a large valid file costs no per-line bookkeeping.
+    """
+
+    def __init__(self, lines: list[str], texts: list[str]) -> None:
+        self._lines, self._texts = lines, texts  # all lines, non-blank lines
+        self._lo, self._hi = 0, len(texts)
+        self._dense = len(lines) == len(texts)  # no blank line: row k is line k + 1
+        self._numbers: list[list[int]] = []  # filled on demand, shared with views
+
+    def __len__(self) -> int:
+        return self._hi - self._lo
+
+    def __getitem__(self, key):  # type: ignore[override]
+        if isinstance(key, slice):
+            lo, hi, step = key.indices(len(self))
+            if step != 1:
+                raise ValueError("Rows slices must be contiguous")
+            view = object.__new__(Rows)
+            view.__dict__.update(self.__dict__)
+            view._lo, view._hi = self._lo + lo, self._lo + max(hi, lo)
+            return view
+        k = key + len(self) if key < 0 else key
+        if not 0 <= k < len(self):
+            raise IndexError(key)
+        return self._number(self._lo + k), self._texts[self._lo + k]
+
+    @property
+    def texts(self) -> list[str]:
+        """The lines' text."""
+        return self._texts[self._lo : self._hi]
+
+    def _number(self, k: int) -> int:
+        if self._dense:
+            return k + 1
+        if not self._numbers:
+            self._numbers.append([i + 1 for i, line in enumerate(self._lines) if not _blank(line)])
+        return self._numbers[0][k]
+
+
+def _blank(line: str) -> bool:
+    return not line or line.isspace()
 
 
 def read_bytes(path: str | os.PathLike[str]) -> bytes:
@@ -40,8 +87,11 @@ def read_bytes(path: str | os.PathLike[str]) -> bytes:
 def decode(path: str | os.PathLike[str], data: bytes) -> str:
     """Decode text as UTF-8, falling back to Latin-1 (which accepts any byte)."""
     if b"\x00" in data:
-        raise FileFormatError(path, "binary data (a NUL byte) in a text file", line=_line_of_byte(
-            data, data.index(b"\x00")))
+        raise FileFormatError(
+            path,
+            "binary data (a NUL byte) in a text file",
+            line=_line_of_byte(data, data.index(b"\x00")),
+        )
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
@@ -52,14 +102,15 @@ def _line_of_byte(data: bytes, offset: int) -> int:
     return data.count(b"\n", 0, offset) + 1
 
 
-def data_rows(text: str) -> list[Row]:
+def data_rows(text: str) -> Rows:
     """The non-blank lines of ``text`` with their 1-based line numbers."""
-    return [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip()]
+    lines = text.splitlines()
+    return Rows(lines, [line for line in lines if not _blank(line)])
 
 
 def parse_rows(
     path: str | os.PathLike[str],
-    rows: Sequence[Row],
+    rows: Rows,
     ncols: int,
     *,
     what: str,
@@ -73,7 +124,7 @@ def parse_rows(
     ----------
     path : path
         The file, for error messages.
-    rows : sequence of (int, str)
+    rows : Rows
         The lines to parse, with their line numbers.
     ncols : int
         Numbers expected on each line.
@@ -90,7 +141,7 @@ def parse_rows(
     -------
     (len(rows), ncols) ndarray of ``dtype``
     """
-    tokens = " ".join(line for _, line in rows).split()
+    tokens = " ".join(rows.texts).split()
     if len(tokens) != len(rows) * ncols:
         for k, (lineno, line) in enumerate(rows):
             got = len(line.split())

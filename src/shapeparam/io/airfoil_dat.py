@@ -169,7 +169,8 @@ def write_airfoil(
         layout = recorded if recorded in _LAYOUTS else "selig"  # type: ignore[assignment]
     if layout not in _LAYOUTS:
         raise InputError(f"`layout` must be one of {_LAYOUTS}, got {layout!r}")
-    title = " ".join(str(geometry.name if name is None else name).split()) or "airfoil"
+    raw = str(geometry.name if name is None else name)
+    title = " ".join("".join(c if c.isprintable() else " " for c in raw).split()) or "airfoil"
     if _two_numbers(title) is not None:  # would read back as a coordinate line
         title = f"airfoil {title}"
     pts = geometry.points

@@ -22,8 +22,8 @@ carry named sections.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import FileFormatError, InputError
 from ..geometry import Geometry
-from ._text import data_rows, decode, fmt_row, parse_rows, read_bytes
+from ._text import Rows, data_rows, decode, fmt_row, parse_rows, read_bytes
 from .atomic import atomic_write
 
 __all__ = ["read_tri", "write_tri"]
@@ -122,9 +122,7 @@ def _check_indices(
         )
 
 
-def _read_ascii(
-    path: Path, text: str
-) -> tuple[NDArray, NDArray, NDArray | None, NDArray | None]:
+def _read_ascii(path: Path, text: str) -> tuple[NDArray, NDArray, NDArray | None, NDArray | None]:
     rows = data_rows(text)
     head_line, head = rows[0]
     tokens = head.split()
@@ -135,11 +133,9 @@ def _read_ascii(
             line=head_line,
         )
     counts = parse_rows(
-        path, [rows[0]], len(tokens), what="header", columns="nVerts nTris", dtype=np.int64
+        path, rows[:1], len(tokens), what="header", columns="nVerts nTris", dtype=np.int64
     )
-    n_verts, n_tris, n_scalars = _header_counts(
-        path, counts[0].tolist(), {"line": head_line}
-    )
+    n_verts, n_tris, n_scalars = _header_counts(path, counts[0].tolist(), {"line": head_line})
     body = rows[1:]
     vert_rows, rest = body[:n_verts], body[n_verts:]
     if len(vert_rows) < n_verts:
@@ -156,7 +152,17 @@ def _read_ascii(
             f"the file ends after {len(tri_rows)} of {n_tris} triangles",
             line=_last_line(rows),
         )
-    faces = _parse_triangles(path, tri_rows)
+    faces = (
+        parse_rows(
+            path,
+            tri_rows,
+            3,
+            what="triangle",
+            columns="three vertex indices; .tri faces must be triangles",
+            dtype=np.int64,
+        )
+        - 1
+    )
     _check_indices(path, faces, n_verts, line_of=lambda t: tri_rows[t][0])
     comps = None
     if rest:
@@ -168,7 +174,11 @@ def _read_ascii(
                 line=_last_line(rows),
             )
         comps = parse_rows(
-            path, comp_rows, 1, what="component id of triangle", columns="one integer",
+            path,
+            comp_rows,
+            1,
+            what="component id of triangle",
+            columns="one integer",
             dtype=np.int64,
         ).ravel()
     elif n_scalars:
@@ -200,24 +210,7 @@ def _read_ascii(
     return points, faces, comps, scalars
 
 
-def _parse_triangles(path: Path, tri_rows: list[tuple[int, str]]) -> NDArray:
-    for k, (lineno, line) in enumerate(tri_rows):
-        if len(line.split()) != 3:
-            # only scanned line by line when the fast check below would fail anyway
-            break
-    else:
-        return parse_rows(
-            path, tri_rows, 3, what="triangle", columns="three vertex indices", dtype=np.int64
-        ) - 1
-    got = len(line.split())
-    raise FileFormatError(
-        path,
-        f"triangle {k} has {got} vertex indices; .tri faces must be triangles (3 indices)",
-        line=lineno,
-    )
-
-
-def _last_line(rows: list[tuple[int, str]]) -> int:
+def _last_line(rows: Rows) -> int:
     return rows[-1][0]
 
 
@@ -254,14 +247,15 @@ def _read_binary(
 ) -> tuple[NDArray, NDArray, NDArray | None, NDArray | None, str]:
     e = "<" if endian == "little" else ">"
     records = _read_records(path, data, endian)
-    head_pos, head = records[0]
+    _, head = records[0]
     counts = np.frombuffer(head, dtype=f"{e}i4").astype(np.int64).tolist()
     n_verts, n_tris, n_scalars = _header_counts(path, counts, {})
     names = ["vertices", "triangles"]
     if len(records) < 3:
         raise FileFormatError(
-            path, f"the file ends after the {', '.join(['header', *names][: len(records)])} "
-            "record(s); expected header, vertices and triangles"
+            path,
+            f"the file ends after the {', '.join(['header', *names][: len(records)])} "
+            "record(s); expected header, vertices and triangles",
         )
     v_pos, v_rec = records[1]
     if len(v_rec) == 12 * n_verts:
@@ -304,15 +298,17 @@ def _read_binary(
         comps = np.frombuffer(c_rec, dtype=f"{e}i4").astype(np.int64)
     elif n_scalars:
         raise FileFormatError(
-            path, f"the header declares {n_scalars} scalars per vertex but the file ends after "
-            "the triangles"
+            path,
+            f"the header declares {n_scalars} scalars per vertex but the file ends after "
+            "the triangles",
         )
     scalars = None
     if n_scalars:
         if len(records) < 5:
             raise FileFormatError(
-                path, f"the header declares {n_scalars} scalars per vertex but the file has no "
-                "scalar record"
+                path,
+                f"the header declares {n_scalars} scalars per vertex but the file has no "
+                "scalar record",
             )
         s_pos, s_rec = records[4]
         width = 4 if precision == "single" else 8
@@ -326,8 +322,8 @@ def _read_binary(
     expected = 3 + (comps is not None) + (scalars is not None)
     if len(records) > expected:
         raise FileFormatError(
-            path, f"unexpected record {expected} at byte {records[expected][0]} after the last "
-            "section"
+            path,
+            f"unexpected record {expected} at byte {records[expected][0]} after the last section",
         )
     return points, faces, comps, scalars, precision
 

@@ -25,9 +25,12 @@ files are split into triangles by trimesh; ``.tri`` files must hold triangles.
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import io
+import logging
 import os
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -43,7 +46,7 @@ from .atomic import atomic_write
 from .cart3d import read_tri, write_tri
 from .vtk import read_vtk, write_vtk
 
-__all__ = ["read_geometry", "write_geometry", "read_trimesh", "write_trimesh", "SUFFIXES"]
+__all__ = ["SUFFIXES", "read_geometry", "read_trimesh", "write_geometry", "write_trimesh"]
 
 PathLike = str | os.PathLike[str]
 _TRIMESH = {".stl": "stl", ".obj": "obj", ".off": "off", ".ply": "ply", ".glb": "glb"}
@@ -51,13 +54,31 @@ _EXTRAS_KEY = "shapeparam"
 
 
 # ---------------------------------------------------------------------------------------- trimesh
+@contextlib.contextmanager
+def _quiet() -> Any:
+    """Keep trimesh from printing: its log records reach the user's handlers only (never the
+    stderr fallback of an unconfigured logging), numpy warnings of its parsers are dropped (the
+    result is validated here)."""
+    logger = logging.getLogger("trimesh")
+    if not any(isinstance(h, logging.NullHandler) for h in logger.handlers):
+        logger.addHandler(logging.NullHandler())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
 def _merge_coincident(points: NDArray, faces: NDArray) -> tuple[NDArray, NDArray]:
     """Merge exactly equal vertices, numbering the merged ones in order of first appearance."""
-    _, first, inverse = np.unique(points, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first)
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return points[first[order]], rank[inverse.ravel()][faces]
+    order = np.lexsort(points.T[::-1])  # stable: equal rows keep their original order
+    ranked = points[order]
+    starts = np.ones(len(ranked), dtype=bool)
+    starts[1:] = (ranked[1:] != ranked[:-1]).any(axis=1)
+    group = np.empty(len(points), dtype=np.int64)
+    group[order] = np.cumsum(starts) - 1  # vertex -> group, groups sorted by coordinates
+    first = order[starts]  # first appearance of each group
+    renumber = np.empty(len(first), dtype=np.int64)
+    renumber[np.argsort(first)] = np.arange(len(first))
+    return points[np.sort(first)], renumber[group][faces]
 
 
 def _ply_components(mesh: Any, n_faces: int) -> NDArray | None:
@@ -78,8 +99,10 @@ def _glb_extras(p: Path, mesh: Any, n_points: int) -> tuple[NDArray | None, dict
     try:
         comps = extras.get("components")
         comps = None if comps is None else np.asarray(comps, dtype=np.int64)
-        sections = {str(k): np.asarray(v, dtype=np.int64) for k, v in
-                    dict(extras.get("sections", {})).items()}
+        sections = {
+            str(k): np.asarray(v, dtype=np.int64)
+            for k, v in dict(extras.get("sections", {})).items()
+        }
     except (TypeError, ValueError, OverflowError) as exc:
         raise FileFormatError(p, f"malformed glTF extras '{_EXTRAS_KEY}': {exc}") from None
     name = extras.get("name", p.stem)
@@ -114,16 +137,20 @@ def read_trimesh(path: PathLike) -> Geometry:
         raise InputError(f"`path` {str(p)!r} is not one of {sorted(_TRIMESH)}")
     data = read_bytes(p)
     try:
-        mesh = trimesh.load(
-            io.BytesIO(data),
-            file_type=file_type,
-            process=False,
-            force="mesh",
-            maintain_order=True,
-            skip_materials=True,
-        )
+        with _quiet():
+            mesh = trimesh.load(
+                io.BytesIO(data),
+                file_type=file_type,
+                process=False,
+                force="mesh",
+                maintain_order=True,
+                skip_materials=True,
+            )
     except Exception as exc:  # trimesh's parsers raise anything (IndexError, struct.error, ...)
-        raise FileFormatError(p, f"cannot read {file_type.upper()}: {exc}") from exc
+        detail = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise FileFormatError(
+            p, f"cannot read {file_type.upper()}: {detail or type(exc).__name__}"
+        ) from exc
     if not isinstance(mesh, trimesh.Trimesh):
         raise FileFormatError(p, f"no triangle surface found (got a {type(mesh).__name__})")
     points = np.asarray(mesh.vertices, dtype=np.float64)
@@ -151,11 +178,47 @@ def read_trimesh(path: PathLike) -> Geometry:
         comps, sections, name = _glb_extras(p, mesh, len(points))
     try:
         return Geometry(
-            points, faces=faces, components=comps, sections=sections, name=name,
+            points,
+            faces=faces,
+            components=comps,
+            sections=sections,
+            name=name,
             metadata={"format": file_type},
         )
     except InputError as exc:
         raise FileFormatError(p, str(exc)) from exc
+
+
+def _export(mesh: Any, file_type: str, geometry: Geometry, ascii: bool) -> bytes | str:
+    """Encode ``mesh`` in ``file_type`` with trimesh's exporters (max precision they allow)."""
+    import trimesh
+
+    exporter = trimesh.exchange
+    if file_type == "stl":
+        return exporter.stl.export_stl_ascii(mesh) if ascii else exporter.stl.export_stl(mesh)
+    if file_type == "obj":
+        return exporter.obj.export_obj(
+            mesh,
+            include_normals=False,
+            include_color=False,
+            include_texture=False,
+            write_texture=False,
+            digits=17,
+            header="written by shapeparam",
+        )
+    if file_type == "off":
+        return exporter.off.export_off(mesh, digits=17)
+    if file_type == "ply":
+        if geometry.components is not None:
+            mesh.face_attributes["component"] = np.asarray(geometry.components, dtype=np.int64)
+        return exporter.ply.export_ply(mesh, encoding="ascii" if ascii else "binary")
+    extras: dict[str, Any] = {"name": geometry.name}
+    if geometry.components is not None:
+        extras["components"] = geometry.components.tolist()
+    if geometry.sections:
+        extras["sections"] = {k: v.tolist() for k, v in geometry.sections.items()}
+    mesh.metadata[_EXTRAS_KEY] = extras
+    return exporter.gltf.export_glb(trimesh.Scene(mesh))
 
 
 def write_trimesh(
@@ -193,30 +256,8 @@ def write_trimesh(
     mesh = trimesh.Trimesh(
         np.array(geometry.points), np.array(geometry.faces), process=False, validate=False
     )
-    exporter = trimesh.exchange
-    if file_type == "stl":
-        payload: bytes | str = (
-            exporter.stl.export_stl_ascii(mesh) if ascii else exporter.stl.export_stl(mesh)
-        )
-    elif file_type == "obj":
-        payload = exporter.obj.export_obj(
-            mesh, include_normals=False, include_color=False, include_texture=False,
-            write_texture=False, digits=17, header="written by shapeparam",
-        )
-    elif file_type == "off":
-        payload = exporter.off.export_off(mesh, digits=17)
-    elif file_type == "ply":
-        if geometry.components is not None:
-            mesh.face_attributes["component"] = np.asarray(geometry.components, dtype=np.int64)
-        payload = exporter.ply.export_ply(mesh, encoding="ascii" if ascii else "binary")
-    else:
-        extras: dict[str, Any] = {"name": geometry.name}
-        if geometry.components is not None:
-            extras["components"] = geometry.components.tolist()
-        if geometry.sections:
-            extras["sections"] = {k: v.tolist() for k, v in geometry.sections.items()}
-        mesh.metadata[_EXTRAS_KEY] = extras
-        payload = exporter.gltf.export_glb(trimesh.Scene(mesh))
+    with _quiet():
+        payload = _export(mesh, file_type, geometry, ascii)
     data = payload.encode("utf-8") if isinstance(payload, str) else payload
     with atomic_write(p, mode="wb", overwrite=overwrite) as fh:
         fh.write(data)
@@ -317,6 +358,7 @@ def write_geometry(
             f"{', '.join(allowed) or 'none'}"
         )
     if writer is write_vtk:
-        return write_vtk(p, geometry, options.pop("point_data", None), overwrite=overwrite,
-                         **options)
+        return write_vtk(
+            p, geometry, options.pop("point_data", None), overwrite=overwrite, **options
+        )
     return writer(p, geometry, overwrite=overwrite, **options)

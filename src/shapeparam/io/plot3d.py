@@ -26,6 +26,7 @@ A 2D lattice is exchanged as a block with ``nk = 1`` in the plane ``z = 0``.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -42,14 +43,14 @@ if TYPE_CHECKING:
     from ..lattice.lattice import Lattice
 
 __all__ = [
-    "read_plot3d",
-    "write_plot3d",
-    "lattice_from_block",
     "block_from_lattice",
     "displacement_from_block",
-    "read_lattices",
+    "lattice_from_block",
     "read_lattice",
+    "read_lattices",
+    "read_plot3d",
     "write_lattice",
+    "write_plot3d",
 ]
 
 PathLike = str | os.PathLike[str]
@@ -124,7 +125,7 @@ def _single_block_layout(tok: _Tokens) -> bool:
         dims = [int(t) for t in first]
     except ValueError:
         return False
-    return min(dims) >= 1 and len(tok.tokens) == 3 + 3 * int(np.prod(dims))
+    return min(dims) >= 1 and len(tok.tokens) == 3 + 3 * math.prod(dims)
 
 
 def read_plot3d(path: PathLike) -> list[NDArray]:
@@ -173,7 +174,7 @@ def read_plot3d(path: PathLike) -> list[NDArray]:
         dims.append(tuple(ni_nj_nk))
     blocks = []
     for b, shape in enumerate(dims):
-        size = int(np.prod(shape))
+        size = math.prod(shape)
         flat, start = tok.floats(3 * size, f"block {b} ({'x'.join(map(str, shape))} nodes)")
         bad = np.flatnonzero(~np.isfinite(flat))
         if bad.size:
@@ -307,6 +308,8 @@ def lattice_from_block(
     E = np.stack(edges, axis=1)  # columns: axis edge vectors
     norms = np.linalg.norm(E, axis=0)
     diag = float(np.linalg.norm(E.sum(axis=1)))
+    if not (np.isfinite(norms).all() and np.isfinite(diag)):
+        raise _not_a_box(index, "its extent overflows double precision")
     if norms.min() <= rtol * max(diag, 1e-300):
         a = int(np.argmin(norms))
         raise _not_a_box(index, f"its axis {a} has zero length")
@@ -422,6 +425,7 @@ def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any
             box = lattice_from_block(block, index=b, rtol=rtol)
         except InputError as exc:
             raise FileFormatError(path, str(exc)) from None
+        # a box always makes a valid lattice; errors here come from `convention`/`options`
         out.append(
             Lattice(
                 box["origin"],

@@ -28,7 +28,7 @@ from ..geometry import Geometry
 from ._text import read_bytes
 from .atomic import atomic_write
 
-__all__ = ["write_vtk", "read_vtk", "VTK_SUFFIXES"]
+__all__ = ["VTK_SUFFIXES", "read_vtk", "write_vtk"]
 
 PathLike = str | os.PathLike[str]
 VTK_SUFFIXES = {".vtu": "vtu", ".vtk": "vtk"}
@@ -157,11 +157,16 @@ def read_vtk(path: PathLike) -> Geometry:
     p = Path(path)
     fmt = _file_format(p)
     read_bytes(p)  # uniform errors for a missing or empty file
+    reader = meshio.vtu.read if fmt == "vtu" else meshio.vtk.read  # meshio.read may sys.exit
+    sink = io.StringIO()
     try:
-        with contextlib.redirect_stderr(io.StringIO()):
-            mesh = meshio.read(p, file_format=fmt)
+        with contextlib.redirect_stderr(sink), contextlib.redirect_stdout(sink):
+            mesh = reader(str(p))
     except Exception as exc:  # meshio raises anything from deep inside its parsers
-        raise FileFormatError(p, f"cannot read {fmt.upper()}: {exc}") from exc
+        detail = f"missing {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise FileFormatError(
+            p, f"cannot read {fmt.upper()}: {detail or type(exc).__name__}"
+        ) from exc
     try:
         return _geometry(p, mesh)
     except InputError as exc:
