@@ -527,51 +527,15 @@ class ShapeModel:
     def _newton(
         self, sys: _System, X: NDArray, *, tol: float, max_iter: int
     ) -> tuple[NDArray, int, list[float], bool]:
-        """Newton–KKT iteration of Eq. 8 with a backtracking line search on ``|X − F|``."""
-        K = self.K
-        D = self._D.reshape(-1).copy()
-        scale = self._scale()
-        history: list[float] = []
+        """Newton–KKT iteration of Eq. 8 from the current deformation (see :class:`_NewtonKKT`).
 
-        def residual(Dflat: NDArray) -> NDArray:
-            P = sys.P0 + sys.W @ Dflat.reshape(self._D.shape)
-            return X - self._stack_values(sys, P)
-
-        r = residual(D)
-        for it in range(1, max_iter + 1):
-            P = sys.P0 + sys.W @ D.reshape(self._D.shape)
-            J = sps.csr_array(self._stack_jacobian(sys, P) @ sys.Wx)
-            fac = factorize(K, J, method=self.solver)
-            b = self._energy.linear_term(self._deformer, D.reshape(self._D.shape))
-            g = K @ D if b is None else K @ D - b
-            step = fac.solve(r, g)
-            # the part of r that the linearisation can reach (best fit), for the merit
-            merit0 = float(np.linalg.norm(r))
-            alpha = 1.0
-            while True:
-                trial = D + alpha * step
-                r_trial = residual(trial)
-                if not np.isfinite(r_trial).all():
-                    ok = False
-                else:
-                    ok = np.linalg.norm(r_trial) <= (1 - 1e-4 * alpha) * merit0 or merit0 <= tol * scale
-                if ok or alpha < 1e-6:
-                    break
-                alpha *= 0.5
-            if not np.isfinite(r_trial).all():
-                break
-            D, r = trial, r_trial
-            history.append(float(np.abs(r).max()) if r.size else 0.0)
-            step_norm = alpha * float(np.abs(step).max()) if step.size else 0.0
-            if step_norm <= tol * scale and (history[-1] <= 1e3 * tol * scale or alpha == 1.0):
-                return D.reshape(self._D.shape), it, history, True
-        residuals = {p.name: r[a:b] for p, a, b in zip(self._params, sys.offsets[:-1], sys.offsets[1:])}
-        raise SolveError(
-            f"the nonlinear solve did not converge in {max_iter} iterations "
-            f"(max residual {history[-1] if history else float('nan'):.3e}); model left unchanged",
-            residuals=residuals,
-            history=history,
+        The full target change is tried first; if that stage fails, the targets are reached by
+        continuation (:meth:`_NewtonKKT.run`).  Raises :class:`SolveError` with the residuals.
+        """
+        D, iterations, history = _NewtonKKT(self, sys, tol=tol, max_iter=max_iter).run(
+            self._D.reshape(-1).copy(), X
         )
+        return D.reshape(self._D.shape), iterations, history, True
 
     # ------------------------------------------------------------------ sensitivities
     def gain(self) -> NDArray:
@@ -587,16 +551,8 @@ class ShapeModel:
         if sys.linear:
             self._gain = sys.fac.gain()
             return self._gain
-        D = self._D.reshape(-1)
-        P = sys.P0 + sys.W @ self._D
-        J = sps.csr_array(self._stack_jacobian(sys, P) @ sys.Wx)
-        K = self.K
-        b = self._energy.linear_term(self._deformer, self._D)
-        grad = 2 * (K @ D - (0 if b is None else b))
-        lam = factorize(K, J, method=self.solver).multipliers(grad)
-        Hs = self._stack_hessian(sys, P, lam)
-        H = K + 0.5 * sps.csr_array(sys.Wx.T @ Hs @ sys.Wx)
-        self._gain = factorize(H, J, method=self.solver).gain()
+        newton = _NewtonKKT(self, sys, tol=self.tol, max_iter=self.max_iter)
+        self._gain = newton.sensitivity(self._D.reshape(-1))
         return self._gain
 
     def _columns(self, params: Iterable[Handle] | None) -> NDArray:
@@ -685,3 +641,313 @@ class ShapeModel:
             "parameters": [dict(p.describe(), target=self._targets[id(p)].tolist())
                            for p in self._params],
         }
+
+
+# ---------------------------------------------------------------------- nonlinear solve
+class _StageFailed(Exception):
+    """A Newton stage stopped without converging (internal; turned into SolveError)."""
+
+    def __init__(self, reason: str, D: NDArray, iterations: int, history: list[float]) -> None:
+        super().__init__(reason)
+        self.reason, self.D, self.iterations, self.history = reason, D, iterations, history
+
+
+class _NewtonKKT:
+    r"""Newton–KKT (SQP) iteration of paper Eq. 8, globalised for large target changes.
+
+    Each iteration re-linearises the parameters at ``Dᵏ`` and solves the quadratic programme
+
+    .. math::  \min_Δ\; Δ^T H Δ + 2 g^T Δ \quad\text{s.t.}\quad JΔ = r \ (\text{best fit}),
+
+    with ``g = K Dᵏ − b`` (the energy is on the *total* deformation), ``J = dF/dD``,
+    ``r = X − F(Dᵏ)`` and ``H = K + ½ Wᵀ(Σ λ_i ∇²F_i)W``, the Hessian of the Lagrangian at the
+    current multipliers — with it the iteration converges quadratically, and its fixed point is
+    the KKT point whose implicit-function derivative :meth:`sensitivity` returns.  Where that
+    ``H`` has no positive curvature along the step (an indefinite reduced Hessian far from the
+    solution), the step falls back to ``H = K``: the paper's Eq. 8 exactly, which has the same
+    fixed point.
+
+    Globalisation: a backtracking line search on the exact-penalty merit
+    ``φ = E(D) + μ ‖Π r(D)‖₂``, where ``Π`` projects on the range of the current ``J`` — the
+    *achievable* part of the residual, which vanishes at a best fit of an over-constrained
+    problem just as the whole residual does at a solution of a consistent one.  ``μ`` grows so
+    that every step is a descent direction (Nocedal & Wright, Alg. 18.3), and a second-order
+    correction rescues full steps rejected near the solution.  A stage converges when the full
+    Newton step is below ``tol`` times the geometry size.  If the full target change fails
+    (line search stalled, degenerate parameter, iteration cap), :meth:`run` retries by
+    continuation on the targets, ``X(t) = F(D⁰) + t (X − F(D⁰))``, with adaptive increments.
+    """
+
+    ARMIJO = 1e-4
+    MIN_STEP = 1e-8
+    MAX_STAGES = 24
+    MIN_INCREMENT = 1.0 / 512
+
+    def __init__(self, model: ShapeModel, sys: _System, *, tol: float, max_iter: int) -> None:
+        from .solver import DENSE_LIMIT
+
+        self.model, self.sys = model, sys
+        self.K = model.K
+        self.shape = model._D.shape  # noqa: SLF001 - same module
+        self.L = model._scale()  # noqa: SLF001
+        self.step_tol = max(float(tol), 64 * np.finfo(float).eps) * self.L
+        self.max_iter = int(max_iter)
+        self.method = model.solver
+        N = self.K.shape[0]
+        self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
+        self.curved = any(not p.linear for p in model._params)  # noqa: SLF001
+
+    # ------------------------------------------------------------------ pieces
+    def points(self, D: NDArray) -> NDArray:
+        return self.sys.P0 + self.sys.W @ D.reshape(self.shape)
+
+    def values(self, D: NDArray) -> tuple[NDArray, NDArray]:
+        P = self.points(D)
+        return P, self.model._stack_values(self.sys, P)  # noqa: SLF001
+
+    def jacobian(self, P: NDArray) -> sps.csr_array:
+        return sps.csr_array(self.model._stack_jacobian(self.sys, P) @ self.sys.Wx)  # noqa: SLF001
+
+    def gradient(self, D: NDArray) -> tuple[NDArray, NDArray | None]:
+        """``g = K D − b`` (half the energy gradient) and the linear term ``b``."""
+        m = self.model
+        b = m._energy.linear_term(m._deformer, D.reshape(self.shape))  # noqa: SLF001
+        Kd = self.K @ D
+        return (Kd if b is None else Kd - b), b
+
+    def energy(self, D: NDArray, b: NDArray | None) -> float:
+        e = float(D @ (self.K @ D))
+        return e if b is None else e - 2.0 * float(b @ D)
+
+    @staticmethod
+    def multipliers(J: sps.csr_array, grad: NDArray) -> NDArray:
+        """Least-squares multipliers ``λ`` with ``Jᵀλ ≈ −grad`` (minimum norm)."""
+        m, N = J.shape
+        if m == 0:
+            return np.zeros(0)
+        if m * N <= 2e7:
+            return np.linalg.lstsq(J.toarray().T, -grad, rcond=None)[0]
+        import scipy.sparse.linalg as spla
+
+        return spla.lsqr(J.T, -grad, atol=1e-15, btol=1e-15, conlim=1e14,
+                         iter_lim=20 * m)[0]
+
+    def curvature(self, P: NDArray, lam: NDArray) -> NDArray | sps.csr_array | None:
+        """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if zero."""
+        if not self.curved or not np.any(lam):
+            return None
+        Hs = sps.coo_array(self.model._stack_hessian(self.sys, P, lam))  # noqa: SLF001
+        W = self.sys.W
+        k, nc = W.shape
+        d = self.shape[1]
+        if self.sparse or k * nc > 3e7:
+            return sps.csr_array(self.sys.Wx.T @ sps.csr_array(Hs) @ self.sys.Wx)
+        # dense route: Σ_ij (Wᵀ H_ij W) ⊗ e_i e_jᵀ, with H_ij the (i, j) coordinate block
+        Wd = W.toarray()
+        out = np.zeros((nc, d, nc, d))
+        ri, ci = Hs.row % d, Hs.col % d
+        for i in range(d):
+            for j in range(d):
+                sel = (ri == i) & (ci == j)
+                if not sel.any():
+                    continue
+                Hij = sps.csr_array((Hs.data[sel], (Hs.row[sel] // d, Hs.col[sel] // d)),
+                                    shape=(k, k))
+                out[:, i, :, j] = Wd.T @ (Hij @ Wd)
+        H = out.reshape(nc * d, nc * d)
+        return 0.5 * (H + H.T)
+
+    def lagrangian(self, P: NDArray, lam: NDArray):
+        """``H = K + ½ curvature`` (sparse or dense) and whether it differs from ``K``."""
+        C = self.curvature(P, lam)
+        if C is None:
+            return self.K, False
+        if sps.issparse(C):
+            return sps.csr_array(self.K + 0.5 * C), True
+        return self.K.toarray() + 0.5 * C, True
+
+    # ------------------------------------------------------------------ one stage
+    def stage(self, D: NDArray, X: NDArray, lam: NDArray | None,
+              history: list[float]) -> tuple[NDArray, NDArray, int]:
+        """Converge to the targets ``X`` from ``D``; returns ``(D, λ, iterations)``.
+
+        Raises
+        ------
+        _StageFailed
+            Line search stalled, a parameter degenerated, or the iteration cap was reached.
+        """
+        D = D.copy()
+        try:
+            P, F = self.values(D)
+        except SolveError as exc:
+            raise _StageFailed(str(exc), D, 0, history) from exc
+        r = X - F
+        mu = 0.0
+        for it in range(1, self.max_iter + 1):
+            try:
+                J = self.jacobian(P)
+            except SolveError as exc:
+                raise _StageFailed(str(exc), D, it - 1, history) from exc
+            g, b = self.gradient(D)
+            if lam is None:
+                lam = self.multipliers(J, 2 * g) if np.any(g) else np.zeros(J.shape[0])
+            step, H, fac, lam_qp = self._qp(P, J, g, r, lam)
+            if float(np.abs(step).max(initial=0.0)) <= self.step_tol:
+                D = D + step
+                try:
+                    P, F = self.values(D)
+                except SolveError as exc:  # pragma: no cover - a step below rounding
+                    raise _StageFailed(str(exc), D, it, history) from exc
+                history.append(float(np.abs(X - F).max(initial=0.0)))
+                return D, lam_qp, it
+            D, P, F, r, alpha, mu = self._line_search(D, P, F, r, X, step, H, fac, J, g, b, mu,
+                                                      it, history)
+            lam = lam + alpha * (lam_qp - lam)
+            history.append(float(np.abs(r).max(initial=0.0)))
+        raise _StageFailed(f"no convergence in {self.max_iter} iterations", D, self.max_iter,
+                           history)
+
+    def _qp(self, P: NDArray, J: sps.csr_array, g: NDArray, r: NDArray, lam: NDArray):
+        """The Newton–KKT step with the Lagrangian Hessian, or with ``K`` where that fails."""
+        H, curved = self.lagrangian(P, lam)
+        fac = None
+        if curved:
+            try:
+                fac = factorize(H, J, method=self.method)
+                step = fac.solve(r, g)
+                HS = H @ step
+                ok = np.isfinite(step).all() and float(step @ HS) > 1e-10 * float(
+                    step @ (self.K @ step))
+            except SolveError:
+                ok = False
+            if not ok:
+                fac = None
+        if fac is None:
+            H = self.K
+            fac = factorize(H, J, method=self.method)
+            step = fac.solve(r, g)
+            HS = H @ step
+        lam_qp = self.multipliers(J, 2 * (np.asarray(HS).ravel() + g))
+        return step, H, fac, lam_qp
+
+    def _line_search(self, D, P, F, r, X, step, H, fac, J, g, b, mu, it, history):
+        """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction; the new iterate."""
+        eps = np.finfo(float).eps
+
+        def theta(res: NDArray) -> float:
+            return float(np.linalg.norm(J @ fac.solve(res)))
+
+        def trial(Dt: NDArray):
+            try:
+                Pt, Ft = self.values(Dt)
+            except SolveError:
+                return None
+            rt = X - Ft
+            return Pt, Ft, rt, self.energy(Dt, b) + mu * theta(rt)
+
+        th0 = float(np.linalg.norm(J @ step))  # = ‖Π r‖: J step = Π r
+        dE = 2.0 * float(g @ step)
+        curv = max(float(step @ np.asarray(H @ step).ravel()), 0.0)
+        if th0 > 0:
+            mu = max(mu, 1.1 * (dE + curv) / (0.5 * th0))
+        phi0 = self.energy(D, b) + mu * th0
+        dphi = dE - mu * th0
+        noise = 1e3 * eps * (abs(phi0) + mu * float(np.linalg.norm(X)) + 1e-300)
+        alpha = 1.0
+        while alpha >= self.MIN_STEP:
+            Dt = D + alpha * step
+            out = trial(Dt)
+            if out is not None and out[3] <= phi0 + self.ARMIJO * alpha * min(dphi, 0.0) + noise:
+                return (Dt, *out[:3], alpha, mu)
+            if alpha == 1.0 and out is not None:
+                # second-order correction: re-project on the constraints from the full step
+                Dc = Dt + fac.solve(out[2])
+                outc = trial(Dc)
+                if outc is not None and outc[3] <= phi0 + self.ARMIJO * min(dphi, 0.0) + noise:
+                    return (Dc, *outc[:3], 1.0, mu)
+            alpha *= 0.5
+        raise _StageFailed("the line search stalled (no decrease of energy + residual)", D, it,
+                           history)
+
+    # ------------------------------------------------------------------ driver
+    def run(self, D0: NDArray, X: NDArray) -> tuple[NDArray, int, list[float]]:
+        """Converge to ``X`` from ``D0``, by continuation on the targets if needed.
+
+        Returns
+        -------
+        D : (N,) ndarray
+        iterations : int
+            Newton iterations over all stages.
+        history : list of float
+            Max residual (against the stage's targets) after each iteration.
+        """
+        history: list[float] = []
+        try:
+            D, _, its = self.stage(D0, X, None, history)
+            return D, its, history
+        except _StageFailed as exc:
+            iterations, last = exc.iterations, exc
+        try:
+            F0 = self.values(D0)[1]
+        except SolveError as exc:
+            raise SolveError(f"the nonlinear solve cannot start: {exc}") from exc
+        D, lam, t, dt = D0, None, 0.0, 0.5
+        for _ in range(self.MAX_STAGES):
+            t_new = min(1.0, t + dt)
+            Xt = X if t_new == 1.0 else F0 + t_new * (X - F0)
+            try:
+                D_new, lam_new, its = self.stage(D, Xt, lam, history)
+            except _StageFailed as exc:
+                iterations += exc.iterations
+                last = exc
+                dt *= 0.25
+                if dt < self.MIN_INCREMENT:
+                    break
+                continue
+            iterations += its
+            D, lam, t = D_new, lam_new, t_new
+            if t == 1.0:
+                return D, iterations, history
+            dt = min(2.0 * dt, 1.0 - t)
+        self._fail(D, X, t, last, iterations, history)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _fail(self, D: NDArray, X: NDArray, t: float, last: _StageFailed, iterations: int,
+              history: list[float]) -> None:
+        model = self.model
+        try:
+            F = self.values(D)[1]
+            r = X - F
+        except SolveError:  # pragma: no cover - D is a converged stage or the start
+            r = np.full(X.shape, np.nan)
+        off = self.sys.offsets
+        residuals = {p.name: r[a:b] for p, a, b in
+                     zip(model._params, off[:-1], off[1:])}  # noqa: SLF001
+        worst = max(residuals, key=lambda n: float(np.abs(residuals[n]).max(initial=0.0)),
+                    default=None)
+        raise SolveError(
+            f"the nonlinear solve did not converge ({last.reason}; {iterations} iterations, "
+            f"continuation reached {100 * t:.0f} % of the target change; max residual "
+            f"{float(np.abs(r).max(initial=0.0)):.3e}"
+            + (f" on {worst!r}" if worst else "") + "); model left unchanged",
+            residuals=residuals,
+            history=history,
+        )
+
+    # ------------------------------------------------------------------ sensitivities
+    def sensitivity(self, D: NDArray) -> NDArray:
+        r"""``dD/dX`` ``(N, m)`` at a converged solution ``D``, by the implicit-function theorem.
+
+        Differentiating the KKT conditions ``2(K D − b) + Jᵀλ = 0``, ``F(D) = X`` gives
+        ``[[H, Jᵀ], [J, 0]] [dD; dλ/2] = [0; dX]`` with ``H = K + ½ Wᵀ(Σ λ_i ∇²F_i)W`` at the
+        solution — the same saddle-point system as a solve, factorized once more.  Exact when
+        the targets are met, or when what is left unmet lies on linear parameters; when a
+        nonlinear parameter is left unmet (an inconsistent problem) the curvature of that
+        residual is neglected.
+        """
+        P = self.points(D)
+        J = self.jacobian(P)
+        g, _ = self.gradient(D)
+        lam = self.multipliers(J, 2 * g)
+        H, _ = self.lagrangian(P, lam)
+        return factorize(H, J, method=self.method).gain()
