@@ -153,6 +153,7 @@ class Lattice(Deformer):
             raise InputError(f"`lengths` must be positive, got {self._lengths.tolist()}")
         self._shape = _shape(shape, d)
         self._rotation = _rotation(rotation, d)
+        self._axis_aligned = bool((self._rotation == np.eye(d)).all())
         if convention not in CONVENTIONS:
             raise InputError(
                 f"unknown lattice `convention` {convention!r}; choose one of {sorted(CONVENTIONS)}"
@@ -318,17 +319,30 @@ class Lattice(Deformer):
         -------
         (n, d) ndarray
         """
-        pts = as_points(points, dim=self.dim)
-        return ((pts - self._origin) @ self._rotation) / self._lengths
+        return self._local(as_points(points, dim=self.dim))
+
+    def _local(self, pts: NDArray) -> NDArray:
+        """Local parameters of validated points ``(n, d)``."""
+        rel = pts - self._origin
+        if self._axis_aligned:
+            rel /= self._lengths
+            return rel
+        # einsum, not BLAS: a threaded (n, d) @ (d, d) product is slower than one pass
+        return np.einsum("nj,jk->nk", rel, self._rotation / self._lengths)
 
     def _factors(self, points: ArrayLike) -> tuple[NDArray, list, list, NDArray | None]:
         """Validated points, per-axis (values, first) factors and the active mask (or None)."""
         pts = as_points(points, dim=self.dim)
-        u = ((pts - self._origin) @ self._rotation) / self._lengths
+        u = self._local(pts)
         active = None
         if self._outside != "extrapolate":
-            inside = ((u >= -self._tol) & (u <= 1.0 + self._tol)).all(axis=1)
-            if not inside.all():
+            all_inside = pts.shape[0] == 0 or bool(
+                (u.min(axis=0) >= -self._tol).all() and (u.max(axis=0) <= 1.0 + self._tol).all()
+            )
+            if not all_inside:
+                inside = np.ones(pts.shape[0], dtype=bool)
+                for a in range(self.dim):
+                    inside &= (u[:, a] >= -self._tol[a]) & (u[:, a] <= 1.0 + self._tol[a])
                 if self._outside == "error":
                     bad = np.flatnonzero(~inside)
                     i = int(bad[0])
