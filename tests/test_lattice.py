@@ -461,3 +461,11 @@ def test_points_outside_a_lattice_are_named(convention):
         msg = str(info.value)
         assert "point 2 at [1.25, 0.5]" in msg and "2 of 4 points" in msg
         assert "outside='ignore'" in msg
+
+
+def test_apply_needs_one_column_per_coordinate():
+    emb = Lattice(np.zeros(2), np.ones(2), (4, 4)).embed(np.full((3, 2), 0.5))
+    with pytest.raises(InputError, match="`D` must have 2 columns"):
+        emb.apply(np.zeros((16, 3)))
+    with pytest.raises(InputError, match="unknown lattice `convention`"):
+        Lattice(np.zeros(2), np.ones(2), (4, 4), convention=["clamped"])

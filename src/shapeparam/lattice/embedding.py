@@ -290,6 +290,17 @@ class LatticeEmbedding(Embedding):
             out = self._blocked_product(D2)
         return out[:, 0] if squeeze else out
 
+    def apply(self, D: ArrayLike) -> NDArray:
+        """Deformed points ``T0 + W @ D`` ``(n, d)`` (the displacement buffer is reused)."""
+        out = self.displacement(D)
+        if out.shape != self.points.shape:
+            raise InputError(
+                f"`D` must have {self.points.shape[1]} columns to deform the points, "
+                f"got shape {np.shape(D)}"
+            )
+        out += self.points
+        return out
+
     def apply_transpose(self, G: ArrayLike) -> NDArray:
         """Pull a per-point field back to the controls: ``Wᵀ @ G``.
 

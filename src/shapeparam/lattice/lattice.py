@@ -154,7 +154,7 @@ class Lattice(Deformer):
         self._shape = _shape(shape, d)
         self._rotation = _rotation(rotation, d)
         self._axis_aligned = bool((self._rotation == np.eye(d)).all())
-        if convention not in CONVENTIONS:
+        if not isinstance(convention, str) or convention not in CONVENTIONS:
             raise InputError(
                 f"unknown lattice `convention` {convention!r}; choose one of {sorted(CONVENTIONS)}"
             )
