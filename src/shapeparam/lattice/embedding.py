@@ -135,6 +135,16 @@ class LatticeEmbedding(Embedding):
     -----
     :attr:`basis` is built lazily (only when asked, e.g. by ``strategy="sparse"``);
     :meth:`rows` builds the rows of a vertex subset directly from the factors.
+
+    Examples
+    --------
+    >>> from shapeparam.lattice.lattice import Lattice
+    >>> points = np.random.default_rng(0).random((1000, 3))
+    >>> emb = Lattice((0, 0, 0), (1, 1, 1), (4, 4, 4)).embed(points)
+    >>> emb.strategy, emb.n_blocks
+    ('blocked', 1)
+    >>> bool(np.allclose(emb.apply(np.full((64, 3), 0.1)), points + 0.1))  # a translation
+    True
     """
 
     def __init__(
