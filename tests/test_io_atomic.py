@@ -70,6 +70,16 @@ def test_writer_failing_mid_way_keeps_existing_tri(tmp_path, monkeypatch):
     assert _leftovers(tmp_path) == []
 
 
+def test_symlink_is_written_through(tmp_path):
+    target = tmp_path / "real.txt"
+    target.write_text("old")
+    link = tmp_path / "link.txt"
+    link.symlink_to(target)
+    with atomic_write(link) as fh:
+        fh.write("new")
+    assert link.is_symlink() and target.read_text() == "new"
+
+
 def test_no_overwrite(tmp_path):
     out = tmp_path / "a.txt"
     out.write_text("keep")

@@ -70,7 +70,8 @@ def atomic_write(
     Parameters
     ----------
     path : str or os.PathLike
-        Destination file.  Its directory must exist.
+        Destination file.  Its directory must exist.  A symbolic link is written through: its
+        target is replaced, the link stays.
     mode : {"w", "wb"}
         Text or binary output.
     overwrite : bool
@@ -105,7 +106,9 @@ def atomic_write(
     if mode not in _MODES:
         raise InputError(f"`mode` must be one of {_MODES}, got {mode!r}")
     dest = Path(path)
-    directory = dest.parent if str(dest.parent) else Path(".")
+    if dest.is_symlink():  # write through the link, keep the link itself
+        dest = dest.resolve()
+    directory = dest.parent
     if not directory.is_dir():
         raise FileFormatError(dest, f"cannot write: directory {str(directory)!r} does not exist")
     if dest.is_dir():
