@@ -113,6 +113,8 @@ class EnclosedVolume(NonlinearParameter):
         self.faces = faces_g
         self._local = local
         self._sign = 1.0
+        self._edge_cache: tuple[NDArray, NDArray, NDArray] | None = None
+        self._edge_ends: tuple[NDArray, NDArray] = (np.zeros(0, np.int64), np.zeros(0, np.int64))
 
     @classmethod
     def of(cls, geometry: Geometry, *, name: str | None = None) -> EnclosedVolume:
@@ -157,15 +159,46 @@ class EnclosedVolume(NonlinearParameter):
         return sps.csr_array(row[None, :])
 
     def hessian(self, P: NDArray, weights: NDArray) -> sps.csr_array:
+        # For a closed surface each undirected edge (a, b) has one face traversing a -> b, with
+        # opposite corner c, and one traversing b -> a, with opposite corner c'.  Summing the
+        # two faces' blocks −[c]×/6 and +[c']×/6 gives block (a, b) = [(c' − c)/6]×, block
+        # (b, a) its transpose: 12 nonzeros per edge, assembled without per-face temporaries.
         w = float(np.asarray(weights).reshape(-1)[0]) * self._sign / 6.0
-        X = self._corners(P)
-        H = np.zeros((X.shape[0], 9, 9))
-        # ∂²(a·(b×c))/∂a∂b = −[c]×, ∂b∂c = −[a]×, ∂c∂a = −[b]×; transposes below the diagonal
-        for p, q, r in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-            S = -w * skew(X[:, r])
-            H[:, 3 * p:3 * p + 3, 3 * q:3 * q + 3] = S
-            H[:, 3 * q:3 * q + 3, 3 * p:3 * p + 3] = -S
-        return assemble_blocks(self._local, H, self.vertices.size)
+        Q = np.asarray(P, dtype=np.float64)
+        Q = Q - Q.mean(axis=0)
+        opp, edge, sign = self._edges()
+        n_edges = self._edge_ends[0].size
+        s = np.stack([np.bincount(edge, weights=-sign * Q[opp, j], minlength=n_edges)
+                      for j in range(3)], axis=1) * w  # (E, 3): block (a, b) = [s]×
+        a, b = self._edge_ends
+        k = self.vertices.size
+        # [s]× entries: (0,1) −s2, (0,2) s1, (1,0) s2, (1,2) −s0, (2,0) −s1, (2,1) s0
+        pattern = ((0, 1, 2, -1.0), (0, 2, 1, 1.0), (1, 0, 2, 1.0), (1, 2, 0, -1.0),
+                   (2, 0, 1, -1.0), (2, 1, 0, 1.0))
+        rows, cols, vals = [], [], []
+        for i, j, c, sg in pattern:
+            v = sg * s[:, c]
+            rows += [3 * a + i, 3 * b + i]
+            cols += [3 * b + j, 3 * a + j]
+            vals += [v, -v]  # block (b, a) = [s]×ᵀ = −[s]×
+        return sps.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(3 * k, 3 * k))
+
+    def _edges(self) -> tuple[NDArray, NDArray, NDArray]:
+        """Per directed edge of the faces (local numbering), cached: the opposite corner, the
+        undirected edge id and the orientation (+1 where tail < head)."""
+        if self._edge_cache is None:
+            F = self._local
+            tail = F.ravel()
+            head = F[:, [1, 2, 0]].ravel()
+            opp = F[:, [2, 0, 1]].ravel()
+            lo, hi = np.minimum(tail, head), np.maximum(tail, head)
+            keys, edge = np.unique(lo * (int(F.max()) + 1) + hi, return_inverse=True)
+            sign = np.where(tail < head, 1.0, -1.0)
+            n = int(F.max()) + 1
+            self._edge_ends = (keys // n, keys % n)
+            self._edge_cache = (opp, edge.ravel(), sign)
+        return self._edge_cache
 
     def describe(self) -> dict[str, Any]:
         return describe_with(self, faces=self.faces.tolist())

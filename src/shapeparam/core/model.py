@@ -696,6 +696,7 @@ class _NewtonKKT:
         N = self.K.shape[0]
         self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
         self.curved = any(not p.linear for p in model._params)  # noqa: SLF001
+        self._Wd: NDArray | None = None  # dense basis rows, for the curvature
 
     # ------------------------------------------------------------------ pieces
     def points(self, D: NDArray) -> NDArray:
@@ -733,27 +734,52 @@ class _NewtonKKT:
                          iter_lim=20 * m)[0]
 
     def curvature(self, P: NDArray, lam: NDArray) -> NDArray | sps.csr_array | None:
-        """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if zero."""
+        """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if zero.
+
+        Dense route (up to :data:`DENSE_LIMIT` unknowns): with ``H_ij`` the ``(k, k)`` block of
+        coordinate ``i`` against ``j``, the result is ``Σ_ij (Wᵀ H_ij W) ⊗ e_i e_jᵀ``; only
+        ``i ≤ j`` are computed (symmetry) and empty blocks are skipped (a volume's Hessian has
+        no ``i = j`` blocks).
+        """
         if not self.curved or not np.any(lam):
             return None
-        Hs = sps.coo_array(self.model._stack_hessian(self.sys, P, lam))  # noqa: SLF001
-        W = self.sys.W
-        k, nc = W.shape
-        d = self.shape[1]
+        sys, d = self.sys, self.shape[1]
+        k, nc = sys.W.shape
+        rows, cols, vals = [], [], []
+        for p, loc, a, b in zip(self.model._params, sys.local, sys.offsets[:-1],  # noqa: SLF001
+                                sys.offsets[1:]):
+            if p.linear or not np.any(lam[a:b]):
+                continue
+            Hp = sps.coo_array(p.hessian(P[loc], lam[a:b]))
+            if Hp.shape != (loc.size * d,) * 2:
+                raise ShapeParamError(f"{p.label} returned a hessian of shape {Hp.shape}, "
+                                      f"expected {(loc.size * d,) * 2}")
+            rows.append(loc[Hp.row // d] * d + Hp.row % d)
+            cols.append(loc[Hp.col // d] * d + Hp.col % d)
+            vals.append(Hp.data)
+        if not rows:
+            return None
+        r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        if not np.isfinite(v).all():
+            raise SolveError("a shape parameter returned a non-finite hessian")
         if self.sparse or k * nc > 3e7:
-            return sps.csr_array(self.sys.Wx.T @ sps.csr_array(Hs) @ self.sys.Wx)
-        # dense route: Σ_ij (Wᵀ H_ij W) ⊗ e_i e_jᵀ, with H_ij the (i, j) coordinate block
-        Wd = W.toarray()
+            Hs = sps.csr_array((v, (r, c)), shape=(k * d, k * d))
+            return sps.csr_array(sys.Wx.T @ Hs @ sys.Wx)
+        if self._Wd is None:
+            self._Wd = sys.W.toarray()
+        Wd = self._Wd
         out = np.zeros((nc, d, nc, d))
-        ri, ci = Hs.row % d, Hs.col % d
+        ri, ci = r % d, c % d
         for i in range(d):
-            for j in range(d):
+            for j in range(i, d):
                 sel = (ri == i) & (ci == j)
                 if not sel.any():
                     continue
-                Hij = sps.csr_array((Hs.data[sel], (Hs.row[sel] // d, Hs.col[sel] // d)),
-                                    shape=(k, k))
-                out[:, i, :, j] = Wd.T @ (Hij @ Wd)
+                Hij = sps.csr_array((v[sel], (r[sel] // d, c[sel] // d)), shape=(k, k))
+                B = Wd.T @ (Hij @ Wd)
+                out[:, i, :, j] = B
+                if j != i:
+                    out[:, j, :, i] = B.T
         H = out.reshape(nc * d, nc * d)
         return 0.5 * (H + H.T)
 
@@ -791,7 +817,11 @@ class _NewtonKKT:
             g, b = self.gradient(D)
             if lam is None:
                 lam = self.multipliers(J, 2 * g) if np.any(g) else np.zeros(J.shape[0])
-            step, H, fac, lam_qp = self._qp(P, J, g, r, lam)
+            H, curved = self.lagrangian(P, lam)
+            step, fac, lam_qp = self._qp(H, J, g, r, curved)
+            if step is None:  # the curved model has no minimum along its step
+                curved = False
+                step, fac, lam_qp = self._qp(self.K, J, g, r, False)
             if float(np.abs(step).max(initial=0.0)) <= self.step_tol:
                 D = D + step
                 try:
@@ -800,38 +830,45 @@ class _NewtonKKT:
                     raise _StageFailed(str(exc), D, it, history) from exc
                 history.append(float(np.abs(X - F).max(initial=0.0)))
                 return D, lam_qp, it
-            D, P, F, r, alpha, mu = self._line_search(D, P, F, r, X, step, H, fac, J, g, b, mu,
-                                                      it, history)
+            out = self._line_search(D, X, step, H if curved else self.K, fac, J, g, b, mu,
+                                    full_only=curved)
+            if out is None:  # full Newton step refused far from the solution: Eq. 8 step
+                step, fac, lam_qp = self._qp(self.K, J, g, r, False)
+                out = self._line_search(D, X, step, self.K, fac, J, g, b, mu, full_only=False)
+            if out is None:
+                raise _StageFailed("the line search stalled (no decrease of energy + residual)",
+                                   D, it, history)
+            D, P, F, r, alpha, mu = out
             lam = lam + alpha * (lam_qp - lam)
             history.append(float(np.abs(r).max(initial=0.0)))
         raise _StageFailed(f"no convergence in {self.max_iter} iterations", D, self.max_iter,
                            history)
 
-    def _qp(self, P: NDArray, J: sps.csr_array, g: NDArray, r: NDArray, lam: NDArray):
-        """The Newton–KKT step with the Lagrangian Hessian, or with ``K`` where that fails."""
-        H, curved = self.lagrangian(P, lam)
-        fac = None
-        if curved:
-            try:
-                fac = factorize(H, J, method=self.method)
-                step = fac.solve(r, g)
-                HS = H @ step
-                ok = np.isfinite(step).all() and float(step @ HS) > 1e-10 * float(
-                    step @ (self.K @ step))
-            except SolveError:
-                ok = False
-            if not ok:
-                fac = None
-        if fac is None:
-            H = self.K
-            fac = factorize(H, J, method=self.method)
-            step = fac.solve(r, g)
-            HS = H @ step
-        lam_qp = self.multipliers(J, 2 * (np.asarray(HS).ravel() + g))
-        return step, H, fac, lam_qp
+    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, curved: bool):
+        """The Newton–KKT step for the Hessian ``H`` and its multipliers.
 
-    def _line_search(self, D, P, F, r, X, step, H, fac, J, g, b, mu, it, history):
-        """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction; the new iterate."""
+        Returns ``(step, factorization, λ)``; ``step`` is None when ``H`` is the curved
+        Lagrangian Hessian and has no positive curvature along the step (or is singular).
+        """
+        try:
+            fac = factorize(H, J, method=self.method)
+        except SolveError:
+            if curved:
+                return None, None, None
+            raise
+        step = fac.solve(r, g)
+        HS = np.asarray(H @ step).ravel()
+        if curved and not (np.isfinite(step).all()
+                           and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))):
+            return None, None, None
+        return step, fac, self.multipliers(J, 2 * (HS + g))
+
+    def _line_search(self, D, X, step, H, fac, J, g, b, mu, *, full_only: bool):
+        """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction.
+
+        Returns ``(D, P, F, r, α, μ)`` at the accepted point, or None if no step is accepted
+        (with ``full_only``, only the full step and its correction are tried).
+        """
         eps = np.finfo(float).eps
 
         def theta(res: NDArray) -> float:
@@ -851,23 +888,24 @@ class _NewtonKKT:
         if th0 > 0:
             mu = max(mu, 1.1 * (dE + curv) / (0.5 * th0))
         phi0 = self.energy(D, b) + mu * th0
-        dphi = dE - mu * th0
+        dphi = min(dE - mu * th0, 0.0)
         noise = 1e3 * eps * (abs(phi0) + mu * float(np.linalg.norm(X)) + 1e-300)
         alpha = 1.0
         while alpha >= self.MIN_STEP:
             Dt = D + alpha * step
             out = trial(Dt)
-            if out is not None and out[3] <= phi0 + self.ARMIJO * alpha * min(dphi, 0.0) + noise:
+            if out is not None and out[3] <= phi0 + self.ARMIJO * alpha * dphi + noise:
                 return (Dt, *out[:3], alpha, mu)
             if alpha == 1.0 and out is not None:
                 # second-order correction: re-project on the constraints from the full step
                 Dc = Dt + fac.solve(out[2])
                 outc = trial(Dc)
-                if outc is not None and outc[3] <= phi0 + self.ARMIJO * min(dphi, 0.0) + noise:
+                if outc is not None and outc[3] <= phi0 + self.ARMIJO * dphi + noise:
                     return (Dc, *outc[:3], 1.0, mu)
+            if full_only:
+                return None
             alpha *= 0.5
-        raise _StageFailed("the line search stalled (no decrease of energy + residual)", D, it,
-                           history)
+        return None
 
     # ------------------------------------------------------------------ driver
     def run(self, D0: NDArray, X: NDArray) -> tuple[NDArray, int, list[float]]:
