@@ -1,0 +1,106 @@
+"""Forward-mode derivatives for small closed-form maps (first order, exact to rounding).
+
+A :class:`Jet` carries a value and its gradient with respect to ``p`` inputs; arithmetic and
+``sin``/``cos``/``tan`` propagate both by the chain rule.  The wing parameter maps are written
+once with jets, so their jacobians are exact and cannot drift from their values.
+
+Examples
+--------
+>>> a, b = Jet.variables([2.0, 3.0])
+>>> f = a * b + sin(a)
+>>> round(f.value, 6), f.grad.round(6).tolist()
+(6.909297, [2.583853, 2.0])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Jet", "sin", "cos", "tan", "stack"]
+
+Number = Union[float, int, np.floating]
+
+
+class Jet:
+    """A scalar value with its gradient ``(p,)``."""
+
+    __slots__ = ("value", "grad")
+
+    def __init__(self, value: float, grad: NDArray) -> None:
+        self.value = float(value)
+        self.grad = grad
+
+    @staticmethod
+    def variables(values: Sequence[float]) -> list[Jet]:
+        """Independent variables: jet ``i`` has the unit gradient ``e_i``."""
+        eye = np.eye(len(values))
+        return [Jet(v, eye[i]) for i, v in enumerate(values)]
+
+    def _lift(self, other: Jet | Number) -> Jet:
+        return other if isinstance(other, Jet) else Jet(float(other), np.zeros_like(self.grad))
+
+    def __add__(self, other: Jet | Number) -> Jet:
+        o = self._lift(other)
+        return Jet(self.value + o.value, self.grad + o.grad)
+
+    __radd__ = __add__
+
+    def __sub__(self, other: Jet | Number) -> Jet:
+        o = self._lift(other)
+        return Jet(self.value - o.value, self.grad - o.grad)
+
+    def __rsub__(self, other: Jet | Number) -> Jet:
+        return self._lift(other) - self
+
+    def __neg__(self) -> Jet:
+        return Jet(-self.value, -self.grad)
+
+    def __mul__(self, other: Jet | Number) -> Jet:
+        o = self._lift(other)
+        return Jet(self.value * o.value, self.grad * o.value + o.grad * self.value)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other: Jet | Number) -> Jet:
+        o = self._lift(other)
+        return Jet(self.value / o.value,
+                   (self.grad * o.value - o.grad * self.value) / (o.value * o.value))
+
+    def __rtruediv__(self, other: Jet | Number) -> Jet:
+        return self._lift(other) / self
+
+    def __repr__(self) -> str:
+        return f"Jet({self.value!r}, {self.grad!r})"
+
+
+def sin(x: Jet) -> Jet:
+    """``sin`` of a jet."""
+    return Jet(np.sin(x.value), np.cos(x.value) * x.grad)
+
+
+def cos(x: Jet) -> Jet:
+    """``cos`` of a jet."""
+    return Jet(np.cos(x.value), -np.sin(x.value) * x.grad)
+
+
+def tan(x: Jet) -> Jet:
+    """``tan`` of a jet."""
+    c = np.cos(x.value)
+    return Jet(np.tan(x.value), x.grad / (c * c))
+
+
+def stack(jets: Sequence[Jet | Number], p: int) -> tuple[NDArray, NDArray]:
+    """Values ``(q,)`` and jacobian ``(q, p)`` of a list of jets (plain numbers: constants)."""
+    vals = np.empty(len(jets))
+    jac = np.zeros((len(jets), p))
+    for i, j in enumerate(jets):
+        if isinstance(j, Jet):
+            vals[i] = j.value
+            jac[i] = j.grad
+        else:
+            vals[i] = float(j)
+    return vals, jac
