@@ -22,9 +22,9 @@ from shapeparam.aero import (
     FlowSolver,
     FlowSolverError,
     FlowSolverUnavailableError,
+    ParallelAnalyzer,
     TsfoilSolver,
     airfoil_points,
-    analyze_many,
     solve_for_lift,
     tsfoil_available,
 )
@@ -40,8 +40,10 @@ SKIP_REASON = (
 def naca00(thickness: float = 0.12, n: int = 81) -> np.ndarray:
     """Symmetric NACA 4-digit airfoil (closed trailing edge), Selig order, (2n - 1, 2)."""
     x = 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n)))
-    yt = 5.0 * thickness * (
-        0.2969 * np.sqrt(x) - 0.1260 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4
+    yt = (
+        5.0
+        * thickness
+        * (0.2969 * np.sqrt(x) - 0.1260 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4)
     )
     return np.vstack([np.c_[x[::-1], yt[::-1]], np.c_[x[1:], -yt[1:]]])
 
@@ -64,8 +66,17 @@ class CubicLift(FlowSolver):
         self.calls.append(alpha)
         cl = 0.1 * alpha + 0.004 * alpha**3
         x = np.linspace(0.0, 1.0, 5)
-        return FlowResult(cl=cl, cd=0.01, cm=0.0, alpha=alpha, mach=mach, x=x,
-                          cp_upper=-x, cp_lower=x, converged=True)
+        return FlowResult(
+            cl=cl,
+            cd=0.01,
+            cm=0.0,
+            alpha=alpha,
+            mach=mach,
+            x=x,
+            cp_upper=-x,
+            cp_lower=x,
+            converged=True,
+        )
 
 
 def test_fixed_lift_secant_on_a_known_lift_curve():
@@ -81,8 +92,17 @@ def test_fixed_lift_secant_on_a_known_lift_curve():
 def test_fixed_lift_reports_an_unreachable_target():
     def bounded(alpha: float) -> FlowResult:
         x = np.linspace(0.0, 1.0, 3)
-        return FlowResult(cl=math.tanh(alpha), cd=0.0, cm=0.0, alpha=alpha, mach=0.5, x=x,
-                          cp_upper=x, cp_lower=x, converged=True)
+        return FlowResult(
+            cl=math.tanh(alpha),
+            cd=0.0,
+            cm=0.0,
+            alpha=alpha,
+            mach=0.5,
+            x=x,
+            cp_upper=x,
+            cp_lower=x,
+            converged=True,
+        )
 
     with pytest.raises(FlowSolverError, match="did not reach C_L = 2"):
         solve_for_lift(bounded, 2.0, alpha0=0.0, slope0=1.0, alpha_range=(-9.0, 9.0))
@@ -122,8 +142,18 @@ def test_airfoil_points_checks_the_selig_order():
 
 def test_flow_result_serialises_to_json():
     x = np.linspace(0.0, 1.0, 4)
-    res = FlowResult(cl=0.5, cd=0.02, cm=-0.1, alpha=2.0, mach=0.75, x=x, cp_upper=-x,
-                     cp_lower=x, converged=True, info={"history": [(1, np.float32(0.5))]})
+    res = FlowResult(
+        cl=0.5,
+        cd=0.02,
+        cm=-0.1,
+        alpha=2.0,
+        mach=0.75,
+        x=x,
+        cp_upper=-x,
+        cp_lower=x,
+        converged=True,
+        info={"history": [(1, np.float32(0.5))]},
+    )
     back = json.loads(json.dumps(res.as_dict()))
     assert back["cp_upper"] == (-x).tolist() and back["info"]["history"] == [[1, 0.5]]
     assert res.lift_to_drag == pytest.approx(25.0)
@@ -144,8 +174,10 @@ def test_missing_pytsfoil_gives_an_install_hint(monkeypatch):
 
 
 def test_importing_shapeparam_does_not_import_pytsfoil():
-    code = ("import sys, shapeparam, shapeparam.aero; "
-            "sys.exit('pytsfoil' in sys.modules or 'tsfoil_fortran' in sys.modules)")
+    code = (
+        "import sys, shapeparam, shapeparam.aero; "
+        "sys.exit('pytsfoil' in sys.modules or 'tsfoil_fortran' in sys.modules)"
+    )
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
@@ -217,20 +249,29 @@ def test_agrees_with_pytsfoils_own_driver(solver, tmp_path):
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             ref = backend.cls(airfoil_coordinates=foil, work_dir=str(tmp_path))
-            ref.set_config(EMACH=0.7, ALPHA=1.0, MAXIT=1000, CVERGE=0.0, EPS=ours.eps,
-                           n_point_x=ours.n_x, n_point_y=ours.n_y, n_point_airfoil=ours.n_airfoil,
-                           flag_output=False, flag_output_summary=False,
-                           flag_output_shock=False, flag_output_field=False,
-                           flag_print_info=False)
+            ref.set_config(
+                EMACH=0.7,
+                ALPHA=1.0,
+                MAXIT=1000,
+                CVERGE=0.0,
+                EPS=ours.eps,
+                n_point_x=ours.n_x,
+                n_point_y=ours.n_y,
+                n_point_airfoil=ours.n_airfoil,
+                flag_output=False,
+                flag_output_summary=False,
+                flag_output_shock=False,
+                flag_output_field=False,
+                flag_print_info=False,
+            )
             ref.run()
     finally:
         os.chdir(cwd)
     s = ref.data_summary
-    assert res.cl == pytest.approx(float(s["cl"]), abs=1e-6)
-    assert res.cm == pytest.approx(float(s["cm"]), abs=1e-6)
+    assert (res.cl, res.cm) == (float(s["cl"]), float(s["cm"]))  # bit for bit
     chord = slice(ref.mesh["ile"], ref.mesh["ite"] + 1)
-    np.testing.assert_allclose(res.cp_upper, s["cpu"][chord], atol=1e-6)
-    np.testing.assert_allclose(res.cp_lower, s["cpl"][chord], atol=1e-6)
+    np.testing.assert_array_equal(res.cp_upper, s["cpu"][chord])
+    np.testing.assert_array_equal(res.cp_lower, s["cpl"][chord])
 
 
 @pytest.mark.aero
@@ -258,13 +299,18 @@ def test_working_directory_is_restored_after_a_failure(solver, tmp_path, monkeyp
 
 @pytest.mark.aero
 def test_parallel_evaluation_equals_serial(solver):
-    cases = [FlowCase(naca00(0.12), mach=0.6, alpha=0.5),
-             FlowCase(naca00(0.10), mach=0.7, alpha=1.0)]
-    parallel = analyze_many(solver, cases, max_workers=2)
+    cases = [
+        FlowCase(naca00(0.12), mach=0.6, alpha=0.5),
+        FlowCase(naca00(0.10), mach=0.7, alpha=1.0),
+    ]
+    with ParallelAnalyzer(solver, max_workers=2) as pool:
+        parallel = pool.map(cases)
+        # a bad case comes back as the worker's error, naming the case
+        with pytest.raises(InputError, match=r"`cases\[1\]`.*leading edge"):
+            pool.map([cases[0], FlowCase(naca00() + [0.2, 0.0], mach=0.6, alpha=0.0)])
     serial = [case.run(solver) for case in cases]
     for p, s in zip(parallel, serial):
-        assert (p.cl, p.cd, p.cm, p.alpha, p.converged) == (s.cl, s.cd, s.cm, s.alpha,
-                                                             s.converged)
+        assert (p.cl, p.cd, p.cm, p.alpha, p.converged) == (s.cl, s.cd, s.cm, s.alpha, s.converged)
         np.testing.assert_array_equal(p.cp_upper, s.cp_upper)
         np.testing.assert_array_equal(p.cp_lower, s.cp_lower)
     assert parallel[0].cl != parallel[1].cl

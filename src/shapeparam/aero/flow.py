@@ -38,10 +38,10 @@ from ..errors import InputError, ShapeParamError
 from ..geometry import as_points
 
 __all__ = [
-    "FlowSolverError",
-    "FlowSolverUnavailableError",
     "FlowResult",
     "FlowSolver",
+    "FlowSolverError",
+    "FlowSolverUnavailableError",
     "airfoil_points",
     "solve_for_lift",
     "thin_airfoil_slope",
@@ -119,9 +119,16 @@ class FlowResult:
     def with_info(self, **extra: Any) -> FlowResult:
         """A copy with ``extra`` merged into :attr:`info`."""
         return FlowResult(
-            cl=self.cl, cd=self.cd, cm=self.cm, alpha=self.alpha, mach=self.mach,
-            x=self.x, cp_upper=self.cp_upper, cp_lower=self.cp_lower,
-            converged=self.converged, info={**self.info, **extra},
+            cl=self.cl,
+            cd=self.cd,
+            cm=self.cm,
+            alpha=self.alpha,
+            mach=self.mach,
+            x=self.x,
+            cp_upper=self.cp_upper,
+            cp_lower=self.cp_lower,
+            converged=self.converged,
+            info={**self.info, **extra},
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -139,10 +146,16 @@ class FlowResult:
             return value
 
         return {
-            "cl": self.cl, "cd": self.cd, "cm": self.cm, "alpha": self.alpha,
-            "mach": self.mach, "converged": self.converged,
-            "x": self.x.tolist(), "cp_upper": self.cp_upper.tolist(),
-            "cp_lower": self.cp_lower.tolist(), "info": plain(self.info),
+            "cl": self.cl,
+            "cd": self.cd,
+            "cm": self.cm,
+            "alpha": self.alpha,
+            "mach": self.mach,
+            "converged": self.converged,
+            "x": self.x.tolist(),
+            "cp_upper": self.cp_upper.tolist(),
+            "cp_lower": self.cp_lower.tolist(),
+            "info": plain(self.info),
         }
 
 
@@ -375,16 +388,20 @@ class FlowSolver(ABC):
         mach = float(mach)
         lo, hi = self.mach_range
         if not (math.isfinite(mach) and lo <= mach < hi):
-            raise InputError(f"`mach` = {mach!r} is outside the range {lo:g} <= M < {hi:g} of "
-                             f"the {self.name} solver")
+            raise InputError(
+                f"`mach` = {mach!r} is outside the range {lo:g} <= M < {hi:g} of "
+                f"the {self.name} solver"
+            )
         if (alpha is None) == (cl is None):
             raise InputError("give exactly one of `alpha` (degrees) and `cl` (target lift)")
         if alpha is not None:
             alpha = float(alpha)
             a_lo, a_hi = self.alpha_range
             if not (math.isfinite(alpha) and a_lo <= alpha <= a_hi):
-                raise InputError(f"`alpha` = {alpha!r} degrees is outside the range "
-                                 f"{a_lo:g}..{a_hi:g} of the {self.name} solver")
+                raise InputError(
+                    f"`alpha` = {alpha!r} degrees is outside the range "
+                    f"{a_lo:g}..{a_hi:g} of the {self.name} solver"
+                )
             return self.analyze_at_alpha(pts, mach=mach, alpha=alpha)
         cl = float(cl)  # type: ignore[arg-type]
         if not math.isfinite(cl):

@@ -6,6 +6,9 @@ separate processes.  :class:`ParallelAnalyzer` keeps a pool of worker processes 
 caller) and sends each :class:`FlowCase` to one of them; results come back in the order of the
 cases.  Finite-difference flow derivatives are the intended use: one case per perturbed design.
 
+Worker processes import the caller's main module again, so a script that uses this module
+must keep its work under ``if __name__ == "__main__":``.
+
 Examples
 --------
 >>> cases = [FlowCase(points, mach=0.75, alpha=a) for a in (0.0, 1.0, 2.0)]  # doctest: +SKIP
@@ -22,6 +25,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from types import TracebackType
+from typing import Self
 
 from numpy.typing import NDArray
 
@@ -181,7 +185,8 @@ class ParallelAnalyzer:
                     self._executor = None
                     raise FlowSolverError(
                         f"a worker process died while analysing case {i} "
-                        f"({cases[i].describe()}); the flow solver may have crashed"
+                        f"({cases[i].describe()}): the flow solver crashed, or the main "
+                        "script starts workers without an `if __name__ == '__main__':` guard"
                     ) from exc
                 except Exception as exc:
                     raise FlowSolverError(
@@ -198,7 +203,7 @@ class ParallelAnalyzer:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
 
-    def __enter__(self) -> ParallelAnalyzer:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(
@@ -238,4 +243,3 @@ def analyze_many(
     workers = max_workers or min(len(cases), os.cpu_count() or 1)
     with ParallelAnalyzer(solver, max_workers=workers, start_method=start_method) as pool:
         return pool.map(cases)
-

@@ -20,10 +20,11 @@ The Fortran state is global to the process, so analyses in one process are seria
 parallel analyses need worker processes (:mod:`shapeparam.aero.parallel`).
 
 pytsfoil's ``PyTSFoil.run`` is reproduced step by step, except that the relaxation sweeps run in
-blocks of ``check_every`` iterations: the analysis is *converged* when, over one block, C_L and
-C_M change by at most ``tolerance`` and the potential by at most ``potential_tolerance``.  (TSFOIL's
-own criterion, a largest single-sweep correction below 1e-5, is usually not met at M = 0.75 with a
-shock: the correction stalls at a few 1e-4 at the shock while the forces are steady to 1e-6.)
+blocks of ``check_every`` sweeps (bit for bit the same iterates as one long run): the analysis is
+*converged* when, over one block, C_L and C_M change by at most ``tolerance`` and the potential by
+at most ``potential_tolerance``.  TSFOIL's own test (stop at the first sweep whose largest
+correction is below ``CVERGE``) is switched off (``CVERGE = 0``): with a shock that correction
+oscillates, stalling near 5e-4 or dipping below 1e-5 on one sweep while C_L is still drifting.
 Fixed-lift analyses re-solve at each new angle from the previous solution (a warm start).
 
 pytsfoil 0.3.5 omits the scale factor ``CDFACT`` from the wave drag of shocks on the *lower*
@@ -62,7 +63,7 @@ from .flow import (
     thin_airfoil_slope,
 )
 
-__all__ = ["TsfoilSolver", "tsfoil_available", "INSTALL_HINT"]
+__all__ = ["INSTALL_HINT", "TsfoilSolver", "tsfoil_available"]
 
 INSTALL_HINT = (
     "the TSFOIL flow solver needs the optional aerodynamics extra: "
@@ -163,7 +164,8 @@ class TsfoilSolver(FlowSolver):
     n_x, n_y : int
         Mesh points along x (including ``n_airfoil`` on the chord) and along y.  The default
         200 x 80 with 100 on the chord is pytsfoil's recommended mesh
-        (``run_airfoil_analysis``); a coarser one changes the drag by tens of percent.
+        (``run_airfoil_analysis``).  Coarser meshes move the drag (120 x 60: +2 % at NACA 0012,
+        M = 0.75, C_L = 0.63) or fail (pytsfoil's class default 81 x 60 diverges there).
     n_airfoil : int
         Mesh points on the chord (pressures are reported there).
     eps : float
@@ -255,7 +257,11 @@ class TsfoilSolver(FlowSolver):
                 return run.solve()
 
             return solve_for_lift(
-                evaluate, cl, alpha0=alpha0, slope0=slope, tol=self.lift_tolerance,
+                evaluate,
+                cl,
+                alpha0=alpha0,
+                slope0=slope,
+                tol=self.lift_tolerance,
                 alpha_range=self.alpha_range,
             )
 
@@ -299,11 +305,25 @@ class _Session:
         with self.quiet():
             ts = self.backend.cls(airfoil_coordinates=points, work_dir=workdir, output_dir=workdir)
             ts.set_config(
-                EMACH=self.mach, ALPHA=self.alpha, MAXIT=solver.check_every, CVERGE=0.0,
-                DVERGE=10.0, EPS=solver.eps, RIGF=0.0, NWDGE=0, WCIRC=1.0, SIMDEF=3,
-                WE=[1.8, 1.9, 1.95], n_point_x=solver.n_x, n_point_y=solver.n_y,
-                n_point_airfoil=solver.n_airfoil, flag_CFS=True, flag_output=False,
-                flag_output_summary=False, flag_output_shock=False, flag_output_field=False,
+                EMACH=self.mach,
+                ALPHA=self.alpha,
+                MAXIT=solver.check_every,
+                CVERGE=0.0,
+                DVERGE=10.0,
+                EPS=solver.eps,
+                RIGF=0.0,
+                NWDGE=0,
+                WCIRC=1.0,
+                SIMDEF=3,
+                WE=[1.8, 1.9, 1.95],
+                n_point_x=solver.n_x,
+                n_point_y=solver.n_y,
+                n_point_airfoil=solver.n_airfoil,
+                flag_CFS=True,
+                flag_output=False,
+                flag_output_summary=False,
+                flag_output_shock=False,
+                flag_output_field=False,
                 flag_print_info=False,
             )
             ts.initialize_data()
@@ -354,9 +374,11 @@ class _Session:
                 )
             if history:
                 _, cl0, cm0, _ = history[-1]
-                converged = (abs(cl - cl0) <= solver.tolerance
-                             and abs(cm - cm0) <= solver.tolerance
-                             and dp <= solver.potential_tolerance)
+                converged = (
+                    abs(cl - cl0) <= solver.tolerance
+                    and abs(cm - cm0) <= solver.tolerance
+                    and dp <= solver.potential_tolerance
+                )
             history.append((iterations, cl, cm, dp))
         return self._result(converged, iterations, history)
 
@@ -391,16 +413,20 @@ class _Session:
             "thickness": float(ts.airfoil["t_max"]),
             "mach_upper": np.asarray(s["mau"], dtype=np.float64)[chord].copy(),
             "mach_lower": np.asarray(s["mal"], dtype=np.float64)[chord].copy(),
-            "mesh": (int(ts.config["n_point_x"]), int(ts.config["n_point_y"]),
-                     int(ite - ile + 1)),
+            "mesh": (int(ts.config["n_point_x"]), int(ts.config["n_point_y"]), int(ite - ile + 1)),
             "seconds": time.perf_counter() - self.t0,
         }
         return FlowResult(
-            cl=values[0], cd=cd_wave, cm=values[2], alpha=self.alpha, mach=self.mach,
+            cl=values[0],
+            cd=cd_wave,
+            cm=values[2],
+            alpha=self.alpha,
+            mach=self.mach,
             x=np.asarray(ts.mesh["xx"], dtype=np.float64)[chord],
             cp_upper=np.asarray(s["cpu"], dtype=np.float64)[chord],
             cp_lower=np.asarray(s["cpl"], dtype=np.float64)[chord],
-            converged=converged, info=info,
+            converged=converged,
+            info=info,
         )
 
     def _drag(self) -> tuple[float, float, bool]:
