@@ -43,7 +43,10 @@ _LAZY = {
     "LinearConstraint": "shapeparam.constraints.linear:LinearConstraint",
     "get_registry": "shapeparam.registry:get_registry",
 }
-_SUBMODULES = {"airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io"}
+_SUBMODULES = {
+    "airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io", "aero",
+    "plotting", "studies",
+}
 
 __all__ = sorted(_LAZY) + sorted(_SUBMODULES)
 
