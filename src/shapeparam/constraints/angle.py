@@ -160,7 +160,7 @@ class Angle(NonlinearParameter):
                 extra = " (it is parallel to `axis`)" if self.axis is not None else ""
                 raise InputError(f"{self.label}: the {what} direction has zero length on the "
                                  f"baseline{extra}")
-        s, c = self._sc(u, w)[:2]
+        s, c = self._sin_cos(u, w)
         if not self.signed and s <= 1e-6 * np.hypot(s, c):
             raise InputError(
                 f"{self.label}: the two directions are parallel on the baseline; an unsigned 3D "
@@ -225,16 +225,17 @@ class Angle(NonlinearParameter):
               - 2 * s * c * (np.outer(ds, ds) - np.outer(dc, dc))) / rho2**2
         return grad, H
 
+    def _sin_cos(self, u: NDArray, w: NDArray) -> tuple[float, float]:
+        """``s, c`` with ``θ = atan2(s, c)`` (see the module docstring)."""
+        if u.size == 2:
+            return float(u[0] * w[1] - u[1] * w[0]), float(u @ w)
+        if self.axis is not None:
+            n = self.axis
+            return float(n @ np.cross(u, w)), float(u @ w - (u @ n) * (w @ n))
+        return float(np.linalg.norm(np.cross(u, w))), float(u @ w)
+
     def value(self, P: NDArray) -> NDArray:
-        u, w = self._directions(P)
-        d = u.size
-        if d == 2:
-            s, c = u[0] * w[1] - u[1] * w[0], u @ w
-        elif self.axis is not None:
-            s, c = self.axis @ np.cross(u, w), u @ w - (u @ self.axis) * (w @ self.axis)
-        else:
-            s, c = np.linalg.norm(np.cross(u, w)), u @ w
-        theta = float(np.arctan2(s, c))
+        theta = float(np.arctan2(*self._sin_cos(*self._directions(P))))
         if self.signed:
             theta = self._ref + float(np.mod(theta - self._ref + np.pi, 2 * np.pi) - np.pi)
         return np.array([theta])

@@ -680,6 +680,9 @@ class _NewtonKKT:
 
     ARMIJO = 1e-4
     MIN_STEP = 1e-8
+    MAX_CORRECTIONS = 4
+    #: damping ``τ`` of the Newton model, relative to the largest entry of K
+    TAU_MIN, TAU_MAX, TAU_CONVERGED = 1e-9, 1e3, 1e-6
     MAX_STAGES = 24
     MIN_INCREMENT = 1.0 / 512
 
@@ -697,6 +700,12 @@ class _NewtonKKT:
         self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
         self.curved = any(not p.linear for p in model._params)  # noqa: SLF001
         self._Wd: NDArray | None = None  # dense basis rows, for the curvature
+        self.absK = abs(self.K)
+        self.Kmax = float(self.absK.max()) if self.K.nnz else 0.0
+        # least penalty on the residual: an energy scale over a residual scale, so feasibility
+        # is never traded for energy changes at rounding level (problems where K is singular)
+        self.mu_floor = 1e-3 * self.Kmax * self.L**2 / max(self.L, 1.0)
+        self.kappa = max(self.Kmax, 1e-300)
 
     # ------------------------------------------------------------------ pieces
     def points(self, D: NDArray) -> NDArray:
@@ -781,21 +790,42 @@ class _NewtonKKT:
                 if j != i:
                     out[:, j, :, i] = B.T
         H = out.reshape(nc * d, nc * d)
-        return 0.5 * (H + H.T)
+        H = 0.5 * (H + H.T)
+        # curvature at rounding level of K only adds noise to K's (near) null space
+        return None if np.abs(H).max() <= 1e-10 * self.Kmax else H
 
-    def lagrangian(self, P: NDArray, lam: NDArray):
-        """``H = K + ½ curvature`` (sparse or dense) and whether it differs from ``K``."""
-        C = self.curvature(P, lam)
-        if C is None:
-            return self.K, False
-        if sps.issparse(C):
-            return sps.csr_array(self.K + 0.5 * C), True
-        return self.K.toarray() + 0.5 * C, True
+    def lagrangian(self, C, tau: float):
+        """``H = K + ½ C + τ κ I`` (sparse or dense): the Lagrangian Hessian, damped by ``τ``."""
+        if C is None and tau == 0.0:
+            return self.K
+        shift = tau * self.kappa
+        if self.sparse or (C is not None and sps.issparse(C)):
+            H = self.K if C is None else self.K + 0.5 * sps.csr_array(C)
+            if shift:
+                H = H + shift * sps.identity(self.K.shape[0], format="csr")
+            return sps.csr_array(H)
+        H = self.K.toarray()
+        if C is not None:
+            H += 0.5 * C
+        if shift:
+            H[np.diag_indices_from(H)] += shift
+        return H
+
+    def lagrangian_at(self, P: NDArray, lam: NDArray):
+        """The undamped Lagrangian Hessian at ``P`` with multipliers ``λ``."""
+        return self.lagrangian(self.curvature(P, lam), 0.0)
 
     # ------------------------------------------------------------------ one stage
     def stage(self, D: NDArray, X: NDArray, lam: NDArray | None,
               history: list[float]) -> tuple[NDArray, NDArray, int]:
         """Converge to the targets ``X`` from ``D``; returns ``(D, λ, iterations)``.
+
+        Each iteration first tries full steps of the Newton model ``K + ½C + τκI``, raising the
+        damping ``τ`` (Levenberg–Marquardt fashion) until one is accepted, which tames
+        directions where the energy is flat and the curvature has no sign (free rigid motions
+        under an elastic energy); past :attr:`TAU_MAX`, an Eq. 8 step with backtracking.  The
+        damping is relaxed tenfold after every accepted step, so it vanishes near a regular
+        solution and the convergence is quadratic.
 
         Raises
         ------
@@ -808,62 +838,114 @@ class _NewtonKKT:
         except SolveError as exc:
             raise _StageFailed(str(exc), D, 0, history) from exc
         r = X - F
-        mu = 0.0
+        mu, tau = 0.0, 0.0
+        damped, energies = 0, [self.energy(D, self.gradient(D)[1])]
         for it in range(1, self.max_iter + 1):
             try:
                 J = self.jacobian(P)
+                g, b = self.gradient(D)
+                if lam is None:
+                    lam = self.multipliers(J, 2 * g) if np.any(g) else np.zeros(J.shape[0])
+                C = self.curvature(P, lam)
             except SolveError as exc:
                 raise _StageFailed(str(exc), D, it - 1, history) from exc
-            g, b = self.gradient(D)
-            if lam is None:
-                lam = self.multipliers(J, 2 * g) if np.any(g) else np.zeros(J.shape[0])
-            H, curved = self.lagrangian(P, lam)
-            step, fac, lam_qp = self._qp(H, J, g, r, curved)
-            if step is None:  # the curved model has no minimum along its step
-                curved = False
+            out = None
+            while out is None:
+                H = self.lagrangian(C, tau)
+                step, fac, lam_qp = self._qp(H, J, g, r, C is not None or tau > 0)
+                if step is not None:
+                    if tau <= self.TAU_CONVERGED and self._converged(step, fac, J, X):
+                        return self._finish(D + step, X, lam_qp, it, history)
+                    out = self._line_search(D, X, step, H, fac, J, g, b, mu, lam_qp,
+                                            full_only=True)
+                if out is None:
+                    if tau >= self.TAU_MAX:
+                        break
+                    tau = max(10.0 * tau, self.TAU_MIN)
+            if out is None:  # the paper's Eq. 8 step, with backtracking
                 step, fac, lam_qp = self._qp(self.K, J, g, r, False)
-            if float(np.abs(step).max(initial=0.0)) <= self.step_tol:
-                D = D + step
-                try:
-                    P, F = self.values(D)
-                except SolveError as exc:  # pragma: no cover - a step below rounding
-                    raise _StageFailed(str(exc), D, it, history) from exc
-                history.append(float(np.abs(X - F).max(initial=0.0)))
-                return D, lam_qp, it
-            out = self._line_search(D, X, step, H if curved else self.K, fac, J, g, b, mu,
-                                    full_only=curved)
-            if out is None:  # full Newton step refused far from the solution: Eq. 8 step
-                step, fac, lam_qp = self._qp(self.K, J, g, r, False)
-                out = self._line_search(D, X, step, self.K, fac, J, g, b, mu, full_only=False)
+                if self._converged(step, fac, J, X):
+                    return self._finish(D + step, X, lam_qp, it, history)
+                out = self._line_search(D, X, step, self.K, fac, J, g, b, mu, lam_qp,
+                                        full_only=False)
             if out is None:
                 raise _StageFailed("the line search stalled (no decrease of energy + residual)",
                                    D, it, history)
             D, P, F, r, alpha, mu = out
             lam = lam + alpha * (lam_qp - lam)
             history.append(float(np.abs(r).max(initial=0.0)))
+            energies.append(self.energy(D, b))
+            damped = damped + 1 if tau > 0 else 0
+            if damped >= 3 and self._stalled_at_a_flat_minimum(J, r, energies[-4:]):
+                return D, lam, it
+            tau = 0.0 if tau <= self.TAU_MIN else 0.1 * tau
         raise _StageFailed(f"no convergence in {self.max_iter} iterations", D, self.max_iter,
                            history)
 
-    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, curved: bool):
+    def row_scales(self, J: sps.csr_array, X: NDArray) -> NDArray:
+        """Natural size of each parameter value: ``|X_i| + L ‖J_i‖₁`` ``(m,)``."""
+        return np.abs(X) + self.L * np.asarray(abs(J).sum(axis=1)).ravel()
+
+    def _converged(self, step: NDArray, fac, J: sps.csr_array, X: NDArray) -> bool:
+        """Whether a full Newton step is below ``tol`` — or below the rounding floor.
+
+        The floor is the step that rounding errors of the parameter values (``16 ε`` of their
+        natural size) alone would cause; it only exceeds ``tol`` for ill-conditioned ``J``
+        (nearly dependent parameters), where no smaller step can be computed.
+        """
+        size = float(np.abs(step).max(initial=0.0))
+        if size <= self.step_tol:
+            return True
+        if size > 1e-6 * self.L:
+            return False
+        noise = 16 * np.finfo(float).eps * self.row_scales(J, X)
+        signs = np.where(np.arange(noise.size) % 2 == 0, 1.0, -1.0)
+        floor = float(np.abs(fac.solve(noise * signs)).max(initial=0.0))
+        return size <= 4.0 * floor
+
+    def _stalled_at_a_flat_minimum(self, J: sps.csr_array, r: NDArray,
+                                   energies: list[float]) -> bool:
+        """Converged where the energy is flat: damped steps no longer change anything.
+
+        Only asked after several consecutive damped steps (a direction with neither energy nor
+        curvature, typically a free rotation): the residuals are at tolerance (relative to each
+        row's natural scale ``L·‖J_i‖₁``) and the energy has stopped changing to ``tol``.
+        """
+        tol = self.step_tol / self.L
+        if np.any(np.abs(r) > tol * (self.row_scales(J, r * 0) + 1e-300)):
+            return False
+        E = np.asarray(energies)
+        return bool(np.ptp(E) <= tol * max(float(np.abs(E).max()), 1e-300))
+
+    def _finish(self, D: NDArray, X: NDArray, lam: NDArray, it: int,
+                history: list[float]) -> tuple[NDArray, NDArray, int]:
+        try:
+            _, F = self.values(D)
+        except SolveError as exc:  # pragma: no cover - a step below rounding
+            raise _StageFailed(str(exc), D, it, history) from exc
+        history.append(float(np.abs(X - F).max(initial=0.0)))
+        return D, lam, it
+
+    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, check: bool):
         """The Newton–KKT step for the Hessian ``H`` and its multipliers.
 
-        Returns ``(step, factorization, λ)``; ``step`` is None when ``H`` is the curved
-        Lagrangian Hessian and has no positive curvature along the step (or is singular).
+        Returns ``(step, factorization, λ)``; with ``check``, ``step`` is None when ``H`` has
+        no positive curvature along the step, or is singular.
         """
         try:
             fac = factorize(H, J, method=self.method)
         except SolveError:
-            if curved:
+            if check:
                 return None, None, None
             raise
         step = fac.solve(r, g)
         HS = np.asarray(H @ step).ravel()
-        if curved and not (np.isfinite(step).all()
-                           and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))):
+        if check and not (np.isfinite(step).all()
+                          and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))):
             return None, None, None
         return step, fac, self.multipliers(J, 2 * (HS + g))
 
-    def _line_search(self, D, X, step, H, fac, J, g, b, mu, *, full_only: bool):
+    def _line_search(self, D, X, step, H, fac, J, g, b, mu, lam_qp, *, full_only: bool):
         """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction.
 
         Returns ``(D, P, F, r, α, μ)`` at the accepted point, or None if no step is accepted
@@ -880,28 +962,50 @@ class _NewtonKKT:
             except SolveError:
                 return None
             rt = X - Ft
-            return Pt, Ft, rt, self.energy(Dt, b) + mu * theta(rt)
+            return Pt, Ft, rt, self.energy(Dt, b), theta(rt)
 
         th0 = float(np.linalg.norm(J @ step))  # = ‖Π r‖: J step = Π r
         dE = 2.0 * float(g @ step)
         curv = max(float(step @ np.asarray(H @ step).ravel()), 0.0)
         if th0 > 0:
-            mu = max(mu, 1.1 * (dE + curv) / (0.5 * th0))
-        phi0 = self.energy(D, b) + mu * th0
+            mu = max(mu, 1.1 * (dE + curv) / (0.5 * th0), 1.1 * float(np.linalg.norm(lam_qp)),
+                     self.mu_floor)
+        E0 = self.energy(D, b)
+        phi0 = E0 + mu * th0
         dphi = min(dE - mu * th0, 0.0)
-        noise = 1e3 * eps * (abs(phi0) + mu * float(np.linalg.norm(X)) + 1e-300)
+        # rounding level of E = DᵀKD and of μθ: differences below it carry no information
+        aD = np.abs(D)
+        noise_E = 16 * eps * (abs(E0) + float(aD @ (self.absK @ aD)))
+        noise = noise_E + 16 * eps * mu * float(np.linalg.norm(self.row_scales(J, X)))
+
+        def accept(out, alpha: float) -> bool:
+            if out is None:
+                return False
+            _, _, _, E, th = out
+            if E + mu * th <= phi0 + self.ARMIJO * alpha * dphi + noise:
+                return True
+            # a Pareto improvement is always safe: less residual, no more energy (to rounding)
+            return th <= (1 - self.ARMIJO * alpha) * th0 and E <= E0 + noise_E
+
         alpha = 1.0
         while alpha >= self.MIN_STEP:
             Dt = D + alpha * step
             out = trial(Dt)
-            if out is not None and out[3] <= phi0 + self.ARMIJO * alpha * dphi + noise:
+            if accept(out, alpha):
                 return (Dt, *out[:3], alpha, mu)
             if alpha == 1.0 and out is not None:
-                # second-order correction: re-project on the constraints from the full step
-                Dc = Dt + fac.solve(out[2])
-                outc = trial(Dc)
-                if outc is not None and outc[3] <= phi0 + self.ARMIJO * dphi + noise:
-                    return (Dc, *outc[:3], 1.0, mu)
+                # second-order corrections: re-project on the constraints from the full step
+                # (repeated while they help: ill-conditioned J gives large multipliers, so
+                # the merit needs the residual far down)
+                Dc, outc = Dt, out
+                for _ in range(self.MAX_CORRECTIONS):
+                    Dn = Dc + fac.solve(outc[2])
+                    outn = trial(Dn)
+                    if outn is None or outn[4] >= outc[4]:
+                        break
+                    Dc, outc = Dn, outn
+                    if accept(outc, 1.0):
+                        return (Dc, *outc[:3], 1.0, mu)
             if full_only:
                 return None
             alpha *= 0.5
@@ -987,5 +1091,4 @@ class _NewtonKKT:
         J = self.jacobian(P)
         g, _ = self.gradient(D)
         lam = self.multipliers(J, 2 * g)
-        H, _ = self.lagrangian(P, lam)
-        return factorize(H, J, method=self.method).gain()
+        return factorize(self.lagrangian_at(P, lam), J, method=self.method).gain()
