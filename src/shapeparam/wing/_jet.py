@@ -1,8 +1,9 @@
 """Forward-mode derivatives for small closed-form maps (first order, exact to rounding).
 
 A :class:`Jet` carries a value and its gradient with respect to ``p`` inputs; arithmetic and
-``sin``/``cos``/``tan`` propagate both by the chain rule.  The wing parameter maps are written
-once with jets, so their jacobians are exact and cannot drift from their values.
+``sin``/``cos``/``tan`` propagate both by the chain rule (and accept plain floats too).  The wing
+parameter maps are written once, generic in the number type: run on floats for values, on jets
+for exact jacobians that cannot drift from the values.
 
 Examples
 --------
@@ -77,18 +78,24 @@ class Jet:
         return f"Jet({self.value!r}, {self.grad!r})"
 
 
-def sin(x: Jet) -> Jet:
-    """``sin`` of a jet."""
+def sin(x: Jet | Number) -> Jet | float:
+    """``sin`` of a jet (or of a plain number)."""
+    if not isinstance(x, Jet):
+        return float(np.sin(x))
     return Jet(np.sin(x.value), np.cos(x.value) * x.grad)
 
 
-def cos(x: Jet) -> Jet:
-    """``cos`` of a jet."""
+def cos(x: Jet | Number) -> Jet | float:
+    """``cos`` of a jet (or of a plain number)."""
+    if not isinstance(x, Jet):
+        return float(np.cos(x))
     return Jet(np.cos(x.value), -np.sin(x.value) * x.grad)
 
 
-def tan(x: Jet) -> Jet:
-    """``tan`` of a jet."""
+def tan(x: Jet | Number) -> Jet | float:
+    """``tan`` of a jet (or of a plain number)."""
+    if not isinstance(x, Jet):
+        return float(np.tan(x))
     c = np.cos(x.value)
     return Jet(np.tan(x.value), x.grad / (c * c))
 

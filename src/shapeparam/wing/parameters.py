@@ -151,8 +151,9 @@ class WingParameters(DesignMap):
             out[n] = base[n] if n in base else (1.0 if kind in ("chord", "thickness") else 0.0)
         return out
 
-    def _jets(self, x: NDArray) -> list[object]:
-        v = dict(zip(self._inputs, jet.Jet.variables(list(map(float, x)))))
+    def _rows(self, x: NDArray, *, jets: bool) -> list[object]:
+        xs = [float(a) for a in x]
+        v = dict(zip(self._inputs, jet.Jet.variables(xs) if jets else xs))
         zero = 0.0 * v["span"]
 
         def get(name: str, default: float) -> object:
@@ -178,10 +179,10 @@ class WingParameters(DesignMap):
         return out
 
     def evaluate(self, x: NDArray) -> NDArray:
-        return jet.stack(self._jets(x), len(self._inputs))[0]
+        return np.array(self._rows(x, jets=False), dtype=np.float64)
 
     def jacobian(self, x: NDArray) -> NDArray:
-        return jet.stack(self._jets(x), len(self._inputs))[1]
+        return jet.stack(self._rows(x, jets=True), len(self._inputs))[1]
 
 
 def _pinned_chord(group: SectionGroup) -> float:

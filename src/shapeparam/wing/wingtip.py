@@ -204,12 +204,7 @@ class WingtipPath:
         return y, z, phi
 
 
-def _sin(x: Any) -> Any:
-    return jet.sin(x) if isinstance(x, jet.Jet) else np.sin(x)
-
-
-def _cos(x: Any) -> Any:
-    return jet.cos(x) if isinstance(x, jet.Jet) else np.cos(x)
+_sin, _cos = jet.sin, jet.cos
 
 
 class WingtipMap(DesignMap):
@@ -270,8 +265,9 @@ class WingtipMap(DesignMap):
     def defaults(self) -> dict[str, float]:
         return {k: float(self.reference[k]) for k in self.path.names}
 
-    def _jets(self, x: NDArray) -> list[Any]:
-        v = dict(zip(self.path.names, jet.Jet.variables(list(map(float, x)))))
+    def _rows(self, x: NDArray, *, jets: bool) -> list[Any]:
+        xs = [float(a) for a in x]
+        v = dict(zip(self.path.names, jet.Jet.variables(xs) if jets else xs))
         out: list[Any] = []
         deg = np.pi / 180.0
         for g, y_k, (j, u), w in zip(self.groups, self.stations, self.placement, self.ramp):
@@ -281,10 +277,10 @@ class WingtipMap(DesignMap):
         return out
 
     def evaluate(self, x: NDArray) -> NDArray:
-        return jet.stack(self._jets(x), len(self.inputs))[0]
+        return np.array(self._rows(x, jets=False), dtype=np.float64)
 
     def jacobian(self, x: NDArray) -> NDArray:
-        return jet.stack(self._jets(x), len(self.inputs))[1]
+        return jet.stack(self._rows(x, jets=True), len(self.inputs))[1]
 
 
 def wingtip_baseline(
@@ -393,7 +389,7 @@ class WingtipGenerator:
         n = lat.shape[1]
         return float(lat.lengths[1]) / (n - lat.degrees[1])
 
-    def _sections(self) -> list[tuple[Section, float]]:
+    def select_sections(self) -> list[tuple[Section, float]]:
         """Sections of the chosen stations (priority order; crowded candidates dropped)."""
         path = WingtipPath(self.kind)
         ref = [float(x) for x in path.lengths(self.reference)]
@@ -438,7 +434,7 @@ class WingtipGenerator:
         yield "energy"
         t = time.perf_counter()
         self.design = Design(self.model)
-        secs = self._sections()
+        secs = self.select_sections()
         self.groups = [add_section_group(self.design, s, n=self.points_per_section)
                        for s, _ in secs]
         self.map = WingtipMap(self.kind, self.groups, [y for _, y in secs], self.semispan,
