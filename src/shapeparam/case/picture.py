@@ -1,0 +1,199 @@
+"""A picture of a parameterization: geometry, lattice, pilot points, parameters labelled.
+
+:func:`plot_case` draws the baseline and the deformed surface of a :class:`Case`, the
+(displaced) control lattice and the vertices every shape parameter reads, design variables in
+red and constraints in black, each parameter labelled by name.  2D geometries (airfoils) are
+drawn as polylines; 3D surfaces as shaded triangulations in an isometric view, with a top view
+beside it.  Parameters that read many vertices (a volume, a whole loop) are named in the legend
+rather than marked vertex by vertex.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .case import Case
+
+__all__ = ["plot_case", "MARK_LIMIT"]
+
+#: parameters reading more vertices than this are not marked vertex by vertex
+MARK_LIMIT = 40
+
+_ROLE_STYLE = {"design-variable": ("tab:red", "^"), "constraint": ("k", "s")}
+_LIGHT = np.array([-0.4, -0.3, 0.85]) / np.linalg.norm([-0.4, -0.3, 0.85])
+
+
+def _lattice_nodes(deformer: Any, D: NDArray | None) -> list[NDArray]:
+    """Control grids ``(*shape, d)`` of the lattice parts, displaced by ``D``."""
+    out, start = [], 0
+    for part in deformer.parts:
+        n = part.n_control
+        grid = getattr(part, "control_grid", None)
+        if grid is not None:
+            g = np.array(grid, dtype=float)
+            if D is not None:
+                g = g + np.asarray(D)[start : start + n].reshape(g.shape)
+            out.append(g)
+        start += n
+    return out
+
+
+def _grid_lines(grid: NDArray) -> list[NDArray]:
+    """Polylines ``(k, d)`` along every lattice axis."""
+    d = grid.shape[-1]
+    lines = []
+    for axis in range(d):
+        moved = np.moveaxis(grid, axis, -2)  # (..., n_axis, d)
+        lines += list(moved.reshape(-1, moved.shape[-2], d))
+    return lines
+
+
+def _marks(case: Case) -> list[tuple[str, str, NDArray]]:
+    """(name, role, vertices) of every parameter, in model order."""
+    return [(p.name, case.role(p.name), np.asarray(p.vertices)) for p in case.model.parameters]
+
+
+def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
+             labels: bool) -> None:
+    base = case.model.geometry.points
+    closed = case.model.geometry.closed
+
+    def loop(P: NDArray) -> NDArray:
+        return np.vstack([P, P[:1]]) if closed else P
+
+    if lattice:
+        for grid in _lattice_nodes(case.model.deformer, D):
+            for line in _grid_lines(grid):
+                ax.plot(line[:, 0], line[:, 1], color="0.7", lw=0.6, zorder=1)
+            ax.plot(grid[..., 0].ravel(), grid[..., 1].ravel(), ".", color="0.55", ms=3, zorder=1)
+    ax.plot(*loop(base).T, color="0.45", lw=1.0, ls="--", label="baseline", zorder=2)
+    ax.plot(*loop(points).T, color="tab:blue", lw=1.6, label="deformed", zorder=3)
+    seen: set[str] = set()
+    many = []
+    for name, role, verts in _marks(case):
+        if verts.size > MARK_LIMIT:
+            many.append(name)
+            continue
+        color, marker = _ROLE_STYLE[role]
+        label = role if role not in seen else None
+        seen.add(role)
+        P = points[verts]
+        if verts.size == 2:  # a relative position or distance: join its two vertices
+            ax.plot(P[:, 0], P[:, 1], ":", color=color, lw=0.8, zorder=4)
+        ax.plot(P[:, 0], P[:, 1], marker, color=color, ms=5, ls="none", label=label, zorder=4)
+        if labels:
+            ax.annotate(name, P.mean(axis=0), xytext=(4, 4), textcoords="offset points",
+                        fontsize=7, color=color, zorder=5)
+    if many:
+        ax.plot([], [], " ", label="also: " + ", ".join(many))
+    ax.set_aspect("equal")
+    ax.legend(loc="best", fontsize=7)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+
+
+def _shade(tri: NDArray, rgb: tuple[float, float, float]) -> NDArray:
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
+    k = 0.4 + 0.6 * np.abs(n @ _LIGHT)
+    return np.clip(np.asarray(rgb)[None, :] * k[:, None], 0.0, 1.0)
+
+
+def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
+             labels: bool, elev: float, azim: float) -> None:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    geo = case.model.geometry
+    if geo.faces is not None:
+        tri = points[geo.faces]
+        ax.add_collection3d(Poly3DCollection(tri, facecolors=_shade(tri, (0.35, 0.55, 0.85)),
+                                             edgecolors="none", alpha=0.9))
+    else:
+        ax.scatter(*points.T, s=2, color="tab:blue")
+    if lattice:
+        for grid in _lattice_nodes(case.model.deformer, D):
+            for line in _grid_lines(grid):
+                ax.plot(*line.T, color="0.6", lw=0.4)
+            ax.scatter(*grid.reshape(-1, 3).T, s=3, color="0.45", depthshade=False)
+    for name, role, verts in _marks(case):
+        if verts.size > MARK_LIMIT:
+            continue
+        color, marker = _ROLE_STYLE[role]
+        P = points[verts]
+        ax.scatter(*P.T, s=12, color=color, marker=marker, depthshade=False)
+        if labels:
+            ax.text(*P.mean(axis=0), f" {name}", fontsize=7, color=color)
+    allp = np.vstack([points, *[g.reshape(-1, 3) for g in _lattice_nodes(case.model.deformer, D)]]
+                     ) if lattice else points
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    span = hi - lo
+    pad = 0.02 * float(span.max())
+    for setter, a, b in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), lo - pad, hi + pad):
+        setter(a, b)
+    ax.set_box_aspect(tuple(np.maximum(span + 2 * pad, 0.08 * float(span.max()))))  # true scale
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+
+
+def plot_case(
+    case: Case,
+    path: str | os.PathLike[str],
+    *,
+    points: NDArray | None = None,
+    D: NDArray | None = None,
+    lattice: bool = True,
+    labels: bool = True,
+    title: str | None = None,
+    dpi: int = 130,
+) -> Path:
+    """Draw a parameterization and write it as PNG (atomically).
+
+    Parameters
+    ----------
+    case : Case
+    path : str or os.PathLike
+        The ``.png`` file.
+    points : (n, d) ndarray, optional
+        Deformed surface; default the model's current surface.
+    D : (n_control, d) ndarray, optional
+        Control displacements for the lattice; default the model's current ones.
+    lattice : bool
+        Draw the control lattice.
+    labels : bool
+        Write parameter names next to their vertices.
+    title : str, optional
+    dpi : int
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    from ..plotting import new_figure, save_figure
+
+    model = case.model
+    P = model.points if points is None else np.asarray(points, dtype=float)
+    Dm = model.D if D is None else np.asarray(D, dtype=float)
+    heading = title or (case.name or model.geometry.name)
+    if model.geometry.dim == 2:
+        fig, axes = new_figure(1, 1, width=9.0, height=4.0)
+        _draw_2d(axes[0, 0], case, P, Dm, lattice=lattice, labels=labels)
+        axes[0, 0].set_title(heading, fontsize=10)
+    else:
+        fig, axes = new_figure(1, 2, width=6.0, height=5.5, subplot_kw={"projection": "3d"})
+        for ax, (elev, azim, name) in zip(axes[0], ((25, -60, "isometric"), (0, 0, "front"))):
+            _draw_3d(ax, case, P, Dm, lattice=lattice, labels=labels, elev=elev, azim=azim)
+            ax.set_title(f"{heading}: {name}", fontsize=10)
+            if name == "front":  # the x axis points at the viewer
+                ax.set_xticks([])
+                ax.set_xlabel("")
+    out = Path(path)
+    save_figure(fig, out, dpi=dpi)
+    return out
