@@ -34,3 +34,47 @@ def out_dir_option(default: str) -> Any:
     """``--out DIR``: the output folder (created if missing)."""
     return click.option("--out", "-o", type=click.Path(file_okay=False, path_type=Path),
                         default=default, show_default=True, help="Output folder.")
+
+
+def json_option() -> Any:
+    """``--json``: machine-readable output on stdout (progress and errors stay on stderr)."""
+    return click.option("--json", "as_json", is_flag=True,
+                        help="Print one JSON document on stdout instead of tables.")
+
+
+def force_option() -> Any:
+    """``--force``: allow an output to replace one of the input files."""
+    return click.option("--force", is_flag=True,
+                        help="Allow the output to overwrite an input file.")
+
+
+def output_option(help: str) -> Any:
+    """``-o/--output FILE`` (required): the file a command writes."""
+    return click.option("--output", "-o", "output", required=True,
+                        type=click.Path(dir_okay=False, path_type=Path), help=help)
+
+
+def _parse_assignments(ctx: Any, param: Any, values: tuple[str, ...]) -> list[tuple[str, Any]]:
+    out = []
+    for text in values:
+        name, sep, raw = text.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise click.BadParameter(f"{text!r} is not NAME=VALUE", ctx=ctx, param=param)
+        try:
+            numbers = [float(v) for v in raw.split(",")]
+        except ValueError:
+            raise click.BadParameter(
+                f"{text!r}: VALUE must be a number or comma-separated numbers", ctx=ctx,
+                param=param) from None
+        out.append((name, numbers[0] if len(numbers) == 1 else numbers))
+    return out
+
+
+def set_option() -> Any:
+    """``--set NAME=VALUE`` (repeatable): parsed to a list of ``(name, float or [floats])``."""
+    return click.option(
+        "--set", "assignments", multiple=True, metavar="NAME=VALUE",
+        callback=_parse_assignments,
+        help="Target of a parameter (top=0.08, le=0,0), one component (top.y=0.08) or a "
+             "section-group input (tip.ry=0.05). Repeatable.")

@@ -1,0 +1,186 @@
+"""Shared pieces of the workflow commands: progress, loading, output checks, tables, JSON.
+
+Progress bars, spinners and warnings go to stderr; tables or the single ``--json`` document go
+to stdout, so ``shapeparam deform ... --json | jq`` sees only JSON.  A failure in ``--json``
+mode also prints ``{"ok": false, "error": ...}`` on stdout before the error propagates to
+:func:`shapeparam.cli.main` (exit code 1).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+__all__ = ["stderr_console", "stdout_console", "json_errors", "load", "apply_assignments",
+           "check_outputs", "solve", "parameter_rows", "residual_table", "emit_json",
+           "finite_or_none", "warn_out_of_bounds", "status"]
+
+
+def stderr_console() -> Any:
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+def stdout_console() -> Any:
+    from rich.console import Console
+
+    return Console()
+
+
+def finite_or_none(x: float) -> float | None:
+    """``x``, or None when it is infinite (strict JSON has no Infinity)."""
+    return float(x) if math.isfinite(x) else None
+
+
+def emit_json(document: dict[str, Any]) -> None:
+    """Print one JSON document on stdout."""
+    click.echo(json.dumps({"ok": True, **document}, indent=2, allow_nan=False))
+
+
+@contextlib.contextmanager
+def json_errors(as_json: bool) -> Iterator[None]:
+    """In ``--json`` mode, report a shapeparam error as JSON on stdout, then re-raise it."""
+    from ..errors import ShapeParamError
+
+    try:
+        yield
+    except ShapeParamError as exc:
+        if as_json:
+            click.echo(json.dumps({"ok": False, "error": str(exc),
+                                   "type": type(exc).__name__}, indent=2))
+        raise
+
+
+def load(path: Path) -> Any:
+    """Load a case file with a progress bar on stderr."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn
+
+    from ..case import load_case
+
+    console = stderr_console()
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  MofNCompleteColumn(), console=console, transient=True,
+                  disable=not console.is_terminal) as bar:
+        task = bar.add_task(f"loading {path.name}", total=None)
+
+        def progress(stage: str, done: int, total: int) -> None:
+            bar.update(task, description=f"{path.name}: {stage}", completed=done, total=total)
+
+        return load_case(path, progress=progress)
+
+
+def apply_assignments(case: Any, assignments: Sequence[tuple[str, Any]]) -> None:
+    """``--set`` values into the case; an unknown name is a usage error (exit code 2)."""
+    from ..errors import InputError
+
+    if not assignments:
+        return
+    try:
+        case.set(dict(assignments))
+    except InputError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--set'") from None
+
+
+def check_outputs(outputs: Sequence[Path | None], case: Any, force: bool) -> None:
+    """Refuse an output equal to an input (unless ``force``) or to another output."""
+    from ..errors import InputError
+    from ..io import refuse_overwrite
+
+    given = [Path(o) for o in outputs if o is not None]
+    for out in given:
+        refuse_overwrite(out, case.sources, force)
+    resolved = [o.resolve() for o in given]
+    if len(set(resolved)) != len(resolved):
+        raise InputError("two outputs name the same file")
+
+
+def status(what: str) -> Any:
+    """A spinner on stderr while the block runs (nothing when stderr is not a terminal)."""
+    console = stderr_console()
+    if not console.is_terminal:
+        return contextlib.nullcontext()
+    return console.status(what)
+
+
+def solve(case: Any, what: str = "solving") -> Any:
+    """Solve the case under a spinner on stderr."""
+    with status(what):
+        return case.solve()
+
+
+def _fmt(values: Sequence[float]) -> str:
+    vals = list(values)
+    if len(vals) > 3:
+        return f"{len(vals)} values"
+    return ", ".join(f"{v:.4g}" for v in vals)
+
+
+def parameter_rows(case: Any, result: Any) -> list[dict[str, Any]]:
+    """One JSON-able row per parameter (section groups with their inputs)."""
+    model = case.model
+    values = case.design.values if case.design is not None else {}
+    rows = []
+    for p in model.parameters:
+        res = np.asarray(result.residuals[p.name])
+        row: dict[str, Any] = {
+            "name": p.name, "kind": p.kind, "role": case.role(p.name),
+            "max_residual": float(np.abs(res).max(initial=0.0)),
+        }
+        if p.name in case.groups:
+            group = case.groups[p.name]
+            labels = list(group.inputs)
+            row["kind"] = "section-group"
+            row["inputs"] = {k: values[f"{p.name}.{k}"] for k in group.keys}
+            targets = [values[lab] for lab in labels]
+        else:
+            labels = [f"{p.name}.{c}" for c in p.labels()]
+            targets = np.asarray(result.targets[p.name]).tolist()
+            row["labels"] = labels
+            row["target"] = targets
+            row["value"] = np.asarray(result.values[p.name]).tolist()
+            row["residual"] = res.tolist()
+        bounds = [case.bounds.get(lab, (-math.inf, math.inf)) for lab in labels]
+        if any(math.isfinite(lo) or math.isfinite(hi) for lo, hi in bounds):
+            row["bounds"] = {lab: [finite_or_none(lo), finite_or_none(hi)]
+                             for lab, (lo, hi) in zip(labels, bounds)}
+            row["in_bounds"] = all(lo <= t <= hi for t, (lo, hi) in zip(targets, bounds))
+        rows.append(row)
+    return rows
+
+
+def residual_table(rows: list[dict[str, Any]], title: str) -> Any:
+    """A rich table of :func:`parameter_rows`."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in ("parameter", "kind", "role", "target", "value", "max |residual|", "bounds"):
+        table.add_column(col, justify="right" if col in ("max |residual|",) else "left")
+    for r in rows:
+        if "inputs" in r:
+            moved = {k: v for k, v in r["inputs"].items() if v != (1.0 if k in ("scale", "thickness") else 0.0)}
+            target = " ".join(f"{k}={v:.6g}" for k, v in moved.items()) or "rest"
+            value = "rigid"
+        else:
+            target, value = _fmt(r["target"]), _fmt(r["value"])
+        bounds = ""
+        if "bounds" in r:
+            bounds = "ok" if r["in_bounds"] else "[red]outside[/red]"
+        table.add_row(r["name"], r["kind"], r["role"], target, value,
+                      f"{r['max_residual']:.2e}", bounds)
+    return table
+
+
+def warn_out_of_bounds(rows: list[dict[str, Any]]) -> None:
+    """A warning on stderr for every parameter set outside its bounds."""
+    console = stderr_console()
+    for r in rows:
+        if r.get("in_bounds") is False:
+            console.print(f"[yellow]warning[/yellow]: {r['name']!r} is outside its bounds")

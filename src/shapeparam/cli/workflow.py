@@ -1,0 +1,267 @@
+"""The workflow commands: ``inspect``, ``deform``, ``sensitivities`` and ``plot``.
+
+They take a geometry file (``inspect``) or a parameterization file (the others, see
+:mod:`shapeparam.case`), show progress on stderr while the case is set up, and print a table —
+or, with ``--json``, one JSON document — on stdout.  Exit codes: 0 success, 1 a shapeparam error
+(bad file, failed solve, refused overwrite), 2 a usage error (bad option, unknown ``--set``
+name).  Outputs are written atomically and never replace an input file unless ``--force``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from . import _workflow_support as support
+from ._options import force_option, json_option, output_option, set_option
+
+__all__ = ["inspect", "deform", "sensitivities", "plot"]
+
+_EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
+
+
+# ---------------------------------------------------------------------------------- inspect
+@click.command()
+@click.argument("geometry", type=_EXISTING)
+@click.option("--points", default=8, show_default=True, type=click.IntRange(min=4),
+              help="Control points along the longest axis of the suggested lattice.")
+@click.option("--padding", default=0.1, show_default=True, type=click.FloatRange(min=0.0),
+              help="Margin of the suggested lattice, a fraction of the largest extent.")
+@json_option()
+def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
+    """Describe a geometry file: size, bounds, watertightness, components, a lattice to start.
+
+    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk).
+    """
+    from ..case.survey import survey
+    from ..io import read_geometry
+
+    with support.json_errors(as_json):
+        with support.status(f"reading {geometry.name}"):
+            geo = read_geometry(geometry)
+            info = survey(geo, points=points, padding=padding)
+    info = {"file": str(geometry), **info}
+    if as_json:
+        support.emit_json(info)
+        return
+    _print_survey(info)
+
+
+def _print_survey(info: dict) -> None:
+    from rich.table import Table
+
+    console = support.stdout_console()
+    table = Table(title=f"{info['file']}", show_header=False)
+    table.add_column("property")
+    table.add_column("value")
+    b = info["bounds"]
+
+    def vec(v: list[float]) -> str:
+        return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
+
+    rows = [("format", str(info.get("format"))), ("dimension", f"{info['dim']}D"),
+            ("vertices", str(info["vertices"]))]
+    if "faces" in info:
+        rows += [("faces", str(info["faces"])),
+                 ("watertight", "yes" if info["watertight"] else "[red]no[/red]"),
+                 ("consistent winding", "yes" if info["winding_consistent"] else "[red]no[/red]"),
+                 ("connected pieces", str(info["pieces"])),
+                 ("surface area", f"{info['area']:.6g}")]
+        if "volume" in info:
+            rows.append(("volume", f"{info['volume']:.6g}"))
+        if info["degenerate_faces"]:
+            rows.append(("degenerate faces", f"[yellow]{info['degenerate_faces']}[/yellow]"))
+        if "component_ids" in info:
+            rows.append(("component ids", ", ".join(f"{k}: {v} faces"
+                                                    for k, v in info["component_ids"].items())))
+    else:
+        rows += [("segments", str(info["segments"])),
+                 ("closed", "yes" if info["closed"] else "no"),
+                 ("length", f"{info['length']:.6g}")]
+        if "enclosed_area" in info:
+            rows.append(("enclosed area", f"{info['enclosed_area']:.6g} ({info['orientation']})"))
+    rows += [("bounds min", vec(b["min"])), ("bounds max", vec(b["max"])),
+             ("extent", vec(b["extent"]))]
+    if info["duplicate_vertices"]:
+        rows.append(("duplicate vertices", f"[yellow]{info['duplicate_vertices']}[/yellow]"))
+    if info["sections"]:
+        rows.append(("sections", ", ".join(f"{k} ({v})" for k, v in info["sections"].items())))
+    lat = info["lattice"]
+    rows.append(("suggested lattice", "x".join(map(str, lat["shape"]))
+                 + f", padding {lat['padding']:g} (spacing {lat['spacing']:.3g})"))
+    for key, value in rows:
+        table.add_row(key, value)
+    console.print(table)
+    console.print("Start a parameterization file with:\n")
+    console.print(f'geometry = "{Path(info["file"]).name}"\n', markup=False, highlight=False)
+    console.print(lat["toml"], markup=False, highlight=False)
+
+
+# ---------------------------------------------------------------------------------- deform
+@click.command()
+@click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
+@output_option("Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...).")
+@set_option()
+@click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write the deformed lattice as a Plot3D FFD file.")
+@force_option()
+@json_option()
+def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
+           force: bool, as_json: bool) -> None:
+    """Solve a parameterization file and write the deformed geometry.
+
+    Targets come from the file; --set changes some of them for this run.  Prints the residual
+    table: every parameter's target, achieved value and residual.
+    """
+    from ..io import write_geometry, write_lattice
+
+    with support.json_errors(as_json):
+        case = support.load(case_file)
+        support.apply_assignments(case, assignments)
+        support.check_outputs([output, lattice_out], case, force)
+        result = support.solve(case)
+        deformed = case.model.deformed_geometry()
+        write_geometry(output, deformed)
+        written = [str(output)]
+        if lattice_out is not None:
+            lattices, disps = _lattices(case.model, result.D)
+            write_lattice(lattice_out, lattices, disps)
+            written.append(str(lattice_out))
+        rows = support.parameter_rows(case, result)
+    support.warn_out_of_bounds(rows)
+    summary = {
+        "case": str(case_file), "written": written, "max_residual": result.max_residual,
+        "energy": result.energy, "iterations": result.iterations, "converged": result.converged,
+        "max_displacement": float(np.linalg.norm(result.points - case.model.geometry.points,
+                                                 axis=1).max(initial=0.0)),
+        "timings": result.timings, "parameters": rows,
+    }
+    if as_json:
+        support.emit_json(summary)
+        return
+    console = support.stdout_console()
+    console.print(support.residual_table(rows, f"{case_file.name}: residuals"))
+    console.print(f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
+                  f"{result.iterations} iteration(s), max displacement "
+                  f"{summary['max_displacement']:.4g}")
+    console.print(f"wrote {', '.join(written)}")
+
+
+def _lattices(model, D):
+    from ..errors import InputError
+    from ..lattice.lattice import Lattice
+
+    parts, disps, start = [], [], 0
+    for part in model.deformer.parts:
+        if not isinstance(part, Lattice):
+            raise InputError(f"--lattice-out needs lattice deformers; this case uses "
+                             f"{part.name!r}")
+        parts.append(part)
+        disps.append(D[start : start + part.n_control])
+        start += part.n_control
+    return parts, disps
+
+
+# ---------------------------------------------------------------------------------- sensitivities
+@click.command()
+@click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
+@output_option("VTK file to write (.vtu or .vtk) with one point field per parameter value.")
+@click.option("--param", "params", multiple=True, metavar="NAME",
+              help="A parameter (all its components), one component (top.y) or a group input "
+                   "(tip.ry). Repeatable; default the design variables.")
+@set_option()
+@force_option()
+@json_option()
+def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assignments: list,
+                  force: bool, as_json: bool) -> None:
+    """Write the exact sensitivity fields dT/dX of the surface as VTK point data.
+
+    The case is solved first (with --set values); the fields are at that solution.  Each field
+    "dT_d<name>" is the displacement of every vertex per unit change of one parameter value;
+    "displacement" is the solved deformation.  Open the file in ParaView and colour or warp by
+    a field.
+    """
+    from ..errors import InputError
+    from ..io import write_vtk
+
+    if output.suffix.lower() not in (".vtu", ".vtk"):
+        raise click.BadParameter(f"{output.name!r}: the output must be .vtu or .vtk",
+                                 param_hint="'-o'")
+    with support.json_errors(as_json):
+        case = support.load(case_file)
+        support.apply_assignments(case, assignments)
+        support.check_outputs([output], case, force)
+        result = support.solve(case)
+        try:
+            with support.status("sensitivities"):
+                labels, S = case.sensitivities(list(params) or None)
+        except InputError as exc:
+            if params:
+                raise click.BadParameter(str(exc), param_hint="'--param'") from None
+            raise
+        n, d = case.model.points.shape
+        fields = {"displacement": result.points - case.model.geometry.points}
+        norms = {}
+        for j, label in enumerate(labels):
+            field = S[:, j].reshape(n, d)
+            fields[f"dT_d{label}"] = field
+            norms[label] = float(np.linalg.norm(field, axis=1).max(initial=0.0))
+        write_vtk(output, case.model.deformed_geometry(), fields)
+    summary = {"case": str(case_file), "written": [str(output)],
+               "fields": [f"dT_d{lab}" for lab in labels], "max_norm": norms,
+               "max_residual": result.max_residual}
+    if as_json:
+        support.emit_json(summary)
+        return
+    from rich.table import Table
+
+    table = Table(title=f"{case_file.name}: sensitivity fields in {output.name}")
+    table.add_column("field")
+    table.add_column("max |dT/dX|", justify="right")
+    for label in labels:
+        table.add_row(f"dT_d{label}", f"{norms[label]:.4g}")
+    console = support.stdout_console()
+    console.print(table)
+    console.print(f"wrote {output} ({n} vertices, {len(labels)} fields + displacement)")
+
+
+# ---------------------------------------------------------------------------------- plot
+@click.command()
+@click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
+@output_option("PNG picture to write.")
+@set_option()
+@click.option("--lattice/--no-lattice", default=True, show_default=True,
+              help="Draw the control lattice.")
+@click.option("--labels/--no-labels", default=True, show_default=True,
+              help="Write parameter names next to their vertices.")
+@force_option()
+@json_option()
+def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels: bool,
+         force: bool, as_json: bool) -> None:
+    """Draw a parameterization: geometry, lattice, pilot points, parameters labelled.
+
+    The baseline is dashed, the solved shape (with --set values) solid; design variables are
+    marked in red, constraints in black.
+    """
+    from ..case.picture import plot_case
+
+    if output.suffix.lower() != ".png":
+        raise click.BadParameter(f"{output.name!r}: the picture is written as .png",
+                                 param_hint="'-o'")
+    with support.json_errors(as_json):
+        case = support.load(case_file)
+        support.apply_assignments(case, assignments)
+        support.check_outputs([output], case, force)
+        result = support.solve(case)
+        with support.status("drawing"):
+            plot_case(case, output, points=result.points, D=result.D, lattice=lattice,
+                      labels=labels)
+    summary = {"case": str(case_file), "written": [str(output)],
+               "parameters": [p.name for p in case.model.parameters],
+               "max_residual": result.max_residual}
+    if as_json:
+        support.emit_json(summary)
+        return
+    support.stdout_console().print(f"wrote {output}")
