@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -103,7 +103,7 @@ def test_quarter_chord_pivot_and_twist_about_it():
     assert np.degrees(np.arctan2(-chord[2], chord[0])) == pytest.approx(5.0)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _three_groups() -> tuple[Design, list[SectionGroup]]:
     model = _model()
     design = Design(model)
@@ -121,7 +121,7 @@ def test_rigid_sections_are_matched_exactly_by_the_solver(qs):
     assert res.max_residual < 1e-9
 
 
-@lru_cache(maxsize=None)
+@cache
 def _all_pinned(energy: str) -> tuple[Design, list[SectionGroup]]:
     model = _model(energy=energy)
     design = Design(model)

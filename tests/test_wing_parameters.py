@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -33,7 +33,7 @@ planforms = st.fixed_dictionaries({
 })
 
 
-@lru_cache(maxsize=None)
+@cache
 def _design() -> tuple[Design, list[SectionGroup], WingParameters]:
     lo, hi = WING.bounds
     pad = np.array([0.1, 0.05, 0.1])
@@ -60,7 +60,7 @@ def test_inputs_and_baseline_defaults():
 
 @given(planforms, st.floats(-5, 5), st.floats(0.6, 1.4), st.floats(0.7, 1.3))
 def test_map_jacobian_matches_finite_differences(p, twist_mid, chord_mid, thick_tip):
-    _, groups, wp = _design()
+    _, _, wp = _design()
     base = wp.defaults()
     base.update(p)
     base["twist@station-10"] = twist_mid
@@ -154,7 +154,8 @@ def test_straight_edge_is_linear_and_zero_on_a_straight_line():
     np.testing.assert_allclose(c.value(P @ A.T + [1, 2, 3]), 0.0, atol=1e-13)
 
 
-def test_planform_with_root_and_tip_only_and_straight_edges():
+@pytest.mark.parametrize("slide", [False, True], ids=["fixed-fractions", "collinearity"])
+def test_planform_with_root_and_tip_only_and_straight_edges(slide):
     """Fig. 8a: root pinned, tip scaled/translated, straight LE and TE in between."""
     lo, hi = WING.bounds
     pad = np.array([0.1, 0.05, 0.1])
@@ -165,7 +166,9 @@ def test_planform_with_root_and_tip_only_and_straight_edges():
     design.add(WingParameters(groups, per_section=False))
     for pos, tag in ((LE, "le"), (TE, "te")):
         verts = [WING.sections[f"station-{k}"][pos] for k in range(0, 21, 4)]
-        model.add(straight_edge(WING, verts, name=f"straight-{tag}"))
+        edge = straight_edge(WING, verts, name=f"straight-{tag}", slide=slide)
+        model.add(edge, target=0.0 if slide else None)  # collinearity: offsets 0
+    assert model["straight-le"].linear is not slide
     res = design.solve({"sweep": 20.0, "taper": 0.5, "span": 4.5})
     assert res.max_residual < 1e-9
     m = measure_planform(res.points, groups[0], groups[1])

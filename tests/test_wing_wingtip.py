@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -31,7 +31,7 @@ winglet_params = st.fixed_dictionaries({
 })
 
 
-@lru_cache(maxsize=None)
+@cache
 def _generator(kind: str) -> WingtipGenerator:
     wing = wingtip_baseline(kind, n_span=40, n_chord=24)
     return WingtipGenerator(wing, kind).setup()
@@ -172,7 +172,7 @@ def test_pilot_vertex_is_on_the_inboard_face_of_the_vertical_surface():
     res = gen.generate()
     group, v = gen.pilot_vertex()
     assert gen.wing.points[v, 2] > 0  # upper surface of the baseline section...
-    tip = [g for g in gen.groups if gen.station_of[g.name] == (2, 0.5)][0]
+    tip = next(g for g in gen.groups if gen.station_of[g.name] == (2, 0.5))
     assert group is tip
     pts = res.points[tip.vertices]
     assert res.points[v, 1] < pts[:, 1].mean()  # ...which faces inboard (-y) once rolled up
@@ -218,6 +218,7 @@ def test_similarity_fit_recovers_a_similarity(s, a, b, c, t):
     R = rotation(a, b, c)
     Q = s * P @ R.T + t
     s2, R2, t2 = similarity_fit(P, Q)
+    np.testing.assert_allclose(t2, t, atol=1e-9)
     assert s2 == pytest.approx(s)
     np.testing.assert_allclose(R2, R, atol=1e-9)
     rest = _generator("cwing").wing.points

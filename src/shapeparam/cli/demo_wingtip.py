@@ -7,6 +7,7 @@ named parameters, and writes the surface, pictures, a sensitivity field and a ti
 
 from __future__ import annotations
 
+import itertools
 import json
 import platform
 import time
@@ -332,7 +333,7 @@ def _midway_sections(gen: Any) -> list[Any]:
 
     rest = gen.wing.points
     ordered = sorted(gen.groups, key=lambda g: rest[g.vertices, 1].mean())
-    return [midway_section(gen.wing, a.section, b.section) for a, b in zip(ordered[:-1], ordered[1:])]
+    return [midway_section(gen.wing, a.section, b.section) for a, b in itertools.pairwise(ordered)]
 
 
 def _print_tables(console: Any, report: dict[str, Any]) -> None:

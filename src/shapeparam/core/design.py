@@ -50,7 +50,7 @@ from ..errors import InputError
 from .model import ShapeModel
 from .result import SolveResult
 
-__all__ = ["DesignMap", "LinearMap", "Design"]
+__all__ = ["Design", "DesignMap", "LinearMap"]
 
 
 class DesignMap(ABC):

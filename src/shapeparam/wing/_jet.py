@@ -16,20 +16,19 @@ Examples
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Union
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Jet", "sin", "cos", "tan", "stack"]
+__all__ = ["Jet", "cos", "sin", "stack", "tan"]
 
-Number = Union[float, int, np.floating]
+Number = float | int | np.floating
 
 
 class Jet:
     """A scalar value with its gradient ``(p,)``."""
 
-    __slots__ = ("value", "grad")
+    __slots__ = ("grad", "value")
 
     def __init__(self, value: float, grad: NDArray) -> None:
         self.value = float(value)

@@ -42,7 +42,7 @@ from ..airfoil import naca4_surface
 from ..errors import InputError
 from ..geometry import Geometry
 
-__all__ = ["straight_wing", "section_loop", "write_surface", "SURFACE_FORMATS"]
+__all__ = ["SURFACE_FORMATS", "section_loop", "straight_wing", "write_surface"]
 
 #: file suffixes :func:`write_surface` understands (through trimesh)
 SURFACE_FORMATS = (".stl", ".obj", ".ply")
@@ -92,8 +92,8 @@ def _side_faces(n_span: int, n_chord: int) -> NDArray:
 def _cap_faces(start: int, n_chord: int, *, outward_minus_y: bool) -> NDArray:
     """Ladder triangulation of one section loop (upper ``i`` paired with lower ``2m - i``)."""
     m = n_chord // 2
-    up = lambda i: start + i  # noqa: E731  upper/TE/LE vertices, i in 0..m
-    lo = lambda i: start + (n_chord - i) % n_chord  # noqa: E731  lower partner of up(i)
+    up = lambda i: start + i
+    lo = lambda i: start + (n_chord - i) % n_chord
     faces = [(up(m), up(m - 1), lo(m - 1))]  # leading-edge triangle
     for i in range(m - 1, 1, -1):
         faces.append((up(i), up(i - 1), lo(i - 1)))

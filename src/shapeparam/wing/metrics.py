@@ -29,11 +29,11 @@ from .sections import Section, station_section
 
 __all__ = [
     "Preservation",
-    "similarity_fit",
     "constrained_preservation",
-    "unconstrained_preservation",
     "midway_section",
     "profile",
+    "similarity_fit",
+    "unconstrained_preservation",
 ]
 
 

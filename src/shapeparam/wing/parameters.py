@@ -37,13 +37,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..constraints.linear import LinearConstraint
 from ..core.design import DesignMap
+from ..core.parameter import ShapeParameter
 from ..errors import InputError
 from ..geometry import Geometry
 from . import _jet as jet
-from .section_group import RIGID, SectionGroup
+from .section_group import SectionGroup
 
-__all__ = ["WING_PARAMETERS", "SECTION_PARAMETERS", "WingParameters", "straight_edge",
-           "measure_planform"]
+__all__ = [
+    "SECTION_PARAMETERS",
+    "WING_PARAMETERS",
+    "WingParameters",
+    "measure_planform",
+    "straight_edge",
+]
 
 
 @dataclass(frozen=True)
@@ -148,7 +154,7 @@ class WingParameters(DesignMap):
         out = {}
         for n in self._inputs:
             kind, _, _ = n.partition("@")
-            out[n] = base[n] if n in base else (1.0 if kind in ("chord", "thickness") else 0.0)
+            out[n] = base.get(n, 1.0 if kind in ("chord", "thickness") else 0.0)
         return out
 
     def _rows(self, x: NDArray, *, jets: bool) -> list[object]:
@@ -194,13 +200,16 @@ def _pinned_chord(group: SectionGroup) -> float:
     return float(np.linalg.norm(pos[sec.te_vertex] - pos[sec.le_vertex]))
 
 
-def straight_edge(geometry: Geometry, vertices: ArrayLike, *, name: str | None = None
-                  ) -> LinearConstraint:
-    """Keep a line of vertices straight: each stays at its baseline fraction between the ends.
+def straight_edge(geometry: Geometry, vertices: ArrayLike, *, name: str | None = None,
+                  slide: bool = False) -> ShapeParameter:
+    """Keep a line of vertices straight (a leading or trailing edge, paper §4).
 
-    For vertices ``v_0, ..., v_m`` (the first and last are the ends) with baseline fractions
-    ``η_i`` along the end-to-end segment, the constraint is
-    ``v_i − (1 − η_i) v_0 − η_i v_m = 0`` for the inner ones: linear, ``3 (m − 1)`` rows, target 0.
+    With ``slide=False`` (default) each inner vertex stays at its baseline fraction ``η_i``
+    between the end vertices ``v_0`` and ``v_m``:
+    ``v_i − (1 − η_i) v_0 − η_i v_m = 0``, a *linear* constraint of ``3 (m − 1)`` rows with
+    target 0, so the system stays linear and its factorization cached.  With ``slide=True`` the
+    vertices may slide along the line: the nonlinear
+    :class:`~shapeparam.constraints.collinear.Collinearity` (target 0; every solve iterates).
 
     Parameters
     ----------
@@ -209,11 +218,19 @@ def straight_edge(geometry: Geometry, vertices: ArrayLike, *, name: str | None =
     vertices : (m + 1,) array_like of int
         The line's vertices, ends first and last, m >= 2.
     name : str, optional
+    slide : bool
+        Collinearity only (vertices free along the line) instead of fixed fractions.
 
     Returns
     -------
-    LinearConstraint
+    LinearConstraint or Collinearity
+        Add it to the model with ``target=0`` for the collinearity (the linear one is 0 on the
+        straight baseline already).
     """
+    if slide:
+        from ..constraints.collinear import Collinearity
+
+        return Collinearity(geometry.check_vertices(vertices, what="straight edge"), name=name)
     idx = geometry.check_vertices(vertices, what="straight edge")
     if idx.size < 3:
         raise InputError(f"a straight edge needs at least 3 vertices, got {idx.size}")

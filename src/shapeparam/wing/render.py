@@ -17,13 +17,13 @@ from numpy.typing import NDArray
 
 __all__ = [
     "VIEWS",
-    "shade",
     "draw_surface",
-    "frame",
-    "figure_instance",
     "figure_family",
-    "figure_sensitivity",
+    "figure_instance",
     "figure_preservation",
+    "figure_sensitivity",
+    "frame",
+    "shade",
 ]
 
 #: named camera views: (elevation, azimuth) in degrees

@@ -42,7 +42,7 @@ from ..errors import InputError
 from ..geometry import Geometry, as_points
 from .sections import Section
 
-__all__ = ["SectionGroup", "rotation", "rotation_derivatives", "add_section_group", "RIGID"]
+__all__ = ["RIGID", "SectionGroup", "add_section_group", "rotation", "rotation_derivatives"]
 
 #: the seven rigid-group parameters, in input order
 RIGID = ("tx", "ty", "tz", "rx", "ry", "rz", "scale")

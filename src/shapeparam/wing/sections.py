@@ -29,11 +29,11 @@ from ..errors import InputError
 from ..geometry import Geometry
 
 __all__ = [
-    "Section",
-    "station_section",
-    "slice_section",
-    "section_from_loop",
     "DEFAULT_FRACTIONS",
+    "Section",
+    "section_from_loop",
+    "slice_section",
+    "station_section",
 ]
 
 #: chord fractions of the representative vertices on each side (with LE and TE: 10 vertices)
@@ -205,7 +205,7 @@ def section_from_loop(
     return Section(name=name, loop=idx, leading_edge=le, trailing_edge=te)
 
 
-def station_section(geometry: Geometry, station: int | float | str) -> Section:
+def station_section(geometry: Geometry, station: float | str) -> Section:
     """A section loop the geometry already knows.
 
     Parameters

@@ -34,6 +34,7 @@ so its jacobian is exact; through :class:`~shapeparam.core.design.Design` so are
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -55,14 +56,14 @@ from .section_group import RIGID, SectionGroup, add_section_group
 from .sections import Section, slice_section, station_section
 
 __all__ = [
+    "DEFAULTS",
     "KINDS",
     "PARAMETERS",
-    "DEFAULTS",
-    "STATIONS",
     "SENSITIVITY_STATION",
-    "WingtipPath",
-    "WingtipMap",
+    "STATIONS",
     "WingtipGenerator",
+    "WingtipMap",
+    "WingtipPath",
     "wingtip_baseline",
 ]
 
@@ -564,7 +565,7 @@ class WingtipGenerator:
                 for g in self.groups]
         ordered = sorted(self.groups, key=lambda g: rest[g.vertices, 1].mean())
         mids = []
-        for a, b in zip(ordered[:-1], ordered[1:]):
+        for a, b in itertools.pairwise(ordered):
             assert a.section is not None and b.section is not None
             mid = midway_section(self.wing, a.section, b.section)
             if mid.name not in (a.section.name, b.section.name):
