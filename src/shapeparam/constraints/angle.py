@@ -120,6 +120,21 @@ class Angle(NonlinearParameter):
         self._ref = 0.0
         self._M: NDArray | None = None
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[Angle]:
+        """Instances for the plugin test kit (a wedge, and a dihedral-like 3D angle)."""
+        n = geometry.n_points
+        a, b, c = 0, n // 3, (2 * n) // 3
+        if geometry.dim == 2:
+            return [cls((0, 3), (n - 1, n - 4)), cls((b, c), direction=(1.0, 0.0))]
+        lo, hi = geometry.bounds
+        mid = 0.5 * (lo + hi)
+        i = geometry.nearest(mid + [0.5 * (hi[0] - lo[0]), 0, 0])
+        j = geometry.nearest(mid + [0, 0.5 * (hi[1] - lo[1]), 0])
+        k = geometry.nearest(mid + [0, 0, 0.5 * (hi[2] - lo[2])])
+        return [cls((i, j), (i, k)), cls((i, j), (k, a if a not in (i, j, k) else c),
+                                        axis=(0.0, 0.0, 1.0))]
+
     @property
     def size(self) -> int:
         return 1

@@ -96,6 +96,18 @@ class EnclosedArea(NonlinearParameter):
             raise InputError("EnclosedArea.of needs a closed 2D polyline or a `section` name")
         return cls(np.arange(geometry.n_points), name=name)
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[EnclosedArea]:
+        """Instances for the plugin test kit: the whole 2D loop, or a planar ring ``z = 0``."""
+        if geometry.dim == 2:
+            return [cls(np.arange(geometry.n_points))] if geometry.closed else []
+        P = geometry.points
+        ring = np.flatnonzero(np.abs(P[:, 2] - P[:, 2].mean()) < 1e-9 * np.ptp(P))
+        if ring.size < 3:
+            return []
+        c = P[ring].mean(axis=0)
+        return [cls(ring[np.argsort(np.arctan2(P[ring, 1] - c[1], P[ring, 0] - c[0]))])]
+
     @property
     def size(self) -> int:
         return 1

@@ -90,6 +90,12 @@ class Collinearity(ResidualParameter):
         self._frame: NDArray | None = None  # (3, 2), 3D
         self._e0: NDArray | None = None
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[Collinearity]:
+        """Instances for the plugin test kit: a few chains of scattered vertices."""
+        n = geometry.n_points
+        return [cls([0, n // 4, n // 2]), cls([1, n // 5, n // 3, (3 * n) // 5])]
+
     @property
     def size(self) -> int:
         return (self.vertices.size - 2) * (self._require_bound() - 1)

@@ -55,6 +55,12 @@ class Distance(NonlinearParameter):
             raise InputError(f"distance: the two vertices are the same ({vertex_i})")
         super().__init__(np.array([vertex_i, vertex_j]), name=name)
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[Distance]:
+        """Instances for the plugin test kit (:mod:`shapeparam.testing`)."""
+        n = geometry.n_points
+        return [cls(n // 3, (2 * n) // 3), cls(0, n // 2)]
+
     @property
     def size(self) -> int:
         return 1

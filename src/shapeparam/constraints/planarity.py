@@ -75,6 +75,14 @@ class Planarity(ResidualParameter):
         self._anchors: tuple[int, int, int] | None = None
         self._others: NDArray | None = None
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[Planarity]:
+        """Instances for the plugin test kit (3D only)."""
+        if geometry.dim != 3:
+            return []
+        n = geometry.n_points
+        return [cls([0, n // 5, (2 * n) // 5, (3 * n) // 5, (4 * n) // 5])]
+
     @property
     def size(self) -> int:
         return self.vertices.size - 3

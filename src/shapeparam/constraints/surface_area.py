@@ -94,6 +94,13 @@ class SurfaceArea(NonlinearParameter):
         sel = geometry.faces if faces is None else geometry.faces[np.asarray(faces, dtype=np.int64)]
         return cls(sel, name=name)
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[SurfaceArea]:
+        """Instances for the plugin test kit: a patch and the whole surface (3D only)."""
+        if geometry.dim != 3 or geometry.faces is None:
+            return []
+        return [cls(geometry.faces[:12]), cls(geometry.faces)]
+
     @property
     def size(self) -> int:
         return 1

@@ -123,6 +123,13 @@ class EnclosedVolume(NonlinearParameter):
             raise InputError("EnclosedVolume.of needs a geometry with faces")
         return cls(geometry.faces, name=name)
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[EnclosedVolume]:
+        """Instances for the plugin test kit: the volume of a closed 3D surface."""
+        if geometry.dim != 3 or geometry.faces is None:
+            return []
+        return [cls(geometry.faces)]
+
     @property
     def size(self) -> int:
         return 1
