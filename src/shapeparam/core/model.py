@@ -532,9 +532,9 @@ class ShapeModel:
         The full target change is tried first; if that stage fails, the targets are reached by
         continuation (:meth:`_NewtonKKT.run`).  Raises :class:`SolveError` with the residuals.
         """
-        D, iterations, history = _NewtonKKT(self, sys, tol=tol, max_iter=max_iter).run(
-            self._D.reshape(-1).copy(), X
-        )
+        newton = _NewtonKKT(self, sys, tol=tol, max_iter=max_iter)
+        D, iterations, history = newton.run(self._D.reshape(-1).copy(), X)
+        self._newton_state = newton  # its curvature cache serves gain() at this solution
         return D.reshape(self._D.shape), iterations, history, True
 
     # ------------------------------------------------------------------ sensitivities
@@ -551,7 +551,9 @@ class ShapeModel:
         if sys.linear:
             self._gain = sys.fac.gain()
             return self._gain
-        newton = _NewtonKKT(self, sys, tol=self.tol, max_iter=self.max_iter)
+        newton = getattr(self, "_newton_state", None)
+        if newton is None or newton.sys is not sys:
+            newton = _NewtonKKT(self, sys, tol=self.tol, max_iter=self.max_iter)
         self._gain = newton.sensitivity(self._D.reshape(-1))
         return self._gain
 
@@ -681,6 +683,10 @@ class _NewtonKKT:
     ARMIJO = 1e-4
     MIN_STEP = 1e-8
     MAX_CORRECTIONS = 4
+    #: reuse a scalar parameter's curvature while its vertices move less than this (× size)
+    REUSE = 1e-6
+    #: ... and for the sensitivities, which must be exact at the solution
+    REUSE_EXACT = 1e-10
     #: damping ``τ`` of the Newton model, relative to the largest entry of K
     TAU_MIN, TAU_MAX, TAU_CONVERGED = 1e-9, 1e3, 1e-6
     MAX_STAGES = 24
@@ -700,6 +706,7 @@ class _NewtonKKT:
         self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
         self.curved = any(not p.linear for p in model._params)  # noqa: SLF001
         self._Wd: NDArray | None = None  # dense basis rows, for the curvature
+        self._cache: dict[int, tuple[NDArray, Any]] = {}  # scalar parameters' unit curvature
         self.absK = abs(self.K)
         self.Kmax = float(self.absK.max()) if self.K.nnz else 0.0
         # least penalty on the residual: an energy scale over a residual scale, so feasibility
@@ -742,57 +749,83 @@ class _NewtonKKT:
         return spla.lsqr(J.T, -grad, atol=1e-15, btol=1e-15, conlim=1e14,
                          iter_lim=20 * m)[0]
 
-    def curvature(self, P: NDArray, lam: NDArray) -> NDArray | sps.csr_array | None:
-        """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if zero.
+    def curvature(self, P: NDArray, lam: NDArray, *,
+                  reuse: float = 0.0) -> NDArray | sps.csr_array | None:
+        """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if negligible.
 
-        Dense route (up to :data:`DENSE_LIMIT` unknowns): with ``H_ij`` the ``(k, k)`` block of
-        coordinate ``i`` against ``j``, the result is ``Σ_ij (Wᵀ H_ij W) ⊗ e_i e_jᵀ``; only
-        ``i ≤ j`` are computed (symmetry) and empty blocks are skipped (a volume's Hessian has
-        no ``i = j`` blocks).
+        Each nonlinear parameter is projected on its own basis rows ``W_p``: with ``H_ij`` the
+        block of coordinate ``i`` against ``j`` of its Hessian, ``Σ_ij (W_pᵀ H_ij W_p) ⊗ e_i
+        e_jᵀ`` (``i ≤ j`` by symmetry; empty blocks — a volume has no ``i = j`` block — are
+        skipped).  The projected curvature of a scalar parameter is kept per unit multiplier
+        and reused while its vertices have moved less than ``reuse`` times the geometry size
+        (the last Newton iterations and the sensitivities after a solve).
         """
         if not self.curved or not np.any(lam):
             return None
         sys, d = self.sys, self.shape[1]
-        k, nc = sys.W.shape
-        rows, cols, vals = [], [], []
+        nc = sys.W.shape[1]
+        dense = not (self.sparse or sys.W.shape[0] * nc > 3e7)
+        total = np.zeros((nc * d, nc * d)) if dense else None
+        parts = []
         for p, loc, a, b in zip(self.model._params, sys.local, sys.offsets[:-1],  # noqa: SLF001
                                 sys.offsets[1:]):
-            if p.linear or not np.any(lam[a:b]):
+            w = lam[a:b]
+            if p.linear or not np.any(w):
                 continue
-            Hp = sps.coo_array(p.hessian(P[loc], lam[a:b]))
-            if Hp.shape != (loc.size * d,) * 2:
-                raise ShapeParamError(f"{p.label} returned a hessian of shape {Hp.shape}, "
-                                      f"expected {(loc.size * d,) * 2}")
-            rows.append(loc[Hp.row // d] * d + Hp.row % d)
-            cols.append(loc[Hp.col // d] * d + Hp.col % d)
-            vals.append(Hp.data)
-        if not rows:
+            Pp = P[loc]
+            hit = self._cache.get(id(p)) if p.size == 1 else None
+            if hit is not None and float(np.abs(hit[0] - Pp).max()) <= reuse * self.L:
+                unit = hit[1]
+            else:
+                unit = self._project(p, loc, Pp, np.ones(1) if p.size == 1 else w, dense)
+                if p.size == 1:
+                    self._cache[id(p)] = (Pp.copy(), unit)
+            C = unit * float(w[0]) if p.size == 1 else unit
+            if dense:
+                total += C
+            else:
+                parts.append(C)
+        H = total if dense else (sum(parts[1:], parts[0]) if parts else None)
+        if H is None:
             return None
-        r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
-        if not np.isfinite(v).all():
-            raise SolveError("a shape parameter returned a non-finite hessian")
-        if self.sparse or k * nc > 3e7:
-            Hs = sps.csr_array((v, (r, c)), shape=(k * d, k * d))
-            return sps.csr_array(sys.Wx.T @ Hs @ sys.Wx)
+        big = float(abs(H).max()) if not dense else float(np.abs(H).max())
+        # curvature at rounding level of K only adds noise to K's (near) null space
+        return None if big <= 1e-10 * self.Kmax else H
+
+    def _project(self, p: ShapeParameter, loc: NDArray, Pp: NDArray, w: NDArray,
+                 dense: bool) -> NDArray | sps.csr_array:
+        """``W_pᵀ (Σ w_i ∇²F_i) W_p`` for one parameter, ``(N, N)``."""
+        d = self.shape[1]
+        nc = self.sys.W.shape[1]
+        Hp = sps.coo_array(p.hessian(Pp, w))
+        kd = loc.size * d
+        if Hp.shape != (kd, kd):
+            raise ShapeParamError(f"{p.label} returned a hessian of shape {Hp.shape}, "
+                                  f"expected {(kd, kd)}")
+        if not np.isfinite(Hp.data).all():
+            raise SolveError(f"{p.label} has a non-finite hessian")
+        if not dense:
+            Wx = expand_basis(self.sys.W[loc], d)
+            return sps.csr_array(Wx.T @ sps.csr_array(Hp) @ Wx)
         if self._Wd is None:
-            self._Wd = sys.W.toarray()
-        Wd = self._Wd
+            self._Wd = self.sys.W.toarray()
+        whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
+        Wp = self._Wd if whole else self._Wd[loc]
         out = np.zeros((nc, d, nc, d))
-        ri, ci = r % d, c % d
+        ri, ci = Hp.row % d, Hp.col % d
         for i in range(d):
             for j in range(i, d):
                 sel = (ri == i) & (ci == j)
                 if not sel.any():
                     continue
-                Hij = sps.csr_array((v[sel], (r[sel] // d, c[sel] // d)), shape=(k, k))
-                B = Wd.T @ (Hij @ Wd)
+                Hij = sps.csr_array((Hp.data[sel], (Hp.row[sel] // d, Hp.col[sel] // d)),
+                                    shape=(loc.size, loc.size))
+                B = Wp.T @ (Hij @ Wp)
                 out[:, i, :, j] = B
                 if j != i:
                     out[:, j, :, i] = B.T
         H = out.reshape(nc * d, nc * d)
-        H = 0.5 * (H + H.T)
-        # curvature at rounding level of K only adds noise to K's (near) null space
-        return None if np.abs(H).max() <= 1e-10 * self.Kmax else H
+        return 0.5 * (H + H.T)
 
     def lagrangian(self, C, tau: float):
         """``H = K + ½ C + τ κ I`` (sparse or dense): the Lagrangian Hessian, damped by ``τ``."""
@@ -812,8 +845,8 @@ class _NewtonKKT:
         return H
 
     def lagrangian_at(self, P: NDArray, lam: NDArray):
-        """The undamped Lagrangian Hessian at ``P`` with multipliers ``λ``."""
-        return self.lagrangian(self.curvature(P, lam), 0.0)
+        """The undamped Lagrangian Hessian at ``P`` with multipliers ``λ`` (exact)."""
+        return self.lagrangian(self.curvature(P, lam, reuse=self.REUSE_EXACT), 0.0)
 
     # ------------------------------------------------------------------ one stage
     def stage(self, D: NDArray, X: NDArray, lam: NDArray | None,
@@ -846,7 +879,7 @@ class _NewtonKKT:
                 g, b = self.gradient(D)
                 if lam is None:
                     lam = self.multipliers(J, 2 * g) if np.any(g) else np.zeros(J.shape[0])
-                C = self.curvature(P, lam)
+                C = self.curvature(P, lam, reuse=self.REUSE)
             except SolveError as exc:
                 raise _StageFailed(str(exc), D, it - 1, history) from exc
             out = None
