@@ -279,10 +279,8 @@ class _CompositeEmbedding(Embedding):
         return sps.csr_array(sps.hstack([e.rows(vertices) for e in self._parts], format="csr"))
 
     def displacement(self, D: NDArray) -> NDArray:
-        out = np.zeros_like(self.points)
-        for e, a, b in zip(self._parts, self._offsets[:-1], self._offsets[1:]):
-            out += e.displacement(D[a:b])
-        return out
+        parts = zip(self._parts, self._offsets[:-1], self._offsets[1:])
+        return sum(np.asarray(e.displacement(D[a:b])) for e, a, b in parts)
 
     def apply_transpose(self, G: NDArray) -> NDArray:
         return np.concatenate([e.apply_transpose(G) for e in self._parts])

@@ -409,11 +409,7 @@ class Design:
         dXdt = self.jacobian(variables)
         model = self.model
         G = model.gain() @ dXdt  # (N, p) = dD/dθ
-        d = model.deformer.dim
-        nc = model.deformer.n_control
-        W = model.embedding.basis if vertices is None else model.embedding.rows(vertices)
-        out = np.asarray(W @ G.reshape(nc, d * G.shape[1])).reshape(W.shape[0], d, G.shape[1])
-        return out.reshape(W.shape[0] * d, G.shape[1])
+        return model.surface_fields(G, vertices=vertices)
 
     def vjp(self, dJ_dT: ArrayLike, variables: Iterable[str] | None = None) -> NDArray:
         """``dJ/dθ = (dX/dθ)ᵀ (dT/dX)ᵀ dJ/dT`` for a surface gradient ``dJ_dT`` ``(n, d)``."""

@@ -584,13 +584,31 @@ class ShapeModel:
         (n d, m_sel) ndarray
             Row ``i * d + j`` is coordinate ``j`` of vertex ``i``; column per parameter value.
         """
-        A = self.gain()[:, self._columns(params)]
+        return self.surface_fields(self.gain()[:, self._columns(params)], vertices=vertices)
+
+    def surface_fields(self, dD: NDArray, *, vertices: ArrayLike | None = None) -> NDArray:
+        """Map control-displacement directions to surface displacement fields: ``(W ⊗ I_d) dD``.
+
+        Parameters
+        ----------
+        dD : (N, p) ndarray
+            Columns of flattened control displacements (e.g. :meth:`gain` columns).
+        vertices : (k,) array_like of int, optional
+            Rows to compute (default every vertex, through the embedding's fast product).
+
+        Returns
+        -------
+        (n d, p) ndarray
+        """
+        dD = np.asarray(dD, dtype=np.float64)
+        p = dD.shape[1]
         d = self._deformer.dim
-        nc = self._deformer.n_control
-        W = self._embedding.basis if vertices is None else self._embedding.rows(vertices)
-        A3 = A.reshape(nc, d * A.shape[1])
-        out = np.asarray(W @ A3).reshape(W.shape[0], d, A.shape[1])
-        return out.reshape(W.shape[0] * d, A.shape[1])
+        D3 = dD.reshape(self._deformer.n_control, d * p)
+        if vertices is None:
+            out = np.asarray(self._embedding.displacement(D3))
+        else:
+            out = np.asarray(self._embedding.rows(vertices) @ D3)
+        return out.reshape(-1, d, p).reshape(-1, p)
 
     def vjp(self, dJ_dT: ArrayLike, params: Iterable[Handle] | None = None) -> NDArray:
         """Vector–Jacobian product: ``dJ/dX = (dT/dX)ᵀ dJ/dT`` for an adjoint CFD code.
