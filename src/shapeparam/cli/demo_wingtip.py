@@ -94,12 +94,14 @@ _HELP = {
               help="Also generate and draw a family of six instances (Fig. 10).")
 @click.option("--pictures/--no-pictures", default=True, show_default=True,
               help="Draw the PNG pictures (the slowest part).")
+@click.option("--dpi", default=110, show_default=True, type=click.IntRange(min=30),
+              help="Resolution of the PNG pictures.")
 @click.option("--repeat", default=50, show_default=True, type=click.IntRange(min=1),
               help="Timed deformations (random parameter sets) for the timing statistics.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the timed sets.")
 def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
             lattice: tuple[int, ...], energy: str, pps: str, family: bool, pictures: bool,
-            repeat: int, seed: int, **params: float | None) -> None:
+            dpi: int, repeat: int, seed: int, **params: float | None) -> None:
     """Paper §5.A, Fig. 9-12: turn a straight wing into a C-wing or a blended winglet.
 
     A straight NACA wing (N_SPAN x N_CHORD vertices, 8,500 by default) is parameterized by
@@ -191,14 +193,15 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
             vals = gen.parameters(**over)
             res = gen.generate(**vals)
             family_points.append((label, res.points.copy()))
-            family_reports.append(_instance_report(label, gen, res, vals))
+            short = ", ".join(f"{k}={v:g}" for k, v in over.items()) or "reference"
+            family_reports.append(_instance_report(short, gen, res, vals))
         gen.generate(**values)  # back to the requested instance
 
     if pictures:
         with Progress(*columns, console=console) as progress:
             n_pics = 3 + int(family)
             task = progress.add_task("drawing pictures", total=n_pics)
-            written += _pictures(gen, wing, instance, values, stem, out, group, vertex,
+            written += _pictures(gen, wing, instance, values, stem, out, dpi, group, vertex,
                                  [("|dT/dX · n_p|: surface motion", magnitude),
                                   ("|n · dT/dX · n_p|: its normal part (shape change)",
                                    normal_part)],
@@ -272,7 +275,7 @@ def _instance_report(label: str, gen: Any, result: Any, values: dict[str, float]
 
 
 def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem: str, out: Path,
-              group: Any, vertex: int, fields: list[tuple[str, np.ndarray]],
+              dpi: int, group: Any, vertex: int, fields: list[tuple[str, np.ndarray]],
               family_points: list[tuple[str, np.ndarray]], progress: Any, task: Any) -> list[Path]:
     from ..plotting import save_figure
     from ..wing import render
@@ -284,14 +287,14 @@ def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem
     text = ", ".join(f"{k} {v:g}" for k, v in values.items())
     fig = render.figure_instance(wing.points, instance.points, faces, pinned=pinned,
                                  title=f"{gen.kind}: {text}")
-    save_figure(fig, out / f"{stem}-instance.png")
+    save_figure(fig, out / f"{stem}-instance.png", dpi=dpi)
     written.append(out / f"{stem}-instance.png")
     progress.advance(task)
 
     if family_points:
         fig = render.figure_family(family_points, faces, title=f"a family of {gen.kind} instances "
                                    "from one parameterization (Fig. 10)")
-        save_figure(fig, out / f"{stem}-family.png")
+        save_figure(fig, out / f"{stem}-family.png", dpi=dpi)
         written.append(out / f"{stem}-family.png")
         progress.advance(task)
 
@@ -314,15 +317,16 @@ def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem
                        "summary": f"max {mid.max_pct:.3f} %, RMS {mid.rms_pct:.3f} % chord "
                                   "(vs best-fit rigid motion + scale)"})
     fig = render.figure_preservation(panels, title="airfoil preservation (Fig. 11)")
-    save_figure(fig, out / f"{stem}-preservation.png")
+    save_figure(fig, out / f"{stem}-preservation.png", dpi=dpi)
     written.append(out / f"{stem}-preservation.png")
     progress.advance(task)
 
+    where = "vertical surface" if gen.kind == "cwing" else "winglet"
     fig = render.figure_sensitivity(instance.points, faces, fields, instance.points[vertex],
                                     title=f"Fig. 12: exact sensitivity to the normal motion n_p of "
-                                          f"pilot point {vertex} (red star; {group.name}, "
-                                          "inboard vertical surface)")
-    save_figure(fig, out / f"{stem}-sensitivity.png")
+                                          f"pilot point {vertex} (red star; {group.name}, inboard "
+                                          f"face of the {where})")
+    save_figure(fig, out / f"{stem}-sensitivity.png", dpi=dpi)
     written.append(out / f"{stem}-sensitivity.png")
     progress.advance(task)
     return written
@@ -337,10 +341,12 @@ def _midway_sections(gen: Any) -> list[Any]:
 
 
 def _print_tables(console: Any, report: dict[str, Any]) -> None:
+    from rich import box
     from rich.table import Table
 
     s = report["setup"]
-    t = Table(title=f"wingtip generator ({report['kind']}): set-up", show_header=False)
+    t = Table(title=f"wingtip generator ({report['kind']}): set-up", show_header=False,
+              box=box.SIMPLE_HEAD)
     t.add_column("item")
     t.add_column("value", justify="right")
     rows = [
@@ -359,17 +365,18 @@ def _print_tables(console: Any, report: dict[str, Any]) -> None:
         t.add_row(*r)
     console.print(t)
 
-    t = Table(title="instances: max residual; airfoil preservation in % chord (Fig. 11): tip "
-                    "section, section midway inboard, worst constrained / unconstrained section")
-    for col in ("instance", "resid", "tip max", "tip rms", "mid max", "mid rms", "cons max",
-                "free max"):
-        t.add_column(col, justify="left" if col == "instance" else "right")
+    t = Table(title="instances: max residual; airfoil preservation, max and RMS in % chord "
+                    "(Fig. 11), at the tip, midway inboard of it, worst constrained / free section",
+              box=box.SIMPLE_HEAD, padding=(0, 1))
+    t.add_column("instance", no_wrap=True, overflow="ellipsis", max_width=14)
+    for col in ("resid", "tip", "tip rms", "mid", "mid rms", "cons", "free"):
+        t.add_column(col, justify="right", no_wrap=True)
     for inst in [report["instance"]] + report["family"]:
         mid = inst["tip_midway"] or {}
         wu = inst["worst_unconstrained"] or {}
-        t.add_row(inst["label"], f"{inst['max_residual']:.1e}",
-                  f"{inst['tip']['max_pct']:.4f}", f"{inst['tip']['rms_pct']:.4f}",
+        t.add_row(inst["label"], f"{inst['max_residual']:.0e}",
+                  f"{inst['tip']['max_pct']:.3f}", f"{inst['tip']['rms_pct']:.3f}",
                   f"{mid.get('max_pct', float('nan')):.3f}", f"{mid.get('rms_pct', float('nan')):.3f}",
-                  f"{inst['worst_constrained']['max_pct']:.4f}",
+                  f"{inst['worst_constrained']['max_pct']:.3f}",
                   f"{wu.get('max_pct', float('nan')):.3f}")
     console.print(t)

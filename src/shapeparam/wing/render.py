@@ -219,7 +219,7 @@ def figure_family(instances: Sequence[tuple[str, NDArray]], faces: NDArray, *, n
     for i, (label, pts) in enumerate(instances):
         ax = fig.add_subplot(nrows, ncols, i + 1, projection="3d")
         draw_surface(ax, pts, faces, color=ORANGE)
-        frame(ax, allpts, title=label, labels=False)
+        frame(ax, allpts, title=label, labels=False, zoom=1.3)
     if title:
         fig.suptitle(title, fontsize=12)
     return fig
@@ -249,11 +249,12 @@ def figure_sensitivity(points: NDArray, faces: NDArray, fields: Sequence[tuple[s
     axes = []
     for i, (label, values) in enumerate(fields):
         ax = fig.add_subplot(1, len(fields), i + 1, projection="3d")
+        ax.computed_zorder = False  # keep the pilot-point star on top
         draw_surface(ax, points, faces, face_values=values[faces].mean(axis=1), cmap=cmap,
-                     norm=norm)
-        ax.scatter([pilot[0]], [pilot[1]], [pilot[2]], marker="*", s=220, c="red",
-                   edgecolors="k", depthshade=False, zorder=10)
-        frame(ax, [points], title=label)
+                     norm=norm).set_zorder(1)
+        ax.scatter([pilot[0]], [pilot[1]], [pilot[2]], marker="*", s=260, c="red",
+                   edgecolors="k", depthshade=False, zorder=5)
+        frame(ax, [points], title=label, zoom=1.25)
         axes.append(ax)
     fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.6,
                  label="sensitivity (per unit motion of the pilot point)")
@@ -287,7 +288,7 @@ def figure_preservation(panels: Sequence[dict[str, Any]], *, title: str = "") ->
         ax.set_xlabel("x / c")
         ax.set_ylabel("z / c")
         ax.set_title(p["name"], fontsize=10)
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.32), ncol=3,
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.5), ncol=3,
                   frameon=False)
         ax2 = fig.add_subplot(grid[1, i])
         order = np.arange(len(dev))
