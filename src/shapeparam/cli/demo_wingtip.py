@@ -57,15 +57,16 @@ def _param_option(name: str, help: str) -> Any:
                         help=help)
 
 
-_HELP = {
-    "span": "Spanwise position of the end of the juncture, chords. [cwing 3.5, winglet 4.0]",
-    "height": "Height of the winglet tip (C-wing: of the extension), chords. [1.0, 0.9]",
-    "cant": "Winglet angle from the wing plane, degrees; 90 = vertical. [90, 75]",
-    "radius": "Juncture radius, chords. [0.3, 0.4]",
-    "tip_twist": "Twist at the tip, degrees, nose up positive. [0, -4]",
-    "tip_taper": "Tip chord / root chord. [0.8, 0.55]",
-    "extension": "C-wing only: length of the inboard horizontal extension, chords. [0.7]",
-}
+def _help(name: str) -> str:
+    """Option help from the generator's parameter table, with both kinds' defaults."""
+    from ..wing.wingtip import DEFAULTS, PARAMETERS
+
+    info = PARAMETERS[name]
+    unit = {"deg": "degrees", "chord": "chords", "-": ""}[info.unit]
+    text = info.help[0].upper() + info.help[1:] + (f", {unit}" if unit else "") + "."
+    defaults = [f"{kind} {DEFAULTS[kind][name]:g}" for kind in ("cwing", "winglet")
+                if name in DEFAULTS[kind]]
+    return f"{text} [default: {', '.join(defaults)}]"
 
 
 @click.command()
@@ -83,13 +84,13 @@ _HELP = {
               default="laplacian", show_default=True, help="Lattice energy that picks the deformation.")
 @click.option("--points-per-section", "pps", default="10", show_default=True,
               help="Vertices pinned per constrained section (integer >= 4, or 'all').")
-@_param_option("span", _HELP["span"])
-@_param_option("height", _HELP["height"])
-@_param_option("cant", _HELP["cant"])
-@_param_option("radius", _HELP["radius"])
-@_param_option("tip_twist", _HELP["tip_twist"])
-@_param_option("tip_taper", _HELP["tip_taper"])
-@_param_option("extension", _HELP["extension"])
+@_param_option("span", _help("span"))
+@_param_option("height", _help("height"))
+@_param_option("cant", _help("cant"))
+@_param_option("radius", _help("radius"))
+@_param_option("tip_twist", _help("tip_twist"))
+@_param_option("tip_taper", _help("tip_taper"))
+@_param_option("extension", _help("extension"))
 @click.option("--family/--no-family", default=True, show_default=True,
               help="Also generate and draw a family of six instances (Fig. 10).")
 @click.option("--pictures/--no-pictures", default=True, show_default=True,
@@ -105,11 +106,12 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
     """Paper §5.A, Fig. 9-12: turn a straight wing into a C-wing or a blended winglet.
 
     A straight NACA wing (N_SPAN x N_CHORD vertices, 8,500 by default) is parameterized by
-    rigid section groups: at 8 (winglet) or 11 (C-wing) stations, 10 vertices per section are
-    pinned to a rigid motion + scale of the section (7 parameters each).  The named wingtip
-    parameters move those groups along a parametric path; a lattice (240 control points by
-    default) with the Laplacian energy deforms the rest of the surface.  Defaults of the named
-    parameters are the reference instance of the kind (in brackets below: C-wing, winglet).
+    rigid section groups: at 8 (winglet) or 10 (C-wing) stations, 10 vertices per section are
+    pinned to a rigid motion + scale of the section (7 parameters each; stations crowded on a
+    coarse lattice are dropped).  The named wingtip parameters move those groups along a
+    parametric path; a lattice (240 control points by default) with the Laplacian energy
+    deforms the rest of the surface.  The named parameters default to the reference instance
+    of the kind.
 
     Writes to OUT: wingtip-KIND.stl and .obj (the instance), wingtip-KIND-instance.png
     (baseline vs instance), wingtip-KIND-family.png (six instances), wingtip-KIND-preservation.png

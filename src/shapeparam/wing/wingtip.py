@@ -89,7 +89,8 @@ PARAMETERS: dict[str, ParameterInfo] = {
         ParameterInfo("radius", "chord", "juncture radius"),
         ParameterInfo("tip_twist", "deg", "twist at the tip, nose up positive"),
         ParameterInfo("tip_taper", "-", "tip chord over root chord"),
-        ParameterInfo("extension", "chord", "C-wing: length of the inboard horizontal extension"),
+        ParameterInfo("extension", "chord", "C-wing only: length of the inboard horizontal "
+                      "extension"),
     )
 }
 
