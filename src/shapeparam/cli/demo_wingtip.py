@@ -302,8 +302,7 @@ def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem
 
     pres = gen.preservation()
     tip = max(gen.groups, key=lambda g: wing.points[g.vertices, 1].mean())
-    q = gen.design.quantities()
-    x_tip = np.array([q[n][0] for n in tip.inputs])
+    x_tip = gen.group_transform(tip)
     panels = []
     p = profile(tip.section, wing.points, instance.points, group=tip, x=x_tip)
     c = pres["tip"]

@@ -496,7 +496,8 @@ class WingtipGenerator:
         return design.solve(values)
 
     def deformed(self, name: str | None = None) -> Geometry:
-        """The current deformed surface (after :meth:`generate`)."""
+        """The current deformed surface (the baseline before the first :meth:`generate`)."""
+        self._require()
         assert self.model is not None
         return self.model.deformed_geometry(name=name or f"{self.wing.name}-{self.kind}")
 
@@ -562,7 +563,7 @@ class WingtipGenerator:
         assert self.model is not None
         rest, pts = self.wing.points, self.model.points
         q = design.quantities()
-        cons = [constrained_preservation(g, [q[n][0] for n in g.inputs], rest, pts)
+        cons = [constrained_preservation(g, np.array([q[n][0] for n in g.inputs]), rest, pts)
                 for g in self.groups]
         ordered = sorted(self.groups, key=lambda g: rest[g.vertices, 1].mean())
         mids = []
