@@ -33,7 +33,10 @@ def suggest(word: str, choices: Iterable[str]) -> str:
     options = sorted({str(c) for c in choices})
     if not options:
         return ""
+    w = str(word).lower()
     close = difflib.get_close_matches(str(word), options, n=3, cutoff=0.6)
+    close += [c for c in options if w and c.lower().startswith(w) and c not in close]
+    close = close[:3] or (options if len(options) == 1 else [])
     hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
     return f"{hint} (valid: {', '.join(options)})"
 
@@ -277,7 +280,7 @@ class Node:
         if not isinstance(value, Mapping):
             raise self._expect(key, value, "a table")
         return Node(self.source, self.path + (key,), dict(value),
-                    label=label or f"{self.label}.{key}")
+                    label=label or f"{self.label}, table `{key}`")
 
     def entry(self, key: str, index: int, label: str) -> Node:
         """Entry ``index`` of the array of tables ``key`` (``[[parameter]]``) as a node."""

@@ -24,6 +24,20 @@ __all__ = ["KeyLines", "Path"]
 Path = tuple[str | int, ...]
 
 _BARE = re.compile(r"[A-Za-z0-9_-]+")
+_ESCAPE = re.compile(r'\\(u[0-9A-Fa-f]{4}|U[0-9A-Fa-f]{8}|.)')
+_SIMPLE = {"b": "\b", "t": "\t", "n": "\n", "f": "\f", "r": "\r", '"': '"', "\\": "\\"}
+
+
+def _unescape(raw: str) -> str:
+    """The value of a TOML basic string's body (escapes resolved)."""
+
+    def one(m: re.Match[str]) -> str:
+        code = m.group(1)
+        if code[0] in "uU" and len(code) > 1:
+            return chr(int(code[1:], 16))
+        return _SIMPLE.get(code, code)
+
+    return _ESCAPE.sub(one, raw)
 
 
 def _parse_key(text: str, pos: int) -> tuple[list[str], int] | None:
@@ -43,7 +57,7 @@ def _parse_key(text: str, pos: int) -> tuple[list[str], int] | None:
             if end >= n:
                 return None
             raw = text[pos + 1 : end]
-            parts.append(raw.encode().decode("unicode_escape") if ch == '"' else raw)
+            parts.append(_unescape(raw) if ch == '"' else raw)
             pos = end + 1
         else:
             m = _BARE.match(text, pos)
@@ -103,6 +117,7 @@ class KeyLines:
                     if parsed:
                         table = self._table_path(parsed[0], array=True)
                         self._lines.setdefault(table, number)
+                        self._lines.setdefault(table[:-1], number)  # the array: its first entry
                     continue
                 if stripped.startswith("["):
                     parsed = _parse_key(line, lead + 1)

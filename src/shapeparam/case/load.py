@@ -110,10 +110,11 @@ def _bounds(node: Node, name: str, components: list[str]) -> dict[str, tuple[flo
 
 def _check_in_bounds(node: Node, bounds: dict[str, tuple[float, float]],
                      values: dict[str, float]) -> None:
+    key = "target" if "target" in node else "bounds"
     for label, (lo, hi) in bounds.items():
         v = values[label]
         if not lo <= v <= hi:
-            raise node.error("target", f"`{label}` = {v!r} lies outside its bounds [{lo}, {hi}]")
+            raise node.error(key, f"`{label}` = {v!r} lies outside its bounds [{lo}, {hi}]")
 
 
 def _group_target(node: Node, group: Any) -> dict[str, float]:

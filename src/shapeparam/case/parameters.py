@@ -14,7 +14,7 @@ and the arguments of the kind's class (looked up in the registry, so plugin kind
 each given directly or through a *selector* that finds the vertices on the geometry:
 
 * ``vertex`` — a vertex index, or ``at = [x, y(, z)]`` (the nearest vertex), or ``station = f``
-  with ``side = "upper"|"lower"`` (a chord station, see :mod:`shapeparam.case.selectors`);
+  with ``side = "upper"|"lower"`` (a chord station, see :mod:`shapeparam.case.places`);
 * ``vertex_i``/``vertex_j`` — indices, or ``at_i``/``at_j``, or ``station = f`` (upper, lower);
 * ``vertices``/``loop``/``chain`` — indices, or ``section = "name"`` (a loop of the geometry;
   ``"all"``; ``"upper"``/``"lower"`` of an airfoil), ``plane`` (the loop a plane cuts),
@@ -56,7 +56,7 @@ from numpy.typing import NDArray
 from ..core.parameter import ShapeParameter
 from ..errors import FileFormatError, InputError, PluginError, ShapeParamError, UnknownNameError
 from ..geometry import Geometry
-from . import selectors
+from . import places
 from ._emit import plain
 from ._fields import Node, suggest
 
@@ -125,8 +125,8 @@ def _section(node: Node, geometry: Geometry, name: str) -> Any:
             if sec_name not in geometry.sections:
                 raise node.error("section", f"no section {sec_name!r} in the geometry"
                                  + suggest(sec_name, geometry.sections))
-            return selectors.wing_section(geometry, section=sec_name, chord_axis=chord_axis)
-        return selectors.wing_section(geometry, plane=_plane(node), chord_axis=chord_axis,
+            return places.wing_section(geometry, section=sec_name, chord_axis=chord_axis)
+        return places.wing_section(geometry, plane=_plane(node), chord_axis=chord_axis,
                                       name=name)
     except FileFormatError:
         raise
@@ -142,14 +142,22 @@ def _station(node: Node, geometry: Geometry, name: str) -> tuple[int, int]:
             for key in ("section", "plane", "chord_axis", "up"):
                 if key in node:
                     raise node.error(key, "a 2D airfoil is one section: remove it")
-            return selectors.chord_station(geometry, f)
+            return places.chord_station(geometry, f)
         sec = _section(node, geometry, name)
         up = node.numbers("up", [0.0, 0.0, 1.0], size=3)
-        return selectors.section_station(geometry, sec, f, up=up)
+        return places.section_station(geometry, sec, f, up=up)
     except FileFormatError:
         raise
     except ShapeParamError as exc:
         raise node.error("station", str(exc)) from None
+
+
+def _index(node: Node, key: str, geometry: Geometry) -> int:
+    """A vertex index, checked against the geometry."""
+    i = node.integer(key)
+    if not 0 <= i < geometry.n_points:
+        raise node.error(key, f"vertex {i} is out of range 0..{geometry.n_points - 1}")
+    return i
 
 
 def _point(node: Node, key: str, geometry: Geometry) -> int:
@@ -171,18 +179,23 @@ def _vertex_list(node: Node, key: str, geometry: Geometry, name: str) -> NDArray
             value = node.raw(key)
             if value == "all":
                 return np.arange(geometry.n_points, dtype=np.int64)
-            return np.asarray(node.integers(key, min_size=1), dtype=np.int64)
+            idx = np.asarray(node.integers(key, min_size=1), dtype=np.int64)
+            bad = idx[(idx < 0) | (idx >= geometry.n_points)]
+            if bad.size:
+                raise node.error(key, f"vertex {int(bad[0])} is out of range "
+                                      f"0..{geometry.n_points - 1}")
+            return idx
         if how == "section":
             sec = node.string("section")
             if sec == "all":
                 return np.arange(geometry.n_points, dtype=np.int64)
-            if geometry.dim == 2 and sec in selectors.SIDES and sec not in geometry.sections:
-                upper, lower = selectors.airfoil_sides(geometry)
+            if geometry.dim == 2 and sec in places.SIDES and sec not in geometry.sections:
+                upper, lower = places.airfoil_sides(geometry)
                 return upper if sec == "upper" else lower
             if sec not in geometry.sections:
                 choices = list(geometry.sections) + ["all"]
                 if geometry.dim == 2:
-                    choices += list(selectors.SIDES)
+                    choices += list(places.SIDES)
                 raise node.error("section", f"no section {sec!r} in the geometry"
                                  + suggest(sec, choices))
             return np.asarray(geometry.sections[sec], dtype=np.int64)
@@ -193,7 +206,7 @@ def _vertex_list(node: Node, key: str, geometry: Geometry, name: str) -> NDArray
             return geometry.nearest_many(pts)
         seg = node.table("along")
         seg.check_keys(("from", "to", "tolerance"))
-        return selectors.vertices_along(
+        return places.vertices_along(
             geometry, seg.numbers("from", size=geometry.dim), seg.numbers("to", size=geometry.dim),
             tolerance=seg.number("tolerance", None, low=0.0))
     except FileFormatError:
@@ -266,10 +279,10 @@ def _resolve_vertex(node: Node, geometry: Geometry, name: str) -> int:
                          "give the vertex one way: `vertex = <index>`, `at = [coordinates]` or "
                          "`station = <chord fraction>` with `side`")
     if given[0] == "vertex":
-        return node.integer("vertex")
+        return _index(node, "vertex", geometry)
     if given[0] == "at":
         return _point(node, "at", geometry)
-    side = node.string("side", choices=selectors.SIDES)
+    side = node.string("side", choices=places.SIDES)
     up, lo = _station(node, geometry, name)
     return up if side == "upper" else lo
 
@@ -286,7 +299,8 @@ def _resolve_pair(node: Node, geometry: Geometry, name: str) -> tuple[int, int]:
             raise node.error(direct if direct in node else None,
                              f"give `{direct}` (an index) or `{near}` (coordinates), or "
                              "`station` for both")
-        out.append(node.integer(direct) if direct in node else _point(node, near, geometry))
+        out.append(_index(node, direct, geometry) if direct in node else
+                   _point(node, near, geometry))
     return out[0], out[1]
 
 

@@ -59,7 +59,7 @@ def _marks(case: Case) -> list[tuple[str, str, NDArray]]:
 
 
 def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
-             labels: bool) -> None:
+             labels: bool, field: NDArray | None, norm: Any) -> Any:
     base = case.model.geometry.points
     closed = case.model.geometry.closed
 
@@ -73,6 +73,10 @@ def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
             ax.plot(grid[..., 0].ravel(), grid[..., 1].ravel(), ".", color="0.55", ms=3, zorder=1)
     ax.plot(*loop(base).T, color="0.45", lw=1.0, ls="--", label="baseline", zorder=2)
     ax.plot(*loop(points).T, color="tab:blue", lw=1.6, label="deformed", zorder=3)
+    mappable = None
+    if field is not None:
+        mappable = ax.scatter(points[:, 0], points[:, 1], c=field, cmap="viridis", norm=norm,
+                              s=10, zorder=3.5)
     seen: set[str] = set()
     many = []
     for name, role, verts in _marks(case):
@@ -92,9 +96,10 @@ def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     if many:
         ax.plot([], [], " ", label="also: " + ", ".join(many))
     ax.set_aspect("equal")
-    ax.legend(loc="best", fontsize=7)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=5, fontsize=7, frameon=False)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
+    return mappable
 
 
 def _shade(tri: NDArray, rgb: tuple[float, float, float]) -> NDArray:
@@ -105,16 +110,26 @@ def _shade(tri: NDArray, rgb: tuple[float, float, float]) -> NDArray:
 
 
 def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
-             labels: bool, elev: float, azim: float) -> None:
+             labels: bool, elev: float, azim: float, field: NDArray | None, norm: Any) -> Any:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     geo = case.model.geometry
+    mappable = None
     if geo.faces is not None:
         tri = points[geo.faces]
-        ax.add_collection3d(Poly3DCollection(tri, facecolors=_shade(tri, (0.35, 0.55, 0.85)),
-                                             edgecolors="none", alpha=0.9))
+        if field is None:
+            colors = _shade(tri, (0.35, 0.55, 0.85))
+        else:
+            import matplotlib.cm as cm
+
+            mappable = cm.ScalarMappable(norm=norm, cmap="viridis")
+            rgb = mappable.to_rgba(field[geo.faces].mean(axis=1))[:, :3]
+            colors = np.clip(rgb * (0.75 + 0.25 * _shade(tri, (1.0, 1.0, 1.0))), 0.0, 1.0)
+        ax.add_collection3d(Poly3DCollection(tri, facecolors=colors, edgecolors="none",
+                                             alpha=0.9))
     else:
-        ax.scatter(*points.T, s=2, color="tab:blue")
+        mappable = ax.scatter(*points.T, s=2, c=field if field is not None else "tab:blue",
+                              norm=norm if field is not None else None)
     if lattice:
         for grid in _lattice_nodes(case.model.deformer, D):
             for line in _grid_lines(grid):
@@ -140,6 +155,7 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
+    return mappable
 
 
 def plot_case(
@@ -151,6 +167,8 @@ def plot_case(
     lattice: bool = True,
     labels: bool = True,
     title: str | None = None,
+    field: NDArray | None = None,
+    field_label: str = "",
     dpi: int = 130,
 ) -> Path:
     """Draw a parameterization and write it as PNG (atomically).
@@ -169,6 +187,10 @@ def plot_case(
     labels : bool
         Write parameter names next to their vertices.
     title : str, optional
+    field : (n,) ndarray, optional
+        A value per vertex to colour the surface with (e.g. the magnitude of a sensitivity
+        ``|dT/dX|``), with a colour bar labelled ``field_label``.
+    field_label : str
     dpi : int
 
     Returns
@@ -182,18 +204,32 @@ def plot_case(
     P = model.points if points is None else np.asarray(points, dtype=float)
     Dm = model.D if D is None else np.asarray(D, dtype=float)
     heading = title or (case.name or model.geometry.name)
+    norm = None
+    if field is not None:
+        import matplotlib.colors as mcolors
+
+        field = np.asarray(field, dtype=float).reshape(-1)
+        if field.shape != (model.geometry.n_points,):
+            from ..errors import InputError
+
+            raise InputError(f"`field` needs {model.geometry.n_points} values, got {field.size}")
+        norm = mcolors.Normalize(vmin=float(field.min()), vmax=float(field.max()) or 1.0)
     if model.geometry.dim == 2:
         fig, axes = new_figure(1, 1, width=9.0, height=4.0)
-        _draw_2d(axes[0, 0], case, P, Dm, lattice=lattice, labels=labels)
+        mappable = _draw_2d(axes[0, 0], case, P, Dm, lattice=lattice, labels=labels,
+                            field=field, norm=norm)
         axes[0, 0].set_title(heading, fontsize=10)
     else:
         fig, axes = new_figure(1, 2, width=6.0, height=5.5, subplot_kw={"projection": "3d"})
         for ax, (elev, azim, name) in zip(axes[0], ((25, -60, "isometric"), (0, 0, "front"))):
-            _draw_3d(ax, case, P, Dm, lattice=lattice, labels=labels, elev=elev, azim=azim)
+            mappable = _draw_3d(ax, case, P, Dm, lattice=lattice, labels=labels, elev=elev,
+                                azim=azim, field=field, norm=norm)
             ax.set_title(f"{heading}: {name}", fontsize=10)
             if name == "front":  # the x axis points at the viewer
                 ax.set_xticks([])
                 ax.set_xlabel("")
+    if field is not None and mappable is not None:
+        fig.colorbar(mappable, ax=axes[0].tolist(), shrink=0.7, label=field_label)
     out = Path(path)
     save_figure(fig, out, dpi=dpi)
     return out

@@ -130,14 +130,15 @@ def parameter_rows(case: Any, result: Any) -> list[dict[str, Any]]:
     rows = []
     for p in model.parameters:
         res = np.asarray(result.residuals[p.name])
+        spec = case.specs.get(p.name)
+        kind = spec[1].get("kind", p.kind) if spec is not None and spec[0] == id(p) else p.kind
         row: dict[str, Any] = {
-            "name": p.name, "kind": p.kind, "role": case.role(p.name),
+            "name": p.name, "kind": kind, "role": case.role(p.name),
             "max_residual": float(np.abs(res).max(initial=0.0)),
         }
         if p.name in case.groups:
             group = case.groups[p.name]
             labels = list(group.inputs)
-            row["kind"] = "section-group"
             row["inputs"] = {k: values[f"{p.name}.{k}"] for k in group.keys}
             targets = [values[lab] for lab in labels]
         else:
@@ -161,8 +162,9 @@ def residual_table(rows: list[dict[str, Any]], title: str) -> Any:
     from rich.table import Table
 
     table = Table(title=title)
-    for col in ("parameter", "kind", "role", "target", "value", "max |residual|", "bounds"):
-        table.add_column(col, justify="right" if col in ("max |residual|",) else "left")
+    for col in ("parameter", "role", "target", "value", "residual", "bounds"):
+        table.add_column(col, justify="right" if col == "residual" else "left",
+                         no_wrap=col in ("parameter", "role", "residual"))
     for r in rows:
         if "inputs" in r:
             moved = {k: v for k, v in r["inputs"].items() if v != (1.0 if k in ("scale", "thickness") else 0.0)}
@@ -173,8 +175,8 @@ def residual_table(rows: list[dict[str, Any]], title: str) -> Any:
         bounds = ""
         if "bounds" in r:
             bounds = "ok" if r["in_bounds"] else "[red]outside[/red]"
-        table.add_row(r["name"], r["kind"], r["role"], target, value,
-                      f"{r['max_residual']:.2e}", bounds)
+        role = "variable" if r["role"] == "design-variable" else "constraint"
+        table.add_row(r["name"], role, target, value, f"{r['max_residual']:.1e}", bounds)
     return table
 
 

@@ -236,14 +236,17 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
               help="Draw the control lattice.")
 @click.option("--labels/--no-labels", default=True, show_default=True,
               help="Write parameter names next to their vertices.")
+@click.option("--sensitivity", "sensitivity", metavar="NAME",
+              help="Colour the surface by |dT/dX| for one parameter value (top.y, tip.tz).")
 @force_option()
 @json_option()
 def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels: bool,
-         force: bool, as_json: bool) -> None:
+         sensitivity: str | None, force: bool, as_json: bool) -> None:
     """Draw a parameterization: geometry, lattice, pilot points, parameters labelled.
 
     The baseline is dashed, the solved shape (with --set values) solid; design variables are
-    marked in red, constraints in black.
+    marked in red, constraints in black.  With --sensitivity the surface is coloured by the
+    length of the exact sensitivity dT/dX of every vertex to that value.
     """
     from ..case.picture import plot_case
 
@@ -255,13 +258,34 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
         support.apply_assignments(case, assignments)
         support.check_outputs([output], case, force)
         result = support.solve(case)
+        field, field_label = None, ""
+        if sensitivity is not None:
+            field, field_label = _sensitivity_field(case, sensitivity)
         with support.status("drawing"):
             plot_case(case, output, points=result.points, D=result.D, lattice=lattice,
-                      labels=labels)
+                      labels=labels, field=field, field_label=field_label)
     summary = {"case": str(case_file), "written": [str(output)],
                "parameters": [p.name for p in case.model.parameters],
                "max_residual": result.max_residual}
+    if field is not None:
+        summary["sensitivity"] = {"quantity": sensitivity, "max_norm": float(field.max())}
     if as_json:
         support.emit_json(summary)
         return
     support.stdout_console().print(f"wrote {output}")
+
+
+def _sensitivity_field(case, name: str) -> tuple[np.ndarray, str]:
+    """``|dT/dX|`` per vertex for one quantity (a usage error unless exactly one)."""
+    from ..errors import InputError
+
+    try:
+        labels = case.expand([name])
+    except InputError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--sensitivity'") from None
+    if len(labels) != 1:
+        raise click.BadParameter(f"{name!r} has {len(labels)} values; name one of them: "
+                                 f"{', '.join(labels)}", param_hint="'--sensitivity'")
+    _, S = case.sensitivities(labels)
+    n, d = case.model.points.shape
+    return np.linalg.norm(S[:, 0].reshape(n, d), axis=1), f"|dT/d {labels[0]}|"
