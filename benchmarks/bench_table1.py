@@ -25,7 +25,7 @@ LATTICE_CASES = [pytest.param(6_000, (k, k, k), 2, id=f"n_points=6000-lattice={k
 
 def _setup(n, shape, pilots):
     model, targets = table1_model(n, shape, pilots)
-    model._build_system()  # factorization for this parameter set
+    model.prepare()  # factorization for this parameter set
     return model, targets
 
 

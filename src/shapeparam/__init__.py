@@ -35,6 +35,7 @@ _LAZY = {
     "ShapeParameter": "shapeparam.core.parameter:ShapeParameter",
     "Constraint": "shapeparam.core.parameter:Constraint",
     "ShapeModel": "shapeparam.core.model:ShapeModel",
+    "Design": "shapeparam.core.design:Design",
     "SolveResult": "shapeparam.core.result:SolveResult",
     "Lattice": "shapeparam.lattice.lattice:Lattice",
     "PilotPoint": "shapeparam.constraints.linear:PilotPoint",
@@ -45,7 +46,7 @@ _LAZY = {
 }
 _SUBMODULES = {
     "airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io", "aero",
-    "plotting", "studies",
+    "plotting", "studies", "wing", "case", "testing",
 }
 
 __all__ = sorted(_LAZY) + sorted(_SUBMODULES)

@@ -442,6 +442,11 @@ class ShapeModel:
         return H
 
     # ------------------------------------------------------------------ solve
+    def prepare(self) -> None:
+        """Do the per-parameter-set work now: basis rows, energy matrix and, for linear
+        problems, the factorization; later solves with new targets are back-substitutions."""
+        self._build_system()
+
     def solve(
         self,
         targets: Mapping[Handle, ArrayLike] | None = None,

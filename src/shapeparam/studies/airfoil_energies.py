@@ -172,7 +172,7 @@ def run_study(
             for name, v in (("le", le), ("te", te), ("te-lower", te_low), ("lower", lo)):
                 model.add(PilotPoint(v), name=name)
             top = model.add(PilotPoint(up, components="y"), name="top")
-            model._build_system()  # set-up: basis rows, energy, factorization
+            model.prepare()  # set-up: basis rows, energy, factorization
             t1 = time.perf_counter()
             res = model.solve({top: foil.points[up, 1] + lift})
             t2 = time.perf_counter()

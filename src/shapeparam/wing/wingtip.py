@@ -445,7 +445,7 @@ class WingtipGenerator:
         self.timings["sections"] = time.perf_counter() - t
         yield "sections"
         t = time.perf_counter()
-        self.model.solve()  # factorizes once; the model caches it for every later solve
+        self.model.prepare()  # factorizes once; the model caches it for every later solve
         self.timings["factorize"] = time.perf_counter() - t
         yield "factorize"
 
