@@ -134,6 +134,11 @@ def test_an_energy_option_is_checked_against_its_constructor(folder):
         ('geometry = "foil.dat"', 'geometry = "missing.dat"', "missing.dat", ["`geometry`",
                                                                               "missing.dat"]),
         ("at = [0.0, 0.0]", "at = [0.0]", "at = [0.0]", ["`at`", "2 numbers"]),
+        ('components = "y"', 'components = "w"', 'components = "w"', ["`components`", "'w'"]),
+        ('components = "y"', 'components = "y"\ntarget = [0.1, 0.2]', "target = [0.1",
+         ["`target`", "needs 1 values"]),
+        ("at = [0.0, 0.0]", "at = [0.0, 0.0]\ntarget = [0.1, 0.2, 0.3]", "target = [0.1",
+         ["`target`", "2 values"]),
     ],
 )
 def test_bad_values_are_located(folder, old, new, marker, words):
@@ -190,7 +195,7 @@ def test_a_misspelled_key_is_reported_where_it_is_written(folder, entry, pick, t
     chunks = GOOD.split("[[parameter]]")
     body = chunks[entry + 1]
     bad_key = key + typo
-    body = re.sub(rf"^{key} =", f"{bad_key} =", body, count=1, flags=re.M)
+    body = re.sub(rf"^{key} =", f"{bad_key} =", body, count=1, flags=re.MULTILINE)
     text = "[[parameter]]".join(chunks[: entry + 1] + [body] + chunks[entry + 2:])
     err = _error(folder, text)
     assert err.line == _line_of(text, f"{bad_key} =")

@@ -22,7 +22,7 @@ GUIDE = Path(__file__).resolve().parents[1] / "docs" / "your-own-geometry.md"
 
 
 def _blocks() -> list[tuple[str, str]]:
-    return re.findall(r"```(\w+)\n(.*?)```", GUIDE.read_text(), re.S)
+    return re.findall(r"```(\w+)\n(.*?)```", GUIDE.read_text(), re.DOTALL)
 
 
 def _run_command(line: str) -> None:

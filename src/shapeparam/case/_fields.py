@@ -14,7 +14,7 @@ import difflib
 import math
 import re
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -148,6 +148,17 @@ class Node:
         path = self.path if key is None else self.path + (key,)
         return self.source.error(path, f"{self.where(key)}: {message}")
 
+    def blame(self, exc: BaseException) -> FileFormatError:
+        """The library error ``exc`` at the key it is about (named in backticks, or the
+        ``components`` of a component error), else at the table."""
+        message = str(exc)
+        key = next((k for k in self.data if f"`{k}`" in message), None)
+        if key is None and "component" in message and "components" in self.data:
+            key = "components"
+        if key is None and "target" in message and "target" in self.data:
+            key = "target"
+        return self.error(key, message)
+
     def check_keys(self, allowed: Iterable[str]) -> None:
         """Reject keys not in ``allowed``, suggesting the closest valid ones."""
         allowed = set(allowed)
@@ -158,6 +169,9 @@ class Node:
     # ------------------------------------------------------------------ access
     def __contains__(self, key: str) -> bool:
         return key in self.data
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.data)
 
     def keys(self) -> list[str]:
         return list(self.data)

@@ -147,7 +147,7 @@ def _lattice(node: Node, cls: type, geometry: Geometry, base: FilePath) -> tuple
     except FileFormatError:
         raise
     except InputError as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
 
 
 def _one_deformer(node: Node, geometry: Geometry, registry: Any, base: FilePath
@@ -162,7 +162,7 @@ def _one_deformer(node: Node, geometry: Geometry, registry: Any, base: FilePath
     except TypeError as exc:
         raise node.error(None, f"bad options for deformer {name!r}: {exc}") from None
     except ShapeParamError as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
 
 
 def build_deformer(root: Node, geometry: Geometry, registry: Any, base: FilePath
@@ -259,7 +259,7 @@ def build_energy(root: Node, registry: Any) -> Energy:
     except TypeError as exc:
         raise node.error(None, f"bad options for energy {name!r}: {exc}") from None
     except ShapeParamError as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
 
 
 def encode_energy(energy: Energy) -> dict[str, Any]:

@@ -126,7 +126,7 @@ def _group_target(node: Node, group: Any) -> dict[str, float]:
                                    f"like {{ ry = 0.05 }} ({', '.join(group.keys)}), got {value!r}")
     table = node.table("target")
     table.check_keys(group.keys)
-    return {f"{group.name}.{k}": table.number(k) for k in table.keys()}
+    return {f"{group.name}.{k}": table.number(k) for k in table}
 
 
 def _parameters(root: Node, case: Case, registry: Any, progress: Progress, done: int,
@@ -167,7 +167,7 @@ def _parameters(root: Node, case: Case, registry: Any, progress: Progress, done:
                 case.design.add(group)
                 case.design.set(inputs)
             except ShapeParamError as exc:
-                raise node.error(None, str(exc)) from None
+                raise node.blame(exc) from None
             case.groups[name] = group
             values = dict(zip(group.inputs, x.tolist()))
         else:
@@ -188,8 +188,7 @@ def _add(node: Node, model: ShapeModel, parameter: Any, name: str, target: Any) 
     try:
         model.add(parameter, name=name, target=target)
     except ShapeParamError as exc:
-        key = "target" if target is not None and "target" in node else None
-        raise node.error(key, str(exc)) from None
+        raise node.blame(exc) from None
 
 
 def load_case(path: str | os.PathLike[str], *, registry: Any = None,

@@ -334,7 +334,7 @@ def _generic(node: Node, kind: str, cls: type, geometry: Geometry, name: str) ->
     except FileFormatError:
         raise
     except (ShapeParamError, TypeError, ValueError) as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
     spec = {"kind": kind, **_spec_args(kwargs, geometry)}
     return Entry(parameter, spec)
 
@@ -371,7 +371,7 @@ def _thickness(node: Node, geometry: Geometry, name: str, registry: Any) -> Entr
     try:
         parameter = cls(up, lo, comps, name=name)
     except ShapeParamError as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
     return Entry(parameter, plain({"kind": "relative-position", "vertex_i": up, "vertex_j": lo,
                                    "components": comps}))
 
@@ -384,7 +384,7 @@ def _straight_edge(node: Node, geometry: Geometry, name: str) -> Entry:
     try:
         parameter = straight_edge(geometry, verts, name=name)
     except ShapeParamError as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
     return Entry(parameter, {"kind": "straight-edge", "vertices": verts.tolist()})
 
 
@@ -423,7 +423,7 @@ def _section_group(node: Node, geometry: Geometry, name: str) -> Entry:
     except FileFormatError:
         raise
     except ShapeParamError as exc:
-        raise node.error(None, str(exc)) from None
+        raise node.blame(exc) from None
     return Entry(group.parameter(), encode_group(group), group=group)
 
 

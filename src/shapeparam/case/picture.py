@@ -120,7 +120,7 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
         if field is None:
             colors = _shade(tri, (0.35, 0.55, 0.85))
         else:
-            import matplotlib.cm as cm
+            from matplotlib import cm
 
             mappable = cm.ScalarMappable(norm=norm, cmap="viridis")
             rgb = mappable.to_rgba(field[geo.faces].mean(axis=1))[:, :3]

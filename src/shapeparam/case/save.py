@@ -12,6 +12,7 @@ double-precision Cart3D ``.tri`` for triangulations, a Selig ``.dat`` (repr-exac
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -199,11 +200,10 @@ def save_case(
     if p.exists() and not overwrite:
         raise InputError(f"`{p}` exists; pass overwrite=True to replace it")
     if roles or bounds or name is not None or description is not None:
-        case = Case(**{**case.__dict__})
-        case.roles = {**case.roles, **(roles or {})}
-        case.bounds = {**case.bounds, **(bounds or {})}
-        case.name = case.name if name is None else name
-        case.description = case.description if description is None else description
+        case = dataclasses.replace(
+            case, roles={**case.roles, **(roles or {})}, bounds={**case.bounds, **(bounds or {})},
+            name=case.name if name is None else name,
+            description=case.description if description is None else description)
     for pname, role in case.roles.items():
         if role not in ("constraint", "design-variable"):
             raise InputError(f"role of {pname!r} must be 'constraint' or 'design-variable', "

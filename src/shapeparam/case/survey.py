@@ -61,7 +61,7 @@ def suggest_lattice(geometry: Geometry, *, points: int = 8, padding: float = 0.1
         raise InputError(f"geometry {geometry.name!r} has zero extent")
     lengths = extent + 2.0 * padding * emax
     h = float(lengths.max()) / (int(points) - 1)
-    shape = [max(4, int(round(float(L) / h)) + 1) for L in lengths]
+    shape = [max(4, round(float(L) / h) + 1) for L in lengths]
     toml = (f'[deformer]\nname = "lattice"\nshape = [{", ".join(map(str, shape))}]\n'
             f"padding = {padding!r}\n")
     return {"shape": shape, "padding": float(padding), "spacing": h, "toml": toml}
@@ -71,7 +71,7 @@ def _polyline(geometry: Geometry) -> dict[str, Any]:
     P = geometry.points
     edges = geometry.edges
     seg = np.linalg.norm(P[edges[:, 1]] - P[edges[:, 0]], axis=1)
-    out: dict[str, Any] = {"segments": int(len(edges)), "closed": bool(geometry.closed),
+    out: dict[str, Any] = {"segments": len(edges), "closed": bool(geometry.closed),
                            "length": float(seg.sum()), "zero_length_segments": int((seg == 0).sum())}
     if geometry.closed:
         x, y = P[:, 0], P[:, 1]
@@ -86,7 +86,7 @@ def _surface(geometry: Geometry) -> dict[str, Any]:
     mesh = geometry.to_trimesh()
     areas = mesh.area_faces
     out: dict[str, Any] = {
-        "faces": int(len(geometry.faces)),
+        "faces": len(geometry.faces),
         "area": float(areas.sum()),
         "degenerate_faces": int((areas <= 1e-14 * max(float(areas.max(initial=0.0)), 1e-300)).sum()),
         "watertight": bool(mesh.is_watertight),
@@ -129,7 +129,7 @@ def survey(geometry: Geometry, *, points: int = 8, padding: float = 0.1) -> dict
         "vertices": geometry.n_points,
         "bounds": {"min": b[0].tolist(), "max": b[1].tolist(), "extent": (b[1] - b[0]).tolist()},
         "duplicate_vertices": int(geometry.n_points - unique),
-        "sections": {k: int(len(v)) for k, v in geometry.sections.items()},
+        "sections": {k: len(v) for k, v in geometry.sections.items()},
     }
     if geometry.faces is not None and geometry.dim == 3:
         out.update(_surface(geometry))

@@ -38,10 +38,9 @@ def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
     from ..case.survey import survey
     from ..io import read_geometry
 
-    with support.json_errors(as_json):
-        with support.status(f"reading {geometry.name}"):
-            geo = read_geometry(geometry)
-            info = survey(geo, points=points, padding=padding)
+    with support.json_errors(as_json), support.status(f"reading {geometry.name}"):
+        geo = read_geometry(geometry)
+        info = survey(geo, points=points, padding=padding)
     info = {"file": str(geometry), **info}
     if as_json:
         support.emit_json(info)
