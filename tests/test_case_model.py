@@ -223,3 +223,14 @@ def test_suggested_lattice_spacing(points):
     model = sp.ShapeModel(wing, "lattice", deformer_options={"shape": tuple(lat["shape"]),
                                                              "padding": lat["padding"]})
     assert list(model.deformer.shape) == lat["shape"]
+
+
+@pytest.mark.parametrize("module", ["shapeparam.case", "shapeparam.case._locate",
+                                    "shapeparam.case.save", "shapeparam.case.survey"])
+def test_docstring_examples_run(module, tmp_path, monkeypatch):
+    import doctest
+    import importlib
+
+    monkeypatch.chdir(tmp_path)
+    result = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
