@@ -111,7 +111,12 @@ def status(what: str) -> Any:
 
 
 def solve(case: Any, what: str = "solving") -> Any:
-    """Solve the case under a spinner on stderr."""
+    """Set up the parameter system (energy matrix, factorization), then solve, each under a
+    spinner on stderr."""
+    prepare = getattr(case.model, "prepare", None)
+    if prepare is not None:
+        with status("building the energy and factorizing the constraint system"):
+            prepare()
     with status(what):
         return case.solve()
 
