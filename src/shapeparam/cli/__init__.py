@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..errors import ShapeParamError
 
     try:
-        cli.main(args=argv, prog_name="shapeparam", standalone_mode=False)
+        rc = cli.main(args=argv, prog_name="shapeparam", standalone_mode=False)
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         return 130
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     except ShapeParamError as exc:
         click.echo(f"error: {exc}", err=True)
         return 1
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

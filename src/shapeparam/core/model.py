@@ -656,6 +656,15 @@ class ShapeModel:
         self._invalidate()
         self.result = None
 
+    def save(self, path: Any, **options: Any) -> Any:
+        """Write this parameterization as a TOML case file (see :func:`shapeparam.case.save_case`).
+
+        ``shapeparam.case.load_case(path).model`` loads it back into an identical model.
+        """
+        from ..case import save_case
+
+        return save_case(self, path, **options)
+
     def describe(self) -> dict[str, Any]:
         """A JSON-able summary (deformer, energy, parameters)."""
         return {
