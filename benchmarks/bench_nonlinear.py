@@ -50,7 +50,7 @@ def build() -> tuple[sp.ShapeModel, dict]:
 def info(benchmark, res, model) -> None:
     v0 = GEOMETRY.to_trimesh().volume
     benchmark.extra_info.update(
-        n_points=GEOMETRY.n_points, n_faces=int(len(GEOMETRY.faces)), lattice=list(LATTICE),
+        n_points=GEOMETRY.n_points, n_faces=len(GEOMETRY.faces), lattice=list(LATTICE),
         iterations=res.iterations, history=[float(h) for h in res.history],
         volume_relative_error=float(abs(res.values["volume"][0] - v0) / v0),
         max_residual=res.max_residual)

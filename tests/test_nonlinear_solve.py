@@ -147,7 +147,7 @@ def test_matches_an_independent_optimizer():
     model = foil_model(shape=(4, 3), n=41)
     foil = model.geometry
     model.add(EnclosedArea.of(foil), name="area")
-    iu, il = sp.airfoil.station(foil, 0.4)
+    iu, _ = sp.airfoil.station(foil, 0.4)
     model.add(sp.PilotPoint(iu, components="y"), name="up")
     model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
     model.add(Distance(0, foil.nearest((0, 0))), name="chord")

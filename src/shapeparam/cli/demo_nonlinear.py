@@ -28,7 +28,7 @@ import numpy as np
 
 from ._options import out_dir_option
 
-__all__ = ["nonlinear", "run_all", "volume_case", "airfoil_case", "wing_case", "lofted_wing"]
+__all__ = ["airfoil_case", "lofted_wing", "nonlinear", "run_all", "volume_case", "wing_case"]
 
 
 @dataclass
@@ -83,7 +83,7 @@ def volume_case(subdivisions: int = 4, lattice: tuple[int, int, int] = (5, 5, 5)
     v_held = float(trimesh.Trimesh(res.points, g.faces, process=False).volume)  # independent
     numbers = _result_numbers(res, secs)
     numbers.update(
-        n_points=g.n_points, n_faces=int(len(g.faces)), lattice=list(lattice),
+        n_points=g.n_points, n_faces=len(g.faces), lattice=list(lattice),
         pull=list(pull), pull_fraction_of_length=float(np.linalg.norm(pull) / 2.0),
         rest_volume=V0, volume=v_held, volume_relative_error=abs(v_held - V0) / V0,
         unconstrained_volume=v_free, unconstrained_volume_change=(v_free - V0) / V0,
@@ -250,7 +250,7 @@ def wing_case(lattice: tuple[int, int, int] = (5, 8, 4), lift: float = 0.12) -> 
     _solve_timed(free, {"pull": target})
     numbers = _result_numbers(res, secs)
     numbers.update(
-        n_points=wing.n_points, n_faces=int(len(wing.faces)), lattice=list(lattice),
+        n_points=wing.n_points, n_faces=len(wing.faces), lattice=list(lattice),
         lift=lift, pilot_vertex=pilot, leading_edge_vertices=le.tolist(),
         le_max_offset=_line_offset(res.points[le]),
         unconstrained_le_max_offset=_line_offset(free.points[le]),
@@ -461,37 +461,50 @@ def figures(cases: list[Case], out: Path) -> list[Path]:
 # ---------------------------------------------------------------------- report
 def _markdown(summary: dict[str, Any]) -> str:
     a, b, c = (summary["cases"][k] for k in ("volume", "airfoil", "wing"))
-    fmt = lambda v: f"{v:.1e}"  # noqa: E731
+
+    def fmt(v: float) -> str:
+        return f"{v:.1e}"
+
+    def shape(case: dict[str, Any]) -> str:
+        return "x".join(map(str, case["lattice"]))
+
+    rows = [
+        (f"(a) ellipsoid, {a['n_points']} vertices, {shape(a)} lattice", "volume + 2 pilot points",
+         a, f"volume {fmt(a['volume_relative_error'])} rel.",
+         f"volume {100 * a['unconstrained_volume_change']:+.1f} %"),
+        (f"(b) NACA 0012, {b['n_points']} vertices, {shape(b)} lattice",
+         "area + TE angle + 8 pilot values", b,
+         f"area {fmt(b['area_relative_error'])}, TE angle {fmt(b['te_angle_relative_error'])} rel.",
+         (f"area {100 * b['unconstrained_area_change']:+.1f} %, TE angle "
+         f"{b['rest_te_angle_deg']:.2f}° → {b['unconstrained_te_angle_deg']:.2f}°")),
+        (f"(c) swept wing, {c['n_points']} vertices, {shape(c)} lattice",
+         "leading-edge collinearity + root + pilot", c, f"LE offset {fmt(c['le_max_offset'])}",
+         f"LE offset {c['unconstrained_le_max_offset']:.3f}"),
+    ]
     lines = [
         "# Nonlinear shape parameters held exactly",
         "",
         "| case | parameters | iterations | solve (s) | held to | without the constraint |",
         "|---|---|---:|---:|---|---|",
-        f"| (a) ellipsoid, {a['n_points']} vertices, {'x'.join(map(str, a['lattice']))} lattice "
-        f"| volume + 2 pilot points | {a['iterations']} | {a['solve_s']:.2f} | volume "
-        f"{fmt(a['volume_relative_error'])} rel. | volume {100 * a['unconstrained_volume_change']:+.1f} % |",
-        f"| (b) NACA 0012, {b['n_points']} vertices, {'x'.join(map(str, b['lattice']))} lattice "
-        f"| area + TE angle + 8 pilot values | {b['iterations']} | {b['solve_s']:.2f} | area "
-        f"{fmt(b['area_relative_error'])}, TE angle {fmt(b['te_angle_relative_error'])} rel. | "
-        f"area {100 * b['unconstrained_area_change']:+.1f} %, TE angle "
-        f"{b['rest_te_angle_deg']:.2f}° → {b['unconstrained_te_angle_deg']:.2f}° |",
-        f"| (c) swept wing, {c['n_points']} vertices, {'x'.join(map(str, c['lattice']))} lattice "
-        f"| leading-edge collinearity + root + pilot | {c['iterations']} | {c['solve_s']:.2f} | "
-        f"LE offset {fmt(c['le_max_offset'])} | LE offset {c['unconstrained_le_max_offset']:.3f} |",
+    ]
+    lines += [f"| {name} | {params} | {num['iterations']} | {num['solve_s']:.2f} | {held} | {free} |"
+              for name, params, num, held, free in rows]
+    lines += [
         "",
-        f"(a) the nose moves by {100 * a['pull_fraction_of_length']:.0f} % of the body length; the "
-        f"volume is recomputed independently (trimesh) on the result.  (b) exact sensitivities "
-        f"dT/dX at the solution ({b['sensitivities_s'] * 1e3:.0f} ms) agree with central "
-        f"differences of re-solves to {fmt(b['sensitivity_fd_max_relative_error'])} relative "
-        "(largest over all columns).",
+        (f"(a) the nose moves by {100 * a['pull_fraction_of_length']:.0f} % of the body length; "
+         "the volume is recomputed independently (trimesh) on the result.  (b) exact "
+         f"sensitivities dT/dX at the solution ({b['sensitivities_s'] * 1e3:.0f} ms) agree with "
+         f"central differences of re-solves to {fmt(b['sensitivity_fd_max_relative_error'])} "
+         "relative (largest over all columns)."),
         "",
         "Residual histories (max |X − F(T)| after each iteration):",
         "",
     ]
     for name, case in summary["cases"].items():
         lines.append(f"* {name}: " + ", ".join(f"{h:.1e}" for h in case["history"]))
-    lines += ["", f"Wall time {summary['wall_s']:.1f} s on {summary['machine']['platform']} "
-              f"({summary['machine']['processor']}).", ""]
+    machine = summary["machine"]
+    lines += ["", (f"Wall time {summary['wall_s']:.1f} s on {machine['platform']} "
+              f"({machine['processor']})."), ""]
     return "\n".join(lines)
 
 

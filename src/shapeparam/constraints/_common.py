@@ -21,8 +21,15 @@ from ..core.parameter import ShapeParameter
 from ..errors import InputError, SolveError
 from ..geometry import Geometry
 
-__all__ = ["NonlinearParameter", "ResidualParameter", "skew", "scatter_gradient",
-           "assemble_blocks", "unit", "describe_with"]
+__all__ = [
+    "NonlinearParameter",
+    "ResidualParameter",
+    "assemble_blocks",
+    "describe_with",
+    "scatter_gradient",
+    "skew",
+    "unit",
+]
 
 
 def skew(v: NDArray) -> NDArray:

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..geometry import Geometry
-from ._common import NonlinearParameter, assemble_blocks, describe_with, scatter_gradient, skew
+from ._common import NonlinearParameter, describe_with, scatter_gradient
 from .surface_area import local_faces
 
 __all__ = ["EnclosedVolume", "check_closed"]

@@ -12,7 +12,9 @@ once, to apply the result.
 
 Linear parameters with a quadratic energy are solved in one step with a factorization cached per
 parameter *set*: new target values cost a matrix–vector product.  Otherwise the Newton–KKT
-iteration of Eq. 8 re-linearises at each iterate, with a backtracking line search on the residual.
+iteration of Eq. 8 re-linearises at each iterate, with the Lagrangian's curvature for quadratic
+convergence, a merit line search on the achievable residual and continuation on the targets
+(:class:`_NewtonKKT`).
 
 Sensitivities ``dT/dX`` are exact: for the linear case ``D = A (X − F(T0))`` with a fixed ``A``;
 at a converged nonlinear solution the implicit-function theorem on the KKT conditions gives ``A``
@@ -535,7 +537,9 @@ class ShapeModel:
         """Newton–KKT iteration of Eq. 8 from the current deformation (see :class:`_NewtonKKT`).
 
         The full target change is tried first; if that stage fails, the targets are reached by
-        continuation (:meth:`_NewtonKKT.run`).  Raises :class:`SolveError` with the residuals.
+        continuation (:meth:`_NewtonKKT.run`).  ``history`` holds the max residual after each
+        iteration (against the targets of the stage it belongs to).  Raises
+        :class:`SolveError` with the residuals; nothing of the model is changed here.
         """
         newton = _NewtonKKT(self, sys, tol=tol, max_iter=max_iter)
         D, iterations, history = newton.run(self._D.reshape(-1).copy(), X)
@@ -547,8 +551,9 @@ class ShapeModel:
         """``dD/dX`` ``(N, m)``: exact sensitivity of the control displacements to the targets.
 
         For linear problems this is the cached solve operator; after a nonlinear solve it is
-        the implicit-function derivative at the converged solution (the KKT system with the
-        Lagrangian's curvature).
+        the implicit-function derivative at the converged solution: the KKT matrix with the
+        Lagrangian's curvature ``K + ½ Wᵀ(Σ λ_i ∇²F_i)W``, factorized with ``J`` at the solution
+        (see :meth:`_NewtonKKT.sensitivity`).
         """
         if self._gain is not None:
             return self._gain
@@ -729,14 +734,14 @@ class _NewtonKKT:
 
         self.model, self.sys = model, sys
         self.K = model.K
-        self.shape = model._D.shape  # noqa: SLF001 - same module
-        self.L = model._scale()  # noqa: SLF001
+        self.shape = model._D.shape
+        self.L = model._scale()
         self.step_tol = max(float(tol), 64 * np.finfo(float).eps) * self.L
         self.max_iter = int(max_iter)
         self.method = model.solver
         N = self.K.shape[0]
         self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
-        self.curved = any(not p.linear for p in model._params)  # noqa: SLF001
+        self.curved = any(not p.linear for p in model._params)
         self._Wd: NDArray | None = None  # dense basis rows, for the curvature
         self._cache: dict[int, tuple[NDArray, Any]] = {}  # scalar parameters' unit curvature
         self.absK = abs(self.K)
@@ -752,15 +757,15 @@ class _NewtonKKT:
 
     def values(self, D: NDArray) -> tuple[NDArray, NDArray]:
         P = self.points(D)
-        return P, self.model._stack_values(self.sys, P)  # noqa: SLF001
+        return P, self.model._stack_values(self.sys, P)
 
     def jacobian(self, P: NDArray) -> sps.csr_array:
-        return sps.csr_array(self.model._stack_jacobian(self.sys, P) @ self.sys.Wx)  # noqa: SLF001
+        return sps.csr_array(self.model._stack_jacobian(self.sys, P) @ self.sys.Wx)
 
     def gradient(self, D: NDArray) -> tuple[NDArray, NDArray | None]:
         """``g = K D − b`` (half the energy gradient) and the linear term ``b``."""
         m = self.model
-        b = m._energy.linear_term(m._deformer, D.reshape(self.shape))  # noqa: SLF001
+        b = m._energy.linear_term(m._deformer, D.reshape(self.shape))
         Kd = self.K @ D
         return (Kd if b is None else Kd - b), b
 
@@ -799,7 +804,7 @@ class _NewtonKKT:
         dense = not (self.sparse or sys.W.shape[0] * nc > 3e7)
         total = np.zeros((nc * d, nc * d)) if dense else None
         parts = []
-        for p, loc, a, b in zip(self.model._params, sys.local, sys.offsets[:-1],  # noqa: SLF001
+        for p, loc, a, b in zip(self.model._params, sys.local, sys.offsets[:-1],
                                 sys.offsets[1:]):
             w = lam[a:b]
             if p.linear or not np.any(w):
@@ -1129,7 +1134,7 @@ class _NewtonKKT:
             r = np.full(X.shape, np.nan)
         off = self.sys.offsets
         residuals = {p.name: r[a:b] for p, a, b in
-                     zip(model._params, off[:-1], off[1:])}  # noqa: SLF001
+                     zip(model._params, off[:-1], off[1:])}
         worst = max(residuals, key=lambda n: float(np.abs(residuals[n]).max(initial=0.0)),
                     default=None)
         raise SolveError(
