@@ -6,7 +6,6 @@ from importlib import metadata
 
 import numpy as np
 import pytest
-import scipy.sparse as sps
 
 shapeparam_igl = pytest.importorskip(
     "shapeparam_igl", reason="plugin not installed: pip install -e plugins/shapeparam-igl"
@@ -118,13 +117,12 @@ def test_stiffness_integrates_the_gradient_of_linear_fields():
 
 def test_polyline_operators_are_the_1d_finite_elements():
     foil = sp.airfoil.naca4("0012", n=41)
-    S, mass = polyline_operators(foil.points, foil.edges)
+    _, mass = polyline_operators(foil.points, foil.edges)
     seg = np.linalg.norm(np.diff(foil.points, axis=0, append=foil.points[:1]), axis=1)
     assert mass.sum() == pytest.approx(seg.sum(), rel=1e-14)
     s = np.concatenate([[0.0], np.cumsum(seg[:-1])])  # arc length at each vertex
-    u = 2.0 * s  # linear in arc length: energy = 4 × (length of the open chain)
-    # the closing segment breaks linearity; cut it by checking an open chain
-    open_S, _ = polyline_operators(foil.points, foil.edges[:-1])
+    u = 2.0 * s  # linear in arc length along the open chain (without the closing segment):
+    open_S, _ = polyline_operators(foil.points, foil.edges[:-1])  # ∫|u'|² = 4 × its length
     assert u @ open_S @ u == pytest.approx(4.0 * seg[:-1].sum(), rel=1e-12)
 
 
