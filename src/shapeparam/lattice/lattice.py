@@ -266,6 +266,12 @@ class Lattice(Deformer):
         return tuple(self._convention.degree(n) for n in self._shape)
 
     @property
+    def reproduces_affine(self) -> bool:
+        """True for the clamped convention with every point inside: moving all control points
+        by an affine map moves every embedded point by it (checked by ``shapeparam.testing``)."""
+        return self.convention == "clamped" and self.outside == "error"
+
+    @property
     def convention(self) -> str:
         """``"clamped"`` or ``"blender"``."""
         return self._convention.name
