@@ -38,7 +38,7 @@ from .deformer import Deformer, Embedding, expand_basis
 from .energy import Energy
 from .parameter import ShapeParameter
 from .result import SolveResult
-from .solver import KKTFactorization, factorize
+from .solver import DenseNullSpace, KKTFactorization, factorize
 
 __all__ = ["ShapeModel"]
 
@@ -919,10 +919,10 @@ class _NewtonKKT:
                 C = self.curvature(P, lam, reuse=self.REUSE)
             except SolveError as exc:
                 raise _StageFailed(str(exc), D, it - 1, history) from exc
-            out = None
+            out, base = None, None
             while out is None:
                 H = self.lagrangian(C, tau)
-                step, fac, lam_qp = self._qp(H, J, g, r, C is not None or tau > 0)
+                step, fac, lam_qp, base = self._qp(H, J, g, r, C is not None or tau > 0, base)
                 if step is not None:
                     if tau <= self.TAU_CONVERGED and self._converged(step, fac, J, X):
                         return self._finish(D + step, X, lam_qp, it, history)
@@ -933,7 +933,7 @@ class _NewtonKKT:
                         break
                     tau = max(10.0 * tau, self.TAU_MIN)
             if out is None:  # the paper's Eq. 8 step, with backtracking
-                step, fac, lam_qp = self._qp(self.K, J, g, r, False)
+                step, fac, lam_qp, _ = self._qp(self.K, J, g, r, False, None)
                 if self._converged(step, fac, J, X):
                     return self._finish(D + step, X, lam_qp, it, history)
                 out = self._line_search(D, X, step, self.K, fac, J, g, b, mu, lam_qp,
@@ -996,24 +996,33 @@ class _NewtonKKT:
         history.append(float(np.abs(X - F).max(initial=0.0)))
         return D, lam, it
 
-    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, check: bool):
+    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, check: bool, base):
         """The Newton–KKT step for the Hessian ``H`` and its multipliers.
 
-        Returns ``(step, factorization, λ)``; with ``check``, ``step`` is None when ``H`` has
-        no positive curvature along the step, or is singular.
+        Returns ``(step, factorization, λ, base)``.  ``base`` is a dense factorization of this
+        ``J`` whose SVD later models reuse (None on the sparse route).  With ``check``,
+        ``step`` is None when ``H`` has no positive curvature along the step, or is singular.
         """
         try:
-            fac = factorize(H, J, method=self.method)
+            if isinstance(base, DenseNullSpace):
+                fac = base.with_energy(H)
+            else:
+                fac = factorize(H, J, method=self.method)
+                if isinstance(fac, DenseNullSpace):
+                    base = fac
         except SolveError:
             if check:
-                return None, None, None
+                return None, None, None, base
             raise
         step = fac.solve(r, g)
         HS = np.asarray(H @ step).ravel()
         if check and not (np.isfinite(step).all()
                           and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))):
-            return None, None, None
-        return step, fac, self.multipliers(J, 2 * (HS + g))
+            return None, None, None, base
+        grad = 2 * (HS + g)
+        lam = (fac.multipliers(grad) if isinstance(fac, DenseNullSpace)
+               else self.multipliers(J, grad))
+        return step, fac, lam, base
 
     def _line_search(self, D, X, step, H, fac, J, g, b, mu, lam_qp, *, full_only: bool):
         """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction.

@@ -102,18 +102,34 @@ class DenseNullSpace(KKTFactorization):
             Vt = np.eye(N)
             k = 0
         self.rank = k
+        self._rcond = rcond
         Vk = Vt[:k].T  # (N, k) row space of J
         self._Z = Vt[k:].T  # (N, N-k) null space of J
         # particular solution: pseudo-inverse J⁺ = V_k Σ⁻¹ U_kᵀ
         self._Jpinv = (Vk / s[:k]) @ U[:, :k].T if k else np.zeros((N, m))
+        self._set_energy(Kd)
+
+    def _set_energy(self, Kd) -> None:
         # reduced energy on the null space
         Z = self._Z
         H = Z.T @ np.asarray(Kd @ Z)
         H = 0.5 * (H + H.T)
-        self._Hsolve = _sym_solver(H, rcond)
+        self._Hsolve = _sym_solver(H, self._rcond)
         self._K = Kd
         # dΔ/dr, evaluated right to left: O(N² m), so a solve from rest is one product
         self._gain = self._Jpinv - self._Z @ self._Hsolve(Z.T @ np.asarray(Kd @ self._Jpinv))
+
+    def with_energy(self, K) -> DenseNullSpace:
+        """The same ``J`` with another energy ``K`` ``(N, N)``: reuses the SVD of ``J``.
+
+        The nonlinear solve tries several Newton models on one linearisation of the
+        parameters; each costs the reduced energy's factorization, not a new SVD.
+        """
+        new = object.__new__(DenseNullSpace)
+        new.n_rows, new.n_dof, new.rank = self.n_rows, self.n_dof, self.rank
+        new._rcond, new._Z, new._Jpinv = self._rcond, self._Z, self._Jpinv
+        new._set_energy(sps.csr_array(K) if sps.issparse(K) else np.asarray(K, dtype=np.float64))
+        return new
 
     def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
         r = np.asarray(r, dtype=np.float64)
