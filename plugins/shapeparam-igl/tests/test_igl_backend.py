@@ -72,6 +72,22 @@ def test_discovered_through_its_entry_point(monkeypatch):
     assert "surface" not in build_registry().available("deformer")
 
 
+def test_without_libigl_the_backend_is_listed_unavailable(monkeypatch):
+    import sys
+
+    for mod in [m for m in sys.modules if m.startswith("shapeparam_igl.")]:
+        monkeypatch.delitem(sys.modules, mod)
+    monkeypatch.setitem(sys.modules, "igl", None)  # import igl -> ImportError
+    monkeypatch.delenv("SHAPEPARAM_DISABLE_PLUGINS", raising=False)
+    reg = build_registry()
+    entry = reg.get("deformer", "surface")
+    assert not entry.available
+    assert "igl" in str(entry.error)
+    assert "lattice" in reg.available("deformer")  # the rest of shapeparam is unaffected
+    with pytest.raises(sp.errors.PluginError, match="unavailable"):
+        reg.deformer("surface")
+
+
 # ------------------------------------------------------------------------- the contract kit
 class TestSurfaceContract(DeformerContract):
     deformers = ("surface",)

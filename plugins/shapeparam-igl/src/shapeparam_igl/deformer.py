@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import igl
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
@@ -213,8 +214,6 @@ class IdentityEmbedding(Embedding):
 
 def _closest_on_triangles(pts: NDArray, V: NDArray, F: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """Closest triangle, its barycentric weights ``(k, 3)`` and the distance, per point."""
-    import igl
-
     d = V.shape[1]
     if d == 2:  # libigl's distance query is 3D: lift the planar mesh
         V3 = np.hstack([V, np.zeros((V.shape[0], 1))])

@@ -22,6 +22,7 @@ Examples
 
 from __future__ import annotations
 
+import igl  # at import time: without libigl the registry lists the backend as unavailable
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
@@ -39,8 +40,6 @@ def triangle_operators(points: NDArray, faces: NDArray) -> tuple[sps.csr_array, 
     InputError
         A degenerate (zero-area) face, or a vertex that no face uses (its mass would be zero).
     """
-    import igl
-
     V = np.ascontiguousarray(points, dtype=np.float64)
     F = np.ascontiguousarray(faces, dtype=np.int64)
     area2 = np.asarray(igl.doublearea(V, F)).ravel()
