@@ -83,6 +83,10 @@ class FlowResult:
         lift target).
     info : dict
         Solver-specific raw data (iteration history, drag breakdown, mesh, ...).
+    state : object, optional
+        Opaque solver state (for TSFOIL: the converged potential field) from which a later
+        analysis of a nearby airfoil can start (``start=`` of :meth:`FlowSolver.analyze`).
+        Not part of :meth:`as_dict`; ``None`` for solvers without warm starts.
     """
 
     cl: float
@@ -95,6 +99,7 @@ class FlowResult:
     cp_lower: NDArray
     converged: bool
     info: Mapping[str, Any] = field(default_factory=dict)
+    state: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("cl", "cd", "cm", "alpha", "mach"):
@@ -129,6 +134,7 @@ class FlowResult:
             cp_lower=self.cp_lower,
             converged=self.converged,
             info={**self.info, **extra},
+            state=self.state,
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -334,7 +340,8 @@ class FlowSolver(ABC):
     Subclasses implement :meth:`analyze_at_alpha`; :meth:`analyze` validates the input and
     dispatches.  Fixed-lift analysis defaults to :func:`solve_for_lift` over
     :meth:`analyze_at_alpha`.  Instances must be picklable (they are sent to worker processes
-    by :mod:`shapeparam.aero.parallel`).
+    by :mod:`shapeparam.aero.parallel`).  A solver that can start from a previous solution sets
+    ``supports_warm_start`` and accepts a ``start=`` keyword in both ``analyze_at_*`` methods.
 
     Attributes
     ----------
@@ -344,12 +351,15 @@ class FlowSolver(ABC):
         Admissible free-stream Mach numbers, ``low <= mach < high``.
     alpha_range : (2,) float
         Admissible angles of attack in degrees, inclusive.
+    supports_warm_start : bool
+        Whether ``start=`` is passed on to :meth:`analyze_at_alpha` / :meth:`analyze_at_lift`.
     """
 
     name: ClassVar[str] = "flow"
     mach_range: ClassVar[tuple[float, float]] = (0.0, 1.0)
     alpha_range: ClassVar[tuple[float, float]] = (-90.0, 90.0)
     lift_tolerance: float = 1e-5
+    supports_warm_start: ClassVar[bool] = False
 
     def analyze(
         self,
@@ -358,6 +368,7 @@ class FlowSolver(ABC):
         mach: float,
         alpha: float | None = None,
         cl: float | None = None,
+        start: FlowResult | None = None,
     ) -> FlowResult:
         """Analyse an airfoil at a given angle of attack or a given lift coefficient.
 
@@ -371,6 +382,11 @@ class FlowSolver(ABC):
             Angle of attack in degrees.
         cl : float, optional
             Target lift coefficient (fixed-lift analysis); give exactly one of ``alpha``, ``cl``.
+        start : FlowResult, optional
+            A previous result (same solver settings and Mach number) to start from — a warm
+            start for a nearby airfoil or angle, e.g. the perturbed designs of a
+            finite-difference gradient.  Ignored by solvers whose ``supports_warm_start`` is
+            false, and by a solver whose result carries no :attr:`FlowResult.state`.
 
         Returns
         -------
@@ -402,10 +418,14 @@ class FlowSolver(ABC):
                     f"`alpha` = {alpha!r} degrees is outside the range "
                     f"{a_lo:g}..{a_hi:g} of the {self.name} solver"
                 )
+            if start is not None and start.state is not None and self.supports_warm_start:
+                return self.analyze_at_alpha(pts, mach=mach, alpha=alpha, start=start)
             return self.analyze_at_alpha(pts, mach=mach, alpha=alpha)
         cl = float(cl)  # type: ignore[arg-type]
         if not math.isfinite(cl):
             raise InputError(f"`cl` must be finite, got {cl!r}")
+        if start is not None and start.state is not None and self.supports_warm_start:
+            return self.analyze_at_lift(pts, mach=mach, cl=cl, start=start)
         return self.analyze_at_lift(pts, mach=mach, cl=cl)
 
     @abstractmethod

@@ -25,7 +25,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Self
+from typing import Any, Self
 
 from numpy.typing import NDArray
 
@@ -50,12 +50,16 @@ class FlowCase:
         Angle of attack in degrees.
     cl : float, optional
         Target lift coefficient; give exactly one of ``alpha`` and ``cl``.
+    start : FlowResult, optional
+        A result to warm-start from (see :meth:`FlowSolver.analyze`); its solver state travels
+        to the worker with the case.
     """
 
     points: NDArray
     mach: float
     alpha: float | None = None
     cl: float | None = None
+    start: FlowResult | None = None
 
     def __post_init__(self) -> None:
         pts = as_points(getattr(self.points, "points", self.points), name="points", dim=2)
@@ -63,7 +67,9 @@ class FlowCase:
 
     def run(self, solver: FlowSolver) -> FlowResult:
         """Analyse this case with ``solver`` in the current process."""
-        return solver.analyze(self.points, mach=self.mach, alpha=self.alpha, cl=self.cl)
+        return solver.analyze(
+            self.points, mach=self.mach, alpha=self.alpha, cl=self.cl, start=self.start
+        )
 
     def describe(self) -> str:
         """A short description for messages."""
@@ -145,16 +151,22 @@ class ParallelAnalyzer:
             )
         return self._executor
 
-    def map(self, cases: Iterable[FlowCase]) -> list[FlowResult]:
+    def map(
+        self, cases: Iterable[FlowCase], *, return_exceptions: bool = False
+    ) -> list[FlowResult]:
         """Analyse ``cases`` in the workers.
 
         Parameters
         ----------
         cases : iterable of FlowCase
+        return_exceptions : bool
+            Put the error of a failed case (a :class:`FlowSolverError` or
+            :class:`InputError` naming the case) in its place in the list instead of raising,
+            so one failure does not discard the other results.  A dead worker still raises.
 
         Returns
         -------
-        list of FlowResult
+        list of FlowResult (or exceptions, with ``return_exceptions``)
             In the order of ``cases``.
 
         Raises
@@ -174,13 +186,16 @@ class ParallelAnalyzer:
         futures: list[Future[FlowResult]] = [
             pool.submit(_run_case, self.solver, case) for case in cases
         ]
-        results: list[FlowResult] = []
+        results: list[Any] = []
         try:
             for i, future in enumerate(futures):
+                err: ShapeParamError
                 try:
                     results.append(future.result())
+                    continue
                 except InputError as exc:
-                    raise InputError(f"`cases[{i}]` ({cases[i].describe()}): {exc}") from exc
+                    err = InputError(f"`cases[{i}]` ({cases[i].describe()}): {exc}")
+                    err.__cause__ = exc
                 except BrokenProcessPool as exc:
                     self._executor = None
                     raise FlowSolverError(
@@ -188,10 +203,12 @@ class ParallelAnalyzer:
                         f"({cases[i].describe()}): the flow solver crashed, or the main "
                         "script starts workers without an `if __name__ == '__main__':` guard"
                     ) from exc
-                except Exception as exc:
-                    raise FlowSolverError(
-                        f"flow case {i} ({cases[i].describe()}) failed: {exc}"
-                    ) from exc
+                except Exception as exc:  # noqa: BLE001 - a worker may raise anything
+                    err = FlowSolverError(f"flow case {i} ({cases[i].describe()}) failed: {exc}")
+                    err.__cause__ = exc
+                if not return_exceptions:
+                    raise err
+                results.append(err)
         finally:
             for future in futures:
                 future.cancel()

@@ -27,6 +27,14 @@ correction is below ``CVERGE``) is switched off (``CVERGE = 0``): with a shock t
 oscillates, stalling near 5e-4 or dipping below 1e-5 on one sweep while C_L is still drifting.
 Fixed-lift analyses re-solve at each new angle from the previous solution (a warm start).
 
+Warm starts across airfoils: every result carries its converged potential (``state``), and an
+analysis given ``start=`` (same mesh and Mach number) starts its sweeps from that field instead
+of from rest.  The mesh does not depend on the airfoil, so the field is a valid initial guess
+for a nearby shape; it is rescaled by the ratio of the similarity factors ``CPFACT`` (which
+depend on the thickness) so that the *physical* perturbation potential is carried over.  The
+answer is the same converged solution (to the convergence tolerance); only fewer sweeps are
+needed — the intended use is the perturbed designs of a finite-difference gradient.
+
 pytsfoil 0.3.5 omits the scale factor ``CDFACT`` from the wave drag of shocks on the *lower*
 surface (its ``cdcole_python``), which makes that drag about 28 times too large for a 12 %
 airfoil at M = 0.75.  When the faulty line is present, the lower-surface shock drag is computed
@@ -155,6 +163,20 @@ def _scratch_dir(parent: str | None) -> Iterator[str]:
         shutil.rmtree(path, ignore_errors=True)
 
 
+@dataclass(frozen=True, eq=False)
+class _TsfoilState:
+    """TSFOIL's solution state after an analysis, for a warm start (pickled to workers)."""
+
+    mesh: tuple[int, int, int]  # (n_x, n_y, n_airfoil) as configured
+    mach: float
+    cpfact: float  # similarity factor of the potential (depends on the thickness)
+    p: NDArray  # float32 potential field, (jmax + 2, imax + 2)
+    circff: float
+    circte: float
+    dub: float
+    pjump: NDArray  # float32 jump of the potential along the wake, (imax,)
+
+
 @dataclass(frozen=True)
 class TsfoilSolver(FlowSolver):
     """Inviscid transonic small-disturbance analysis by TSFOIL (pytsfoil).
@@ -205,6 +227,7 @@ class TsfoilSolver(FlowSolver):
     name: ClassVar[str] = "tsfoil"
     mach_range: ClassVar[tuple[float, float]] = (0.5, 1.0)
     alpha_range: ClassVar[tuple[float, float]] = (-9.0, 9.0)
+    supports_warm_start: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         for key in ("n_x", "n_y", "n_airfoil", "max_iterations", "check_every"):
@@ -241,16 +264,22 @@ class TsfoilSolver(FlowSolver):
         _backend()
 
     # ------------------------------------------------------------------ FlowSolver
-    def analyze_at_alpha(self, points: NDArray, *, mach: float, alpha: float) -> FlowResult:
-        with self._session(points, mach, alpha) as run:
+    def analyze_at_alpha(
+        self, points: NDArray, *, mach: float, alpha: float, start: FlowResult | None = None
+    ) -> FlowResult:
+        with self._session(points, mach, alpha, start) as run:
             return run.solve()
 
-    def analyze_at_lift(self, points: NDArray, *, mach: float, cl: float) -> FlowResult:
+    def analyze_at_lift(
+        self, points: NDArray, *, mach: float, cl: float, start: FlowResult | None = None
+    ) -> FlowResult:
         # start at half the thin-airfoil angle: the transonic lift slope is steeper, and an
-        # overshoot into a trailing-edge shock gives TSFOIL's least reliable solutions
+        # overshoot into a trailing-edge shock gives TSFOIL's least reliable solutions; a
+        # warm start begins at the angle of the solution it starts from
         slope = 2.0 * thin_airfoil_slope(mach)
-        alpha0 = min(max(cl / slope, self.alpha_range[0]), self.alpha_range[1])
-        with self._session(points, mach, alpha0) as run:
+        alpha0 = cl / slope if start is None or start.state is None else start.alpha
+        alpha0 = min(max(alpha0, self.alpha_range[0]), self.alpha_range[1])
+        with self._session(points, mach, alpha0, start) as run:
 
             def evaluate(alpha: float) -> FlowResult:
                 run.set_alpha(alpha)
@@ -266,13 +295,35 @@ class TsfoilSolver(FlowSolver):
             )
 
     # ------------------------------------------------------------------ internals
+    def _start_state(self, start: FlowResult | None, mach: float) -> _TsfoilState | None:
+        """The warm-start state of ``start``, checked against this solver and ``mach``."""
+        if start is None or start.state is None:
+            return None
+        state = start.state
+        if not isinstance(state, _TsfoilState):
+            raise InputError(
+                f"`start` holds a {type(state).__name__} state, not a TSFOIL solution"
+            )
+        mesh = (self.n_x, self.n_y, self.n_airfoil)
+        if state.mesh != mesh or state.mach != mach:
+            raise InputError(
+                f"`start` was computed on the mesh {state.mesh} at M = {state.mach:g}; this "
+                f"analysis uses the mesh {mesh} at M = {mach:g} (a warm start needs both equal)"
+            )
+        return state
+
     @contextlib.contextmanager
-    def _session(self, points: NDArray, mach: float, alpha: float) -> Iterator[_Session]:
+    def _session(
+        self, points: NDArray, mach: float, alpha: float, start: FlowResult | None = None
+    ) -> Iterator[_Session]:
+        state = self._start_state(start, mach)
         backend = _backend()
         with _LOCK, _scratch_dir(self.workdir_parent) as workdir:
             run = _Session(backend, self, mach, alpha)
             try:
                 run.set_up(points, workdir)
+                if state is not None:
+                    run.restore(state)
                 yield run
             except ShapeParamError:
                 raise
@@ -294,6 +345,7 @@ class _Session:
         self.alpha = alpha
         self.log = io.StringIO()  # whatever pytsfoil prints
         self.t0 = time.perf_counter()
+        self.warm = False
 
     def quiet(self) -> contextlib.redirect_stdout[io.StringIO]:
         """Capture pytsfoil's prints (the library never prints)."""
@@ -336,6 +388,19 @@ class _Session:
             tsf.solver_base.difcoe()
             tsf.solver_functions.setbc(0)
         self.ts = ts
+
+    def restore(self, state: _TsfoilState) -> None:
+        """Start the sweeps from a previous solution (see the module notes on warm starts)."""
+        sd = self.backend.tsf.solver_data
+        imax = int(self.backend.tsf.common_data.imax)
+        ratio = np.float32(state.cpfact / self.ts._cpfact)
+        rows, cols = state.p.shape
+        sd.p[:rows, :cols] = state.p * ratio
+        sd.pjump[:imax] = state.pjump * ratio
+        sd.circff = np.float32(state.circff * ratio)
+        sd.circte = np.float32(state.circte * ratio)
+        sd.dub = np.float32(state.dub)
+        self.warm = True
 
     def set_alpha(self, alpha: float) -> None:
         """Change the angle of attack, keeping the current solution as the initial guess."""
@@ -415,7 +480,20 @@ class _Session:
             "mach_lower": np.asarray(s["mal"], dtype=np.float64)[chord].copy(),
             "mesh": (int(ts.config["n_point_x"]), int(ts.config["n_point_y"]), int(ite - ile + 1)),
             "seconds": time.perf_counter() - self.t0,
+            "warm_start": self.warm,
         }
+        imax, jmax = int(tsf.common_data.imax), int(tsf.common_data.jmax)
+        sd = tsf.solver_data
+        state = _TsfoilState(
+            mesh=(self.solver.n_x, self.solver.n_y, self.solver.n_airfoil),
+            mach=self.mach,
+            cpfact=float(ts._cpfact),
+            p=np.array(sd.p[: jmax + 2, : imax + 2], dtype=np.float32),
+            circff=float(sd.circff),
+            circte=float(sd.circte),
+            dub=float(sd.dub),
+            pjump=np.array(sd.pjump[:imax], dtype=np.float32),
+        )
         return FlowResult(
             cl=values[0],
             cd=cd_wave,
@@ -427,6 +505,7 @@ class _Session:
             cp_lower=np.asarray(s["cpl"], dtype=np.float64)[chord],
             converged=converged,
             info=info,
+            state=state,
         )
 
     def _drag(self) -> tuple[float, float, bool]:
