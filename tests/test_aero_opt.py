@@ -438,3 +438,20 @@ def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
                       checkpoint=tmp_path / "ck.json")
     assert solver.calls == calls and again.resumed
     assert np.array_equal(again.phase2.x, result.phase2.x)
+
+
+def test_cli_progress_and_table_render_a_study(tmp_path):
+    from rich.console import Console
+
+    from shapeparam.cli.demo_airfoil_opt import Mesh, _Progress, _print_table
+
+    cfg = StudyConfig(n_points=N_POINTS, phase1_iterations=1, phase2_iterations=1, workers=0)
+    console = Console(file=__import__("io").StringIO(), width=200)
+    progress = _Progress(console, cfg)
+    result = run_study(cfg, solver=AnalyticFlow(), validation_solver=AnalyticFlow(),
+                       on_event=progress)
+    _print_table(console, result)
+    text = console.file.getvalue()
+    assert "phase1 it  1" in text and "phase2 it  0" in text and "enrichment" in text
+    assert "Table 2 analogue" in text and "Phase II" in text
+    assert Mesh().convert("200x80x100", None, None) == (200, 80, 100)

@@ -217,6 +217,31 @@ def _run(cases: list[FlowCase], solver: FlowSolver, pool: ParallelAnalyzer | Non
     return out
 
 
+def _fixed_lift(cases: list[FlowCase], solver: FlowSolver, pool: ParallelAnalyzer | None,
+                *, retries: int = 2) -> list[Any]:
+    """Fixed-lift analyses; a failed one is retried here with a 4x, then 16x looser C_L tolerance.
+
+    Near C_L 0.81 at M 0.75 TSFOIL's lift rises by about 1 per degree and its converged C_L
+    carries noise, so the secant iteration can miss a tight tolerance.  The C_L actually
+    reached is part of every result.
+    """
+    results = _run(cases, solver, pool)
+    tol = getattr(solver, "lift_tolerance", None)
+    if tol is None or not dataclasses.is_dataclass(solver):
+        return results
+    for attempt in range(1, retries + 1):
+        bad = [i for i, r in enumerate(results) if isinstance(r, Exception)]
+        if not bad:
+            break
+        looser = dataclasses.replace(solver, lift_tolerance=tol * 4**attempt)
+        for i in bad:
+            try:
+                results[i] = cases[i].run(looser)
+            except ShapeParamError as exc:
+                results[i] = exc
+    return results
+
+
 def _shape(space: AirfoilParameterization, new: Sequence[str] = ()) -> PhaseShape:
     model = space.model
     P = model.points
@@ -328,7 +353,7 @@ def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: Flow
     if "alpha" not in log.extra:
         pts, _ = unit_chord(space.model.points)
         cases = [FlowCase(pts, mach=p.mach, cl=p.cl_target) for p in cfg.points]
-        results = _run(cases, solver, pool)
+        results = _fixed_lift(cases, solver, pool)
         for p, res in zip(cfg.points, results):
             if isinstance(res, Exception):
                 raise res
@@ -349,7 +374,7 @@ def _validate(cfg: StudyConfig, solver: FlowSolver, shapes: dict[str, PhaseShape
                  for n in names for p in cfg.points]
         pool = ParallelAnalyzer(solver, max_workers=cfg.workers) if cfg.workers > 0 else None
         try:
-            results = _run(cases, solver, pool)
+            results = _fixed_lift(cases, solver, pool)
         finally:
             if pool is not None:
                 pool.close()

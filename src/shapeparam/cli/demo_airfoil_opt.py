@@ -41,9 +41,10 @@ QUICK = {"mesh": (120, 60, 60), "phase1_iterations": 2, "phase2_iterations": 1}
               help="SLSQP iterations of phase I  [default: 20; --quick: 2]")
 @click.option("--phase2-iterations", type=click.IntRange(min=0), default=None,
               help="SLSQP iterations of phase II  [default: 10; --quick: 1]")
-@click.option("--mesh", type=Mesh(), default=None,
+@click.option("--mesh", type=Mesh(), default=None, metavar="NXxNYxNC",
               help="TSFOIL mesh of the optimization  [default: 160x64x80; --quick: 120x60x60]")
 @click.option("--validation-mesh", type=Mesh(), default="200x80x100", show_default=True,
+              metavar="NXxNYxNC",
               help="TSFOIL mesh of the final fixed-lift analyses.")
 @click.option("--no-validate", is_flag=True, help="Skip the fixed-lift re-analysis.")
 @click.option("--workers", type=click.IntRange(min=0), default=2, show_default=True,
@@ -73,7 +74,7 @@ def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int
 
     from ..aero.study import StudyConfig, run_study
 
-    console = Console()
+    console = Console(width=max(Console().width, 150))
     preset = QUICK if quick else {}
     options: dict[str, Any] = {
         "mesh": mesh or preset.get("mesh", (160, 64, 80)),
@@ -125,15 +126,14 @@ class _Progress:
             extra = ", ".join(f"{k} {v}" for k, v in data.items() if k != "stage")
             c.print(f"{clock} [bold cyan]{data['stage']}[/bold cyan] {extra}")
         elif kind == "iteration":
-            pts = self.config.points
-            flows = "  ".join(
-                f"{p.cl_target:g}: C_L {cl:.4f} C_D {cd:.5f} a {a:.2f}"
-                for p, cl, cd, a in zip(pts, data["cl"], data["cd"], data["alpha"])
-            )
-            margins = " ".join(f"{k} +{1e3 * v:.2f}e-3" for k, v in data["margin"].items())
+            def row(values: list[float], spec: str) -> str:
+                return " ".join(format(v, spec) for v in values)
+
+            margins = " ".join(f"{k}+{1e3 * v:.2f}" for k, v in data["margin"].items())
             c.print(f"{clock} [bold]{data['phase']} it {data['iteration']:2d}[/bold] "
-                    f"J {data['objective']:.6f} | {flows} | thickness-bound {margins} | "
-                    f"residual {data['max_residual']:.0e}")
+                    f"J {data['objective']:.6f} | C_D {row(data['cd'], '.5f')} | "
+                    f"C_L {row(data['cl'], '.4f')} | a {row(data['alpha'], '.2f')} | "
+                    f"t-bound(e-3) {margins} | res {data['max_residual']:.0e}")
         elif kind == "gradient":
             tag = "replayed" if data["replayed"] else f"{data['seconds']:.0f} s"
             fail = f", [red]failed {data['failed']}[/red]" if data["failed"] else ""
