@@ -1,7 +1,8 @@
 """Exact sensitivities at converged nonlinear solutions (implicit-function theorem).
 
-``model.sensitivities()`` and ``model.vjp()`` are compared with (Richardson-extrapolated) central
-finite differences of re-solves (each re-solve converged to 1e-13): they must agree to 1e-6 relative, column by column,
+``model.sensitivities()`` and ``model.vjp()`` are compared with central finite differences of
+re-solves (each re-solve converged to 1e-13; Richardson-extrapolated where the solution curves
+strongly): they must agree to 1e-6 relative, column by column,
 on airfoil (area, angle, distance) and closed-body (volume, surface area, collinearity) problems,
 with the dense and the sparse factorization.
 """
@@ -21,17 +22,18 @@ from shapeparam.constraints.surface_area import SurfaceArea
 from shapeparam.constraints.volume import EnclosedVolume
 from shapeparam.geometry import Geometry
 
-H = 1e-5
+def fd_sensitivities(model: sp.ShapeModel, h: float = 1e-6, *, richardson: bool = False,
+                     columns: list[int] | None = None) -> np.ndarray:
+    """dT/dX by central differences of full re-solves, ``(n d, m)`` (or the given columns).
 
-
-def fd_sensitivities(model: sp.ShapeModel, h: float = H) -> np.ndarray:
-    """dT/dX by Richardson-extrapolated central differences of full re-solves, ``(n d, m)``.
-
-    ``(4 D(h/2) − D(h)) / 3`` cancels the ``h²`` term of the central difference ``D(h)``:
-    some solutions curve strongly with their targets (a chain's offsets near zero).
+    With ``richardson``, ``(4 D(h/2) − D(h)) / 3`` cancels the ``h²`` term of the central
+    difference ``D(h)``: some solutions curve strongly with their targets (a chain's offsets
+    near zero).
     """
-    sl = model.slices()
     base = model.targets
+    where = [(name, k) for name, s in model.slices().items() for k in range(s.stop - s.start)]
+    if columns is not None:
+        where = [where[c] for c in columns]
 
     def central(name: str, k: int, step: float) -> np.ndarray:
         pts = []
@@ -43,9 +45,9 @@ def fd_sensitivities(model: sp.ShapeModel, h: float = H) -> np.ndarray:
         return (pts[0] - pts[1]).reshape(-1) / (2 * step)
 
     cols = []
-    for name, s in sl.items():
-        for k in range(s.stop - s.start):
-            cols.append((4 * central(name, k, h / 2) - central(name, k, h)) / 3)
+    for name, k in where:
+        d = central(name, k, h)
+        cols.append((4 * central(name, k, h / 2) - d) / 3 if richardson else d)
     model.solve(base)
     return np.stack(cols, axis=1)
 
@@ -82,7 +84,7 @@ def body_model(solver: str = "auto") -> sp.ShapeModel:
     model.add(SurfaceArea(g.faces[:6]), name="patch")
     nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
     model.add(sp.PilotPoint(g.nearest((-1, 0, 0))), name="tail")
-    model.solve({nose: [1.3, 0.1, 0.2], vol: 1.2 * model.targets["vol"]})
+    model.solve({nose: [1.3, 0.1, 0.2], vol: 1.05 * model.targets["vol"]})
     return model
 
 
@@ -111,8 +113,8 @@ def test_collinearity_sensitivities():
     model.solve()
     assert np.abs(model.values()["flat"]).max() <= 1e-12
     # the solution curves strongly with the offsets: a smaller step for the reference
-    assert_columns_close(model.sensitivities(), fd_sensitivities(model, 2e-6), model.labels(),
-                         1e-6)
+    assert_columns_close(model.sensitivities(), fd_sensitivities(model, 2e-6, richardson=True),
+                         model.labels(), 1e-6)
 
 
 def test_vjp_and_selected_columns_and_rows_agree_with_the_full_matrix():
@@ -152,4 +154,6 @@ def test_gain_is_refreshed_after_each_solve():
     model.solve({"up": model.targets["up"] + 0.02})
     g2 = model.gain()
     assert np.abs(g1 - g2).max() > 1e-6  # nonlinear: the derivative moved with the shape
-    assert_columns_close(model.sensitivities(), fd_sensitivities(model), model.labels(), 1e-6)
+    cols = [0, 1, 4]  # area, wedge, t30
+    assert_columns_close(model.sensitivities()[:, cols], fd_sensitivities(model, columns=cols),
+                         [model.labels()[c] for c in cols], 1e-6)

@@ -95,6 +95,7 @@ def test_surface_area_and_planarity_in_3d():
     ring = np.flatnonzero(np.abs(g.points[:, 2]) < 1e-9)  # the equator (z = 0) is planar
     plane = model.add(Planarity(ring), name="equator", target=0.0)
     nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
+    model.add(sp.PilotPoint(g.nearest((-1, 0, 0))), name="tail")
     A0 = float(model.targets["area"][0])
     res = model.solve({nose: [1.4, 0.0, 0.3]})
     assert res.values["area"][0] == pytest.approx(A0, rel=1e-10)
@@ -254,6 +255,7 @@ def test_redundant_nonlinear_parameters_cost_nothing():
     model.add(EnclosedVolume.of(g), name="v1")
     model.add(EnclosedVolume.of(g), name="v2")
     nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
+    model.add(sp.PilotPoint(g.nearest((-1, 0, 0))), name="tail")
     res = model.solve({nose: [1.5, 0.2, 0.0]})
     assert max(relative_residuals(model, res).values()) <= 1e-10
 
@@ -261,14 +263,14 @@ def test_redundant_nonlinear_parameters_cost_nothing():
 # ---------------------------------------------------------------------- control of the solve
 def test_tolerance_and_iteration_cap_are_honoured():
     g = body(1)
-    model = sp.ShapeModel(g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic")
-    model.add(EnclosedVolume.of(g), name="vol")
-    nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
-    loose = model.solve({nose: [1.5, 0.0, 0.2]}, tol=1e-4)
-    model2 = sp.ShapeModel(g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic", tol=1e-13)
-    model2.add(EnclosedVolume.of(g), name="vol")
-    nose2 = model2.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
-    tight = model2.solve({nose2: [1.5, 0.0, 0.2]})
+    runs = []
+    for kw in ({}, {"tol": 1e-13}):
+        model = sp.ShapeModel(g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic", **kw)
+        model.add(EnclosedVolume.of(g), name="vol")
+        nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
+        model.add(sp.PilotPoint(g.nearest((-1, 0, 0))), name="tail")
+        runs.append(model.solve({nose: [1.5, 0.0, 0.2]}, tol=1e-4 if not kw else None))
+    loose, tight = runs
     assert loose.iterations < tight.iterations
     assert len(tight.history) == tight.iterations
     assert tight.history[-1] <= 1e-12

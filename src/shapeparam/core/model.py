@@ -691,6 +691,22 @@ class _StageFailed(Exception):
         self.reason, self.D, self.iterations, self.history = reason, D, iterations, history
 
 
+@dataclass
+class _Iterate:
+    """The state of one Newton–KKT iteration (internal)."""
+
+    D: NDArray  # (N,) flattened control displacements
+    P: NDArray  # (k, d) coordinates of the vertices read
+    r: NDArray  # (m,) residual X − F
+    X: NDArray  # (m,) targets of the stage
+    mu: float = 0.0  # merit penalty
+    J: Any = None  # (m, N) dF/dD
+    g: Any = None  # (N,) K D − b
+    b: Any = None  # linear term of the energy, or None
+    C: Any = None  # projected curvature, or None
+    base: Any = None  # dense factorization of this J (its SVD is reused)
+
+
 class _NewtonKKT:
     r"""Newton–KKT (SQP) iteration of paper Eq. 8, globalised for large target changes.
 
@@ -890,12 +906,13 @@ class _NewtonKKT:
               history: list[float]) -> tuple[NDArray, NDArray, int]:
         """Converge to the targets ``X`` from ``D``; returns ``(D, λ, iterations)``.
 
-        Each iteration first tries full steps of the Newton model ``K + ½C + τκI``, raising the
-        damping ``τ`` (Levenberg–Marquardt fashion) until one is accepted, which tames
-        directions where the energy is flat and the curvature has no sign (free rigid motions
-        under an elastic energy); past :attr:`TAU_MAX`, an Eq. 8 step with backtracking.  The
-        damping is relaxed tenfold after every accepted step, so it vanishes near a regular
-        solution and the convergence is quadratic.
+        Each iteration takes the full Newton step if the merit accepts it (with second-order
+        corrections).  Otherwise two safeguarded steps compete and the one reaching the lower
+        merit is taken: the paper's Eq. 8 step (``H = K``) with backtracking, and the Newton
+        model damped by ``τκI``, ``τ`` raised tenfold until its full step is accepted — which
+        tames directions where the energy is flat and the curvature has either sign (free
+        rigid motions under an elastic energy).  The damping is relaxed tenfold after every
+        accepted step, so it vanishes near a regular solution, where convergence is quadratic.
 
         Raises
         ------
@@ -907,50 +924,85 @@ class _NewtonKKT:
             P, F = self.values(D)
         except SolveError as exc:
             raise _StageFailed(str(exc), D, 0, history) from exc
-        r = X - F
-        mu, tau = 0.0, 0.0
-        damped, energies = 0, [self.energy(D, self.gradient(D)[1])]
+        it_state = _Iterate(D=D, P=P, r=X - F, X=X)
+        tau, damped = 0.0, 0
+        energies = [self.energy(D, self.gradient(D)[1])]
         for it in range(1, self.max_iter + 1):
+            st = it_state
             try:
-                J = self.jacobian(P)
-                g, b = self.gradient(D)
+                st.J = self.jacobian(st.P)
+                st.g, st.b = self.gradient(st.D)
                 if lam is None:
-                    lam = self.multipliers(J, 2 * g) if np.any(g) else np.zeros(J.shape[0])
-                C = self.curvature(P, lam, reuse=self.REUSE)
+                    lam = (self.multipliers(st.J, 2 * st.g) if np.any(st.g)
+                           else np.zeros(st.J.shape[0]))
+                st.C = self.curvature(st.P, lam, reuse=self.REUSE)
             except SolveError as exc:
-                raise _StageFailed(str(exc), D, it - 1, history) from exc
-            out, base = None, None
-            while out is None:
-                H = self.lagrangian(C, tau)
-                step, fac, lam_qp, base = self._qp(H, J, g, r, C is not None or tau > 0, base)
-                if step is not None:
-                    if tau <= self.TAU_CONVERGED and self._converged(step, fac, J, X):
-                        return self._finish(D + step, X, lam_qp, it, history)
-                    out = self._line_search(D, X, step, H, fac, J, g, b, mu, lam_qp,
-                                            full_only=True)
-                if out is None:
-                    if tau >= self.TAU_MAX:
-                        break
-                    tau = max(10.0 * tau, self.TAU_MIN)
-            if out is None:  # the paper's Eq. 8 step, with backtracking
-                step, fac, lam_qp, _ = self._qp(self.K, J, g, r, False, None)
-                if self._converged(step, fac, J, X):
-                    return self._finish(D + step, X, lam_qp, it, history)
-                out = self._line_search(D, X, step, self.K, fac, J, g, b, mu, lam_qp,
-                                        full_only=False)
+                raise _StageFailed(str(exc), st.D, it - 1, history) from exc
+            kind, tau, out, lam_qp = self._step(st, tau)
+            if kind == "converged":
+                return self._finish(out, X, lam_qp, it, history)
             if out is None:
                 raise _StageFailed("the line search stalled (no decrease of energy + residual)",
-                                   D, it, history)
+                                   st.D, it, history)
             D, P, F, r, alpha, mu = out
             lam = lam + alpha * (lam_qp - lam)
+            it_state = _Iterate(D=D, P=P, r=r, X=X, mu=mu)
             history.append(float(np.abs(r).max(initial=0.0)))
-            energies.append(self.energy(D, b))
-            damped = damped + 1 if tau > 0 else 0
-            if damped >= 3 and self._stalled_at_a_flat_minimum(J, r, energies[-4:]):
+            energies.append(self.energy(D, st.b))
+            damped = damped + 1 if kind != "newton" else 0
+            if damped >= 3 and self._stalled_at_a_flat_minimum(st.J, r, energies[-4:]):
                 return D, lam, it
             tau = 0.0 if tau <= self.TAU_MIN else 0.1 * tau
-        raise _StageFailed(f"no convergence in {self.max_iter} iterations", D, self.max_iter,
-                           history)
+        raise _StageFailed(f"no convergence in {self.max_iter} iterations", it_state.D,
+                           self.max_iter, history)
+
+    def _attempt(self, st: _Iterate, H, *, check: bool, full_only: bool = True,
+                 damping: float = 0.0):
+        """One candidate step with the model ``H``: ``(line-search result or None, λ)``.
+
+        Returns ``("converged", (D + step, λ))`` when the step itself is below tolerance.
+        """
+        step, fac, lam_qp, st.base = self._qp(H, st.J, st.g, st.r, check, st.base)
+        if step is None:
+            return None, None
+        if damping <= self.TAU_CONVERGED and self._converged(step, fac, st.J, st.X):
+            return "converged", (st.D + step, lam_qp)
+        out = self._line_search(st.D, st.X, step, H, fac, st.J, st.g, st.b, st.mu, lam_qp,
+                                full_only=full_only)
+        return out, lam_qp
+
+    def _step(self, st: _Iterate, tau: float):
+        """Choose this iteration's step; returns ``(kind, τ used, result, λ)``.
+
+        ``kind`` is ``"newton"``, ``"eq8"``, ``"damped"`` or ``"converged"`` (then ``result``
+        is the final ``D``); ``result`` is None if no step was accepted.
+        """
+        if st.C is not None:
+            out, lam = self._attempt(st, self.lagrangian(st.C, 0.0), check=True)
+            if isinstance(out, str):
+                return "converged", 0.0, *lam
+            if out is not None:
+                return "newton", 0.0, out, lam
+        cands = []
+        out, lam = self._attempt(st, self.K, check=False, full_only=False)
+        if isinstance(out, str):
+            return "converged", 0.0, *lam
+        if out is not None:
+            cands.append(("eq8", 0.0, out, lam))
+        tau = max(tau, self.TAU_MIN)
+        while tau <= self.TAU_MAX:
+            out, lam = self._attempt(st, self.lagrangian(st.C, tau), check=True, damping=tau)
+            if isinstance(out, str):
+                return "converged", tau, *lam
+            if out is not None:
+                cands.append(("damped", tau, out, lam))
+                break
+            tau *= 10.0
+        if not cands:
+            return "failed", tau, None, None
+        mu = max(c[2][5] for c in cands)
+        return min(cands, key=lambda c: self.energy(c[2][0], st.b)
+                   + mu * float(np.linalg.norm(c[2][3])))
 
     def row_scales(self, J: sps.csr_array, X: NDArray) -> NDArray:
         """Natural size of each parameter value: ``|X_i| + L ‖J_i‖₁`` ``(m,)``."""
