@@ -15,7 +15,11 @@ in one batch:
 * an angle ``α_j`` changes design point ``j`` only.
 
 Each perturbed analysis warm-starts from the unperturbed solution at its design point, and
-each new design from the previous one (see :mod:`shapeparam.aero.tsfoil`).  A step that would
+each new design from the solution at the last design differentiated — the optimizer's current
+iterate — never from a rejected line-search trial (see :mod:`shapeparam.aero.tsfoil`).  That
+matters: near C_L 0.81 at M 0.75 TSFOIL has more than one converged solution for one airfoil
+(a weak-shock one and a strong-shock one with C_L near 1.2), and a chain of warm starts through
+a trial on the strong branch stays on it.  A step that would
 leave the upper bound is taken backwards; a perturbed analysis that fails is retried with the
 opposite step.  Every evaluated surface (the perturbed ones included) is checked against the
 parameterization: :attr:`Evaluation.check` and :attr:`Gradient.max_residual`.
@@ -255,7 +259,7 @@ class FlowEvaluator:
         self._pool = pool
         self._own_pool = pool is None
         self._modes = space.sensitivities()  # (n, 2, p), constant for linear parameters
-        self._latest: list[FlowResult | None] = [None] * len(self.points)
+        self._anchor: list[FlowResult | None] = [None] * len(self.points)
         self._live: tuple[bytes, list[FlowResult]] | None = None
 
     # ------------------------------------------------------------------ layout
@@ -329,7 +333,7 @@ class FlowEvaluator:
         P = self.space.shape(theta)
         check = self.space.check(theta, P)
         flow_pts, _ = unit_chord(P)
-        cases = [FlowCase(flow_pts, mach=pt.mach, alpha=float(a), start=self._latest[j])
+        cases = [FlowCase(flow_pts, mach=pt.mach, alpha=float(a), start=self._anchor[j])
                  for j, (pt, a) in enumerate(zip(self.points, alpha))]
         results = self.run_cases(cases)
         k = len(self.points)
@@ -342,7 +346,6 @@ class FlowEvaluator:
             cl[j], cd[j] = res.cl, res.cd
             converged[j] = res.converged
             sweeps[j] = int(res.info.get("iterations", 0))
-            self._latest[j] = res
         failed = "; ".join(errors) or None
         J = self.failure_objective if failed else objective_value(self.points, cl, cd)
         if failed is None:
@@ -440,14 +443,18 @@ class FlowEvaluator:
                         seconds=time.perf_counter() - t0)
 
     def _base_results(self, x: NDArray) -> list[FlowResult]:
-        """The unperturbed analyses at ``x``: from the last evaluation, or run now."""
+        """The unperturbed analyses at ``x`` (from the last evaluation, or run now); they become
+        the anchor from which later designs start."""
         if self._live is not None and self._live[0] == x.tobytes():
-            return self._live[1]
-        ev = self.evaluate(x)
-        if ev.failed:
-            from .flow import FlowSolverError
+            base = self._live[1]
+        else:
+            ev = self.evaluate(x)
+            if ev.failed:
+                from .flow import FlowSolverError
 
-            raise FlowSolverError(f"cannot differentiate at a design whose analysis fails: "
-                                  f"{ev.failed}")
-        assert ev.results is not None
-        return ev.results
+                raise FlowSolverError(f"cannot differentiate at a design whose analysis fails: "
+                                      f"{ev.failed}")
+            assert ev.results is not None
+            base = ev.results
+        self._anchor = list(base)
+        return base

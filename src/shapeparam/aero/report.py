@@ -232,8 +232,9 @@ def markdown(result: StudyResult, *, figures: list[str] | None = None) -> str:
 # ---------------------------------------------------------------------------------- figures
 def write_figures(result: StudyResult, out: str | Path, *,
                   prefix: str = "airfoil-opt-") -> list[Path]:
-    """Write the PNG figures into ``out``; returns their paths."""
+    """Write the PNG figures into ``out`` (created if missing); returns their paths."""
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for name, fn in (("cp-phase1", lambda: _cp_figure(result, ["initial", "phase1"])),
                      ("cp-phase2", lambda: _cp_figure(result, ["initial", "phase1", "phase2"])),
@@ -277,7 +278,7 @@ def _cp_figure(result: StudyResult, keys: list[str]) -> Any:
     ax.axhline(0.0, color="0.8", lw=0.6)
     ax.set_title(f"Primary point M {cfg.points[i].mach:g}, C_L {cfg.points[i].cl_target:g} "
                  f"(TSFOIL {'x'.join(map(str, cfg.validation_mesh))}, fixed lift)", fontsize=10)
-    ax.legend(fontsize=8, loc="lower center")
+    ax.legend(fontsize=8, loc="best")
     return fig
 
 
@@ -387,7 +388,9 @@ def _history_figure(result: StudyResult) -> Any:
         a.axvline(n1, color="0.7", lw=0.8)
         a.set_xlabel("iteration")
     ax.set_ylabel("objective (Eq. 14)")
-    ax2.set_ylabel("C_D (TSFOIL wave drag)")
+    ax2.set_yscale("log")
+    ax2.set_ylabel("C_D (wave drag, optimization mesh)")
     ax.legend(fontsize=8)
     ax2.legend(fontsize=8)
+    fig.tight_layout()
     return fig
