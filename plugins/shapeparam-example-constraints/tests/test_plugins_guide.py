@@ -13,7 +13,7 @@ GUIDE = Path(__file__).resolve().parents[3] / "docs" / "plugins.md"
 def test_the_guide_runs():
     if not GUIDE.exists():
         pytest.skip(f"{GUIDE} not found (plugin tested outside the repository)")
-    blocks = re.findall(r"```python\n(.*?)```", GUIDE.read_text(), flags=re.S)
+    blocks = re.findall(r"```python\n(.*?)```", GUIDE.read_text(), flags=re.DOTALL)
     assert len(blocks) >= 6
     namespace: dict = {"__name__": "plugins_guide"}
     for i, code in enumerate(blocks):
