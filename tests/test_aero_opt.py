@@ -443,7 +443,7 @@ def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
 def test_cli_progress_and_table_render_a_study(tmp_path):
     from rich.console import Console
 
-    from shapeparam.cli.demo_airfoil_opt import Mesh, _Progress, _print_table
+    from shapeparam.cli.demo_airfoil_opt import Mesh, _print_table, _Progress
 
     cfg = StudyConfig(n_points=N_POINTS, phase1_iterations=1, phase2_iterations=1, workers=0)
     console = Console(file=__import__("io").StringIO(), width=200)
@@ -455,3 +455,35 @@ def test_cli_progress_and_table_render_a_study(tmp_path):
     assert "phase1 it  1" in text and "phase2 it  0" in text and "enrichment" in text
     assert "Table 2 analogue" in text and "Phase II" in text
     assert Mesh().convert("200x80x100", None, None) == (200, 80, 100)
+
+
+class RecordingFlow(AnalyticFlow):
+    """Warm-startable stand-in: each result's state names the design it came from."""
+
+    supports_warm_start = True
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.starts: list[object] = []
+
+    def analyze_at_alpha(self, points, *, mach, alpha, start=None):
+        self.starts.append(None if start is None else start.state)
+        res = super().analyze_at_alpha(points, mach=mach, alpha=alpha)
+        return FlowResult(cl=res.cl, cd=res.cd, cm=0.0, alpha=alpha, mach=mach, x=res.x,
+                          cp_upper=res.cp_upper, cp_lower=res.cp_lower, converged=True,
+                          state=("design", float(points[10, 1]), alpha))
+
+
+def test_designs_warm_start_from_the_current_iterate_not_from_trials(space):
+    flow = RecordingFlow()
+    ev = make_evaluator(space, solver=flow)
+    x1 = start_vector(space)
+    ev.evaluate(x1)
+    assert flow.starts == [None] * 3  # nothing to start from yet
+    ev.gradient(x1)  # x1 becomes the iterate: the finite differences start from it
+    y10 = float(space.shape(x1[: space.n_variables])[10, 1])
+    assert set(flow.starts[3:]) == {("design", y10, a) for a in x1[-3:]}
+    for x in (x1 + 0.001, x1 + 0.002):  # two line-search trials
+        del flow.starts[:]
+        ev.evaluate(x)
+        assert [s[2] for s in flow.starts] == list(x1[-3:])  # each from x1's solutions
