@@ -53,7 +53,7 @@ def test_cli_writes_figures_and_reports(tmp_path):
     from shapeparam.cli import cli
 
     out = tmp_path / "nl"
-    result = CliRunner().invoke(cli, ["demo", "nonlinear", "--out", str(out)])
+    result = CliRunner().invoke(cli, ["demo", "nonlinear", "--quick", "--out", str(out)])
     assert result.exit_code == 0, result.output
     for name in ("volume", "airfoil", "wing", "convergence"):
         png = out / f"nonlinear-{name}.png"

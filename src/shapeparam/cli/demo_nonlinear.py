@@ -217,7 +217,8 @@ def lofted_wing(n_section: int = 41, n_span: int = 13, span: float = 3.0, taper:
                                  "span": span, "chord": chord.tolist()})
 
 
-def wing_case(lattice: tuple[int, int, int] = (5, 8, 4), lift: float = 0.12) -> Case:
+def wing_case(lattice: tuple[int, int, int] = (5, 8, 4), lift: float = 0.12, *,
+              wing: Any = None) -> Case:
     """The leading edge stays straight while a mid-span upper-surface point is pulled up.
 
     The root section is fixed and the tip free: the wing bends like a cantilever.  Without the
@@ -227,7 +228,7 @@ def wing_case(lattice: tuple[int, int, int] = (5, 8, 4), lift: float = 0.12) -> 
     import shapeparam as sp
     from shapeparam.constraints.collinear import Collinearity
 
-    wing = lofted_wing()
+    wing = lofted_wing() if wing is None else wing
     le = np.asarray(wing.metadata["leading_edge"])
     mid = len(le) // 2
     sec = wing.sections[f"s{mid}"]
@@ -267,8 +268,12 @@ def _line_offset(points: np.ndarray) -> float:
     return float(np.linalg.norm(d - np.outer(d @ e, e), axis=1).max())
 
 
-def run_all() -> list[Case]:
-    """The three demonstrations."""
+def run_all(quick: bool = False) -> list[Case]:
+    """The three demonstrations (``quick``: smaller meshes and lattices, for a smoke test)."""
+    if quick:
+        return [volume_case(subdivisions=2, lattice=(4, 4, 4)),
+                airfoil_case(n=81, lattice=(10, 5)),
+                wing_case(lattice=(4, 5, 3), wing=lofted_wing(n_section=21, n_span=7))]
     return [volume_case(), airfoil_case(), wing_case()]
 
 
@@ -510,7 +515,8 @@ def _markdown(summary: dict[str, Any]) -> str:
 
 @click.command()
 @out_dir_option(default="out/nonlinear")
-def nonlinear(out: Path) -> None:
+@click.option("--quick", is_flag=True, help="Smaller meshes and lattices (a smoke test).")
+def nonlinear(out: Path, quick: bool) -> None:
     """Volume, area, angle and straightness held exactly while pilot points move.
 
     (a) an ellipsoid keeps its volume while its nose is pulled a third of its length;
@@ -526,11 +532,8 @@ def nonlinear(out: Path) -> None:
     console = Console()
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    cases = []
-    for maker, label in ((volume_case, "volume"), (airfoil_case, "airfoil"),
-                         (wing_case, "wing")):
-        with console.status(f"solving ({label})"):
-            cases.append(maker())
+    with console.status("solving the three cases"):
+        cases = run_all(quick)
     with console.status("drawing figures"):
         written = figures(cases, out)
     summary = {"cases": {c.name: c.numbers for c in cases}, "wall_s": time.perf_counter() - t0,
