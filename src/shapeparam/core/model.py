@@ -717,20 +717,22 @@ class _NewtonKKT:
     with ``g = K Dᵏ − b`` (the energy is on the *total* deformation), ``J = dF/dD``,
     ``r = X − F(Dᵏ)`` and ``H = K + ½ Wᵀ(Σ λ_i ∇²F_i)W``, the Hessian of the Lagrangian at the
     current multipliers — with it the iteration converges quadratically, and its fixed point is
-    the KKT point whose implicit-function derivative :meth:`sensitivity` returns.  Where that
-    ``H`` has no positive curvature along the step (an indefinite reduced Hessian far from the
-    solution), the step falls back to ``H = K``: the paper's Eq. 8 exactly, which has the same
-    fixed point.
+    the KKT point whose implicit-function derivative :meth:`sensitivity` returns.
 
-    Globalisation: a backtracking line search on the exact-penalty merit
-    ``φ = E(D) + μ ‖Π r(D)‖₂``, where ``Π`` projects on the range of the current ``J`` — the
-    *achievable* part of the residual, which vanishes at a best fit of an over-constrained
-    problem just as the whole residual does at a solution of a consistent one.  ``μ`` grows so
-    that every step is a descent direction (Nocedal & Wright, Alg. 18.3), and a second-order
-    correction rescues full steps rejected near the solution.  A stage converges when the full
-    Newton step is below ``tol`` times the geometry size.  If the full target change fails
-    (line search stalled, degenerate parameter, iteration cap), :meth:`run` retries by
-    continuation on the targets, ``X(t) = F(D⁰) + t (X − F(D⁰))``, with adaptive increments.
+    Globalisation (:meth:`stage`, :meth:`_step`): the full Newton step is taken when the merit
+    accepts it; otherwise the paper's Eq. 8 step (``H = K``, same fixed point) with
+    backtracking competes with the Newton model damped by ``τκI`` (Levenberg–Marquardt), and
+    the lower merit wins.  The merit is the exact penalty ``φ = E(D) + μ ‖Π r(D)‖₂``, where
+    ``Π`` projects on the range of the current ``J`` — the *achievable* part of the residual,
+    which vanishes at a best fit of an over-constrained problem just as the whole residual does
+    at a solution of a consistent one; ``μ`` grows so that every step is a descent direction
+    (Nocedal & Wright, Alg. 18.3), a step lowering the residual without raising the energy is
+    always accepted, and up to :attr:`MAX_CORRECTIONS` second-order corrections rescue full
+    steps near the solution.  A stage converges when the full Newton step is below ``tol``
+    times the geometry size or below its rounding floor (:meth:`_converged`), or at a flat
+    minimum (:meth:`_stalled_at_a_flat_minimum`).  If the full target change fails (line
+    search stalled, degenerate parameter, iteration cap), :meth:`run` retries by continuation
+    on the targets, ``X(t) = F(D⁰) + t (X − F(D⁰))``, with adaptive increments.
     """
 
     ARMIJO = 1e-4
