@@ -990,6 +990,8 @@ class _NewtonKKT:
         if isinstance(out, str):
             return "converged", 0.0, *lam
         if out is not None:
+            if out[4] == 1.0 and st.C is None:  # a full Eq. 8 step and nothing to damp
+                return "eq8", 0.0, out, lam
             cands.append(("eq8", 0.0, out, lam))
         tau = max(tau, self.TAU_MIN)
         while tau <= self.TAU_MAX:
