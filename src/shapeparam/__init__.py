@@ -42,6 +42,13 @@ _LAZY = {
     "RelativePosition": "shapeparam.constraints.linear:RelativePosition",
     "FixedRegion": "shapeparam.constraints.linear:FixedRegion",
     "LinearConstraint": "shapeparam.constraints.linear:LinearConstraint",
+    "Distance": "shapeparam.constraints.distance:Distance",
+    "EnclosedArea": "shapeparam.constraints.area:EnclosedArea",
+    "SurfaceArea": "shapeparam.constraints.surface_area:SurfaceArea",
+    "EnclosedVolume": "shapeparam.constraints.volume:EnclosedVolume",
+    "Angle": "shapeparam.constraints.angle:Angle",
+    "Collinearity": "shapeparam.constraints.collinear:Collinearity",
+    "Planarity": "shapeparam.constraints.planarity:Planarity",
     "get_registry": "shapeparam.registry:get_registry",
 }
 _SUBMODULES = {

@@ -132,6 +132,7 @@ class ShapeModel:
         self._points = np.array(geometry.points)
         self._system: _System | None = None
         self._gain: NDArray | None = None
+        self._newton_state: Any = None  # last converged nonlinear solve, reused by gain()
         self._counter = 0
         self.result: SolveResult | None = None
 
@@ -561,7 +562,7 @@ class ShapeModel:
         if sys.linear:
             self._gain = sys.fac.gain()
             return self._gain
-        newton = getattr(self, "_newton_state", None)
+        newton = self._newton_state
         if newton is None or newton.sys is not sys:
             newton = _NewtonKKT(self, sys, tol=self.tol, max_iter=self.max_iter)
         self._gain = newton.sensitivity(self._D.reshape(-1))
