@@ -25,6 +25,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
 
 from shapeparam.errors import InputError
 
@@ -61,8 +62,7 @@ def kernel_matrix(
         return sps.csr_array(
             (vals[keep], (pairs["i"][keep], pairs["j"][keep])), shape=(x.shape[0], centres.shape[0])
         )
-    diff = x[:, None, :] - centres[None, :, :]
-    return kernel(np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)), length_scale)
+    return kernel(cdist(x, centres), length_scale)
 
 
 class Interpolation:
