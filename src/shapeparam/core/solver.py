@@ -224,8 +224,11 @@ class SparseKKT(KKTFactorization):
         return self._gain
 
     def multipliers(self, grad: NDArray) -> NDArray:
-        lam, *_ = spla.lsqr(self._J.T, -np.asarray(grad))[:1]
-        return self._merge.T @ lam
+        # [[K, Jᵀ], [J, 0]] [x; λ] = [−grad; 0]: at a KKT point grad ∈ range(Jᵀ), so x = 0 and λ
+        # is exact (through the factorization already made, not an iterative least squares)
+        sol = self._lu.solve(np.concatenate([-np.asarray(grad, dtype=np.float64),
+                                             np.zeros(self._mu)]))
+        return self._merge.T @ sol[self._N :]
 
 
 def _unique_rows(J: sps.csr_array) -> tuple[NDArray, NDArray]:
