@@ -203,14 +203,21 @@ class SparseKKT(KKTFactorization):
                 "parameters' null space, or the parameters are dependent; add parameters, "
                 f"choose another energy, or use the dense solver ({exc})"
             ) from exc
+        self._A = A
         self._N = N
         self._mu = keep.size
         self._gain: NDArray | None = None
 
+    def _refined(self, rhs: NDArray) -> NDArray:
+        """LU solve plus one step of iterative refinement (recovers digits the pivoting lost
+        on stiff energies such as the surface biharmonic)."""
+        sol = self._lu.solve(rhs)
+        return sol + self._lu.solve(rhs - self._A @ sol)
+
     def _solve_full(self, r: NDArray, g: NDArray | None) -> tuple[NDArray, NDArray]:
         ru = self._merge @ r
         top = np.zeros(self._N) if g is None else -np.asarray(g, dtype=np.float64)
-        sol = self._lu.solve(np.concatenate([top, ru]))
+        sol = self._refined(np.concatenate([top, ru]))
         return sol[: self._N], sol[self._N :]
 
     def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
@@ -220,14 +227,14 @@ class SparseKKT(KKTFactorization):
         if self._gain is None:
             rhs = np.zeros((self._N + self._mu, self._mu))
             rhs[self._N :] = np.eye(self._mu)
-            self._gain = self._lu.solve(rhs)[: self._N] @ self._merge.toarray()
+            self._gain = self._refined(rhs)[: self._N] @ self._merge.toarray()
         return self._gain
 
     def multipliers(self, grad: NDArray) -> NDArray:
         # [[K, Jᵀ], [J, 0]] [x; λ] = [−grad; 0]: at a KKT point grad ∈ range(Jᵀ), so x = 0 and λ
         # is exact (through the factorization already made, not an iterative least squares)
-        sol = self._lu.solve(np.concatenate([-np.asarray(grad, dtype=np.float64),
-                                             np.zeros(self._mu)]))
+        sol = self._refined(np.concatenate([-np.asarray(grad, dtype=np.float64),
+                                            np.zeros(self._mu)]))
         return self._merge.T @ sol[self._N :]
 
 
