@@ -100,6 +100,12 @@ def _constraint_summary(result: StudyResult) -> dict[str, Any]:
     return out
 
 
+def _compact(data: dict[str, Any]) -> dict[str, Any]:
+    drop = ("x", "cp_upper", "cp_lower")
+    return {k: {p: {kk: vv for kk, vv in r.items() if kk not in drop} for p, r in v.items()}
+            for k, v in data.items()}
+
+
 def summary(result: StudyResult) -> dict[str, Any]:
     """A JSON-able summary of the whole study."""
     phases = {}
@@ -113,9 +119,8 @@ def summary(result: StudyResult) -> dict[str, Any]:
         "phases": phases,
         "enrichment": result.enrichment,
         "constraints": _constraint_summary(result),
-        "validation": {k: {p: {kk: vv for kk, vv in r.items()
-                               if kk not in ("x", "cp_upper", "cp_lower")}
-                           for p, r in v.items()} for k, v in result.validation.items()},
+        "validation": _compact(result.validation),
+        "validation_at_alpha": _compact(result.validation_alpha),
         "wall_seconds": result.wall_seconds,
         "flow_seconds": sum(p.seconds for p in (result.phase1, result.phase2) if p),
         "resumed": result.resumed,
@@ -181,6 +186,31 @@ def markdown(result: StudyResult, *, figures: list[str] | None = None) -> str:
                 + f" | {v['ld']:.0f} | {v['alpha']:.3f} | "
                 f"{100 * v.get('drag_reduction', 0.0):.1f} % |"
             )
+    if result.validation_alpha:
+        labels = [p.label for p in cfg.points]
+        va = result.validation_alpha
+        lines += [
+            "",
+            (f"## Validation at the optimizer's angles of attack "
+             f"({'x'.join(map(str, cfg.validation_mesh))} mesh, cold starts)"),
+            "",
+            "| airfoil | " + " | ".join(f"C_L / C_D @ {s}" for s in labels) + " |",
+            "|---|" + "---:|" * len(labels),
+        ]
+        for key in ("initial", "phase1", "phase2"):
+            if key not in va:
+                continue
+            cells = []
+            for s_ in labels:
+                r = va[key].get(s_, {})
+                cells.append(f"{_fmt(r.get('cl'), '.4f')} / {_fmt(r.get('cd'), '.5f')}"
+                             if "cl" in r else "failed")
+            lines.append(f"| {TITLES[key]} | " + " | ".join(cells) + " |")
+    failed = [(k, p, r["failed"]) for k, v in result.validation.items() for p, r in v.items()
+              if "failed" in r]
+    if failed:
+        lines += ["", "Fixed-lift analyses that failed (n/a above):", ""]
+        lines += [f"* {TITLES[k]} at {p}: {msg}" for k, p, msg in failed]
     cons = _constraint_summary(result)
     lines += ["", "## Geometric constraints", "",
               "Lower bounds (baseline thickness): "

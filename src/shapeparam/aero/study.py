@@ -172,7 +172,10 @@ class StudyResult:
         surface at the carried-over design), ``lattice_reset`` (max control displacement right
         after the rebase), ``variables`` before and after.
     validation : dict
-        Fixed-lift analyses on the validation mesh: ``{shape: {point label: record}}``.
+        Fixed-lift analyses on the validation mesh: ``{shape: {point label: record}}`` (a
+        record with ``"failed"`` where the lift could not be met).
+    validation_alpha : dict
+        Analyses on the validation mesh at the optimizer's angles of attack, same layout.
     cp : dict
         Pressure distributions at the primary point per shape (validation mesh, fixed lift).
     bounds : dict
@@ -194,6 +197,7 @@ class StudyResult:
     bounds: dict[str, float]
     wall_seconds: float
     resumed: bool
+    validation_alpha: dict[str, Any] = field(default_factory=dict)
 
 
 def _flow_record(res: FlowResult | Exception) -> dict[str, Any]:
@@ -336,14 +340,19 @@ def run_study(
             pool.close()
 
     validation: dict[str, Any] = {}
+    at_alpha: dict[str, Any] = {}
     cp: dict[str, Any] = {}
     if cfg.validate:
         emit("stage", {"stage": "validation", "mesh": list(cfg.validation_mesh)})
         vsolver = validation_solver or cfg.solver(cfg.validation_mesh)
-        validation, cp = _validate(cfg, vsolver, shapes, ck.section("validation"), ck.save)
+        alphas = {"initial": phase1.start.alpha, "phase1": phase1.final.alpha,
+                  "phase2": phase2.final.alpha}
+        validation, at_alpha, cp = _validate(cfg, vsolver, shapes, alphas,
+                                             ck.section("validation"), ck.save)
     return StudyResult(config=cfg, initial=initial, phase1=phase1, phase2=phase2, shapes=shapes,
                        enrichment=enrichment, validation=validation, cp=cp, bounds=bounds,
-                       wall_seconds=time.perf_counter() - t0, resumed=ck.resumed)
+                       wall_seconds=time.perf_counter() - t0, resumed=ck.resumed,
+                       validation_alpha=at_alpha)
 
 
 def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: FlowSolver,
@@ -364,27 +373,42 @@ def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: Flow
             "analyses": log.extra["analyses"]}
 
 
-def _validate(cfg: StudyConfig, solver: FlowSolver, shapes: dict[str, PhaseShape],
-              log: PhaseLog, save: Callable[[], None]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Fixed-lift analyses of every shape at every design point on the validation mesh."""
-    key = "fixed_lift"
-    if key not in log.extra:
-        names = list(shapes)
-        cases = [FlowCase(unit_chord(shapes[n].points)[0], mach=p.mach, cl=p.cl_target)
-                 for n in names for p in cfg.points]
-        pool = ParallelAnalyzer(solver, max_workers=cfg.workers) if cfg.workers > 0 else None
-        try:
-            results = _fixed_lift(cases, solver, pool)
-        finally:
-            if pool is not None:
-                pool.close()
-        out: dict[str, Any] = {}
-        it = iter(results)
-        for n in names:
-            out[n] = {p.label: _flow_record(next(it)) for p in cfg.points}
-        log.extra[key] = out
-        save()
-    data = log.extra[key]
+def _validate(
+    cfg: StudyConfig,
+    solver: FlowSolver,
+    shapes: dict[str, PhaseShape],
+    alphas: dict[str, NDArray],
+    log: PhaseLog,
+    save: Callable[[], None],
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """Every shape at every design point on the validation mesh: at fixed lift, and at the
+    optimizer's angles of attack (cold starts, so no solution branch is inherited)."""
+    names = list(shapes)
+    pool = None
+    try:
+        if "fixed_lift" not in log.extra or "fixed_alpha" not in log.extra:
+            pool = ParallelAnalyzer(solver, max_workers=cfg.workers) if cfg.workers > 0 else None
+        for key in ("fixed_lift", "fixed_alpha"):
+            if key in log.extra:
+                continue
+            cases = []
+            for n in names:
+                pts = unit_chord(shapes[n].points)[0]
+                for j, p in enumerate(cfg.points):
+                    if key == "fixed_lift":
+                        cases.append(FlowCase(pts, mach=p.mach, cl=p.cl_target))
+                    else:
+                        cases.append(FlowCase(pts, mach=p.mach, alpha=float(alphas[n][j])))
+            results = (_fixed_lift(cases, solver, pool) if key == "fixed_lift"
+                       else _run(cases, solver, pool))
+            it = iter(results)
+            log.extra[key] = {n: {p.label: _flow_record(next(it)) for p in cfg.points}
+                              for n in names}
+            save()
+    finally:
+        if pool is not None:
+            pool.close()
+    data = log.extra["fixed_lift"]
     primary = next(p for p in cfg.points if p.primary).label
     cp = {n: data[n][primary] for n in data}
-    return data, cp
+    return data, log.extra["fixed_alpha"], cp
