@@ -56,8 +56,9 @@ def main() -> None:
     with atomic_write(args.out / "report.json") as fh:
         json.dump(summary(result), fh, indent=1)
     for row in table2(result):
+        secondary = ", ".join(f"{c:.4f}" for c in row["secondary"])
         print(f"{row['airfoil']:8s} C_L {row['cl']:.4f}  C_D {row['cd']:.5f}  "
-              f"L/D {row['ld']:.0f}  secondary C_L {row['secondary']}  "
+              f"L/D {row['ld']:.0f}  secondary C_L {secondary}  "
               f"(paper: C_D {row['paper']['cd']}, L/D {row['paper']['ld']})")
     print(f"wrote {args.out}/report.md and {len(figures)} figures")
 
