@@ -1,0 +1,570 @@
+"""The Newton–KKT iteration for nonlinear shape parameters and energies (paper Eq. 8).
+
+:class:`_NewtonKKT` is used by :meth:`shapeparam.core.model.ShapeModel.solve` whenever a shape
+parameter is nonlinear or the energy is local–global, and by
+:meth:`~shapeparam.core.model.ShapeModel.gain` for the implicit-function sensitivities at the
+converged solution.  Linear problems never come here: they keep their single cached solve.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from ..errors import ShapeParamError, SolveError
+from .deformer import expand_basis
+from .parameter import ShapeParameter
+from .solver import DenseNullSpace, factorize
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .model import ShapeModel, _System
+
+
+class _StageFailed(Exception):
+    """A Newton stage stopped without converging (internal; turned into SolveError)."""
+
+    def __init__(self, reason: str, D: NDArray, iterations: int, history: list[float]) -> None:
+        super().__init__(reason)
+        self.reason, self.D, self.iterations, self.history = reason, D, iterations, history
+
+
+@dataclass
+class _Iterate:
+    """The state of one Newton–KKT iteration (internal)."""
+
+    D: NDArray  # (N,) flattened control displacements
+    P: NDArray  # (k, d) coordinates of the vertices read
+    r: NDArray  # (m,) residual X − F
+    X: NDArray  # (m,) targets of the stage
+    mu: float = 0.0  # merit penalty
+    J: Any = None  # (m, N) dF/dD
+    g: Any = None  # (N,) K D − b
+    b: Any = None  # linear term of the energy, or None
+    C: Any = None  # projected curvature, or None
+    base: Any = None  # dense factorization of this J (its SVD is reused)
+
+
+class _NewtonKKT:
+    r"""Newton–KKT (SQP) iteration of paper Eq. 8, globalised for large target changes.
+
+    Each iteration re-linearises the parameters at ``Dᵏ`` and solves the quadratic programme
+
+    .. math::  \min_Δ\; Δ^T H Δ + 2 g^T Δ \quad\text{s.t.}\quad JΔ = r \ (\text{best fit}),
+
+    with ``g = K Dᵏ − b`` (the energy is on the *total* deformation), ``J = dF/dD``,
+    ``r = X − F(Dᵏ)`` and ``H = K + ½ Wᵀ(Σ λ_i ∇²F_i)W``, the Hessian of the Lagrangian at the
+    current multipliers — with it the iteration converges quadratically, and its fixed point is
+    the KKT point whose implicit-function derivative :meth:`sensitivity` returns.
+
+    Globalisation (:meth:`stage`, :meth:`_step`): the full Newton step is taken when the merit
+    accepts it; otherwise the paper's Eq. 8 step (``H = K``, same fixed point) with
+    backtracking competes with the Newton model damped by ``τκI`` (Levenberg–Marquardt), and
+    the lower merit wins.  The merit is the exact penalty ``φ = E(D) + μ ‖Π r(D)‖₂``, where
+    ``Π`` projects on the range of the current ``J`` — the *achievable* part of the residual,
+    which vanishes at a best fit of an over-constrained problem just as the whole residual does
+    at a solution of a consistent one; ``μ`` grows so that every step is a descent direction
+    (Nocedal & Wright, Alg. 18.3), a step lowering the residual without raising the energy is
+    always accepted, and up to :attr:`MAX_CORRECTIONS` second-order corrections rescue full
+    steps near the solution.  A stage converges when the full Newton step is below ``tol``
+    times the geometry size or below its rounding floor (:meth:`_converged`), or at a flat
+    minimum (:meth:`_stalled_at_a_flat_minimum`).  If the full target change fails (line
+    search stalled, degenerate parameter, iteration cap), :meth:`run` retries by continuation
+    on the targets, ``X(t) = F(D⁰) + t (X − F(D⁰))``, with adaptive increments.
+    """
+
+    ARMIJO = 1e-4
+    MIN_STEP = 1e-8
+    MAX_CORRECTIONS = 4
+    #: reuse a scalar parameter's curvature while its vertices move less than this (× size)
+    REUSE = 1e-6
+    #: ... and for the sensitivities, which must be exact at the solution
+    REUSE_EXACT = 1e-10
+    #: damping ``τ`` of the Newton model, relative to the largest entry of K
+    TAU_MIN, TAU_MAX, TAU_CONVERGED = 1e-9, 1e3, 1e-6
+    MAX_STAGES = 24
+    MIN_INCREMENT = 1.0 / 512
+
+    def __init__(self, model: ShapeModel, sys: _System, *, tol: float, max_iter: int) -> None:
+        from .solver import DENSE_LIMIT
+
+        self.model, self.sys = model, sys
+        self.K = model.K
+        self.shape = model._D.shape
+        self.L = model._scale()
+        self.step_tol = max(float(tol), 64 * np.finfo(float).eps) * self.L
+        self.max_iter = int(max_iter)
+        self.method = model.solver
+        N = self.K.shape[0]
+        self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
+        self.curved = any(not p.linear for p in model._params)
+        self._Wd: NDArray | None = None  # dense basis rows, for the curvature
+        self._cache: dict[int, tuple[NDArray, Any]] = {}  # scalar parameters' unit curvature
+        self.absK = abs(self.K)
+        self.Kmax = float(self.absK.max()) if self.K.nnz else 0.0
+        # least penalty on the residual: an energy scale over a residual scale, so feasibility
+        # is never traded for energy changes at rounding level (problems where K is singular)
+        self.mu_floor = 1e-3 * self.Kmax * self.L**2 / max(self.L, 1.0)
+        self.kappa = max(self.Kmax, 1e-300)
+
+    # ------------------------------------------------------------------ pieces
+    def points(self, D: NDArray) -> NDArray:
+        return self.sys.P0 + self.sys.W @ D.reshape(self.shape)
+
+    def values(self, D: NDArray) -> tuple[NDArray, NDArray]:
+        P = self.points(D)
+        return P, self.model._stack_values(self.sys, P)
+
+    def jacobian(self, P: NDArray) -> sps.csr_array:
+        return sps.csr_array(self.model._stack_jacobian(self.sys, P) @ self.sys.Wx)
+
+    def gradient(self, D: NDArray) -> tuple[NDArray, NDArray | None]:
+        """``g = K D − b`` (half the energy gradient) and the linear term ``b``."""
+        m = self.model
+        b = m._energy.linear_term(m._deformer, D.reshape(self.shape))
+        Kd = self.K @ D
+        return (Kd if b is None else Kd - b), b
+
+    def energy(self, D: NDArray, b: NDArray | None) -> float:
+        e = float(D @ (self.K @ D))
+        return e if b is None else e - 2.0 * float(b @ D)
+
+    @staticmethod
+    def multipliers(J: sps.csr_array, grad: NDArray) -> NDArray:
+        """Least-squares multipliers ``λ`` with ``Jᵀλ ≈ −grad`` (minimum norm)."""
+        m, N = J.shape
+        if m == 0:
+            return np.zeros(0)
+        if m * N <= 2e7:
+            return np.linalg.lstsq(J.toarray().T, -grad, rcond=None)[0]
+        import scipy.sparse.linalg as spla
+
+        return spla.lsqr(J.T, -grad, atol=1e-15, btol=1e-15, conlim=1e14,
+                         iter_lim=20 * m)[0]
+
+    def curvature(self, P: NDArray, lam: NDArray, *,
+                  reuse: float = 0.0) -> NDArray | sps.csr_array | None:
+        """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if negligible.
+
+        Each nonlinear parameter is projected on its own basis rows ``W_p``: with ``H_ij`` the
+        block of coordinate ``i`` against ``j`` of its Hessian, ``Σ_ij (W_pᵀ H_ij W_p) ⊗ e_i
+        e_jᵀ`` (``i ≤ j`` by symmetry; empty blocks — a volume has no ``i = j`` block — are
+        skipped).  The projected curvature of a scalar parameter is kept per unit multiplier
+        and reused while its vertices have moved less than ``reuse`` times the geometry size
+        (the last Newton iterations and the sensitivities after a solve).
+        """
+        if not self.curved or not np.any(lam):
+            return None
+        sys, d = self.sys, self.shape[1]
+        nc = sys.W.shape[1]
+        dense = not (self.sparse or sys.W.shape[0] * nc > 3e7)
+        total = np.zeros((nc * d, nc * d)) if dense else None
+        parts = []
+        for p, loc, a, b in zip(self.model._params, sys.local, sys.offsets[:-1],
+                                sys.offsets[1:]):
+            w = lam[a:b]
+            if p.linear or not np.any(w):
+                continue
+            Pp = P[loc]
+            hit = self._cache.get(id(p)) if p.size == 1 else None
+            if hit is not None and float(np.abs(hit[0] - Pp).max()) <= reuse * self.L:
+                unit = hit[1]
+            else:
+                unit = self._project(p, loc, Pp, np.ones(1) if p.size == 1 else w, dense)
+                if p.size == 1:
+                    self._cache[id(p)] = (Pp.copy(), unit)
+            C = unit * float(w[0]) if p.size == 1 else unit
+            if dense:
+                total += C
+            else:
+                parts.append(C)
+        H = total if dense else (sum(parts[1:], parts[0]) if parts else None)
+        if H is None:
+            return None
+        big = float(abs(H).max()) if not dense else float(np.abs(H).max())
+        # curvature at rounding level of K only adds noise to K's (near) null space
+        return None if big <= 1e-10 * self.Kmax else H
+
+    def _project(self, p: ShapeParameter, loc: NDArray, Pp: NDArray, w: NDArray,
+                 dense: bool) -> NDArray | sps.csr_array:
+        """``W_pᵀ (Σ w_i ∇²F_i) W_p`` for one parameter, ``(N, N)``."""
+        d = self.shape[1]
+        nc = self.sys.W.shape[1]
+        Hp = sps.coo_array(p.hessian(Pp, w))
+        kd = loc.size * d
+        if Hp.shape != (kd, kd):
+            raise ShapeParamError(f"{p.label} returned a hessian of shape {Hp.shape}, "
+                                  f"expected {(kd, kd)}")
+        if not np.isfinite(Hp.data).all():
+            raise SolveError(f"{p.label} has a non-finite hessian")
+        if not dense:
+            Wx = expand_basis(self.sys.W[loc], d)
+            return sps.csr_array(Wx.T @ sps.csr_array(Hp) @ Wx)
+        if self._Wd is None:
+            self._Wd = self.sys.W.toarray()
+        whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
+        Wp = self._Wd if whole else self._Wd[loc]
+        out = np.zeros((nc, d, nc, d))
+        ri, ci = Hp.row % d, Hp.col % d
+        for i in range(d):
+            for j in range(i, d):
+                sel = (ri == i) & (ci == j)
+                if not sel.any():
+                    continue
+                Hij = sps.csr_array((Hp.data[sel], (Hp.row[sel] // d, Hp.col[sel] // d)),
+                                    shape=(loc.size, loc.size))
+                B = Wp.T @ (Hij @ Wp)
+                out[:, i, :, j] = B
+                if j != i:
+                    out[:, j, :, i] = B.T
+        H = out.reshape(nc * d, nc * d)
+        return 0.5 * (H + H.T)
+
+    def lagrangian(self, C, tau: float):
+        """``H = K + ½ C + τ κ I`` (sparse or dense): the Lagrangian Hessian, damped by ``τ``."""
+        if C is None and tau == 0.0:
+            return self.K
+        shift = tau * self.kappa
+        if self.sparse or (C is not None and sps.issparse(C)):
+            H = self.K if C is None else self.K + 0.5 * sps.csr_array(C)
+            if shift:
+                H = H + shift * sps.identity(self.K.shape[0], format="csr")
+            return sps.csr_array(H)
+        H = self.K.toarray()
+        if C is not None:
+            H += 0.5 * C
+        if shift:
+            H[np.diag_indices_from(H)] += shift
+        return H
+
+    def lagrangian_at(self, P: NDArray, lam: NDArray):
+        """The undamped Lagrangian Hessian at ``P`` with multipliers ``λ`` (exact)."""
+        return self.lagrangian(self.curvature(P, lam, reuse=self.REUSE_EXACT), 0.0)
+
+    # ------------------------------------------------------------------ one stage
+    def stage(self, D: NDArray, X: NDArray, lam: NDArray | None,
+              history: list[float]) -> tuple[NDArray, NDArray, int]:
+        """Converge to the targets ``X`` from ``D``; returns ``(D, λ, iterations)``.
+
+        Each iteration takes the full Newton step if the merit accepts it (with second-order
+        corrections).  Otherwise two safeguarded steps compete and the one reaching the lower
+        merit is taken: the paper's Eq. 8 step (``H = K``) with backtracking, and the Newton
+        model damped by ``τκI``, ``τ`` raised tenfold until its full step is accepted — which
+        tames directions where the energy is flat and the curvature has either sign (free
+        rigid motions under an elastic energy).  The damping is relaxed tenfold after every
+        accepted step, so it vanishes near a regular solution, where convergence is quadratic.
+
+        Raises
+        ------
+        _StageFailed
+            Line search stalled, a parameter degenerated, or the iteration cap was reached.
+        """
+        D = D.copy()
+        try:
+            P, F = self.values(D)
+        except SolveError as exc:
+            raise _StageFailed(str(exc), D, 0, history) from exc
+        it_state = _Iterate(D=D, P=P, r=X - F, X=X)
+        tau, damped = 0.0, 0
+        energies = [self.energy(D, self.gradient(D)[1])]
+        for it in range(1, self.max_iter + 1):
+            st = it_state
+            try:
+                st.J = self.jacobian(st.P)
+                st.g, st.b = self.gradient(st.D)
+                if lam is None:
+                    lam = (self.multipliers(st.J, 2 * st.g) if np.any(st.g)
+                           else np.zeros(st.J.shape[0]))
+                st.C = self.curvature(st.P, lam, reuse=self.REUSE)
+            except SolveError as exc:
+                raise _StageFailed(str(exc), st.D, it - 1, history) from exc
+            kind, tau, out, lam_qp = self._step(st, tau)
+            if kind == "converged":
+                return self._finish(out, X, lam_qp, it, history)
+            if out is None:
+                raise _StageFailed("the line search stalled (no decrease of energy + residual)",
+                                   st.D, it, history)
+            D, P, F, r, alpha, mu = out
+            lam = lam + alpha * (lam_qp - lam)
+            it_state = _Iterate(D=D, P=P, r=r, X=X, mu=mu)
+            history.append(float(np.abs(r).max(initial=0.0)))
+            energies.append(self.energy(D, st.b))
+            damped = damped + 1 if kind != "newton" else 0
+            if damped >= 3 and self._stalled_at_a_flat_minimum(st.J, r, energies[-4:]):
+                return D, lam, it
+            tau = 0.0 if tau <= self.TAU_MIN else 0.1 * tau
+        raise _StageFailed(f"no convergence in {self.max_iter} iterations", it_state.D,
+                           self.max_iter, history)
+
+    def _attempt(self, st: _Iterate, H, *, check: bool, full_only: bool = True,
+                 damping: float = 0.0):
+        """One candidate step with the model ``H``: ``(line-search result or None, λ)``.
+
+        Returns ``("converged", (D + step, λ))`` when the step itself is below tolerance.
+        """
+        step, fac, lam_qp, st.base = self._qp(H, st.J, st.g, st.r, check, st.base)
+        if step is None:
+            return None, None
+        if damping <= self.TAU_CONVERGED and self._converged(step, fac, st.J, st.X):
+            return "converged", (st.D + step, lam_qp)
+        out = self._line_search(st.D, st.X, step, H, fac, st.J, st.g, st.b, st.mu, lam_qp,
+                                full_only=full_only)
+        return out, lam_qp
+
+    def _step(self, st: _Iterate, tau: float):
+        """Choose this iteration's step; returns ``(kind, τ used, result, λ)``.
+
+        ``kind`` is ``"newton"``, ``"eq8"``, ``"damped"`` or ``"converged"`` (then ``result``
+        is the final ``D``); ``result`` is None if no step was accepted.
+        """
+        if st.C is not None:
+            out, lam = self._attempt(st, self.lagrangian(st.C, 0.0), check=True)
+            if isinstance(out, str):
+                return "converged", 0.0, *lam
+            if out is not None:
+                return "newton", 0.0, out, lam
+        cands = []
+        out, lam = self._attempt(st, self.K, check=False, full_only=False)
+        if isinstance(out, str):
+            return "converged", 0.0, *lam
+        if out is not None:
+            if out[4] == 1.0 and st.C is None:  # a full Eq. 8 step and nothing to damp
+                return "eq8", 0.0, out, lam
+            cands.append(("eq8", 0.0, out, lam))
+        tau = max(tau, self.TAU_MIN)
+        while tau <= self.TAU_MAX:
+            out, lam = self._attempt(st, self.lagrangian(st.C, tau), check=True, damping=tau)
+            if isinstance(out, str):
+                return "converged", tau, *lam
+            if out is not None:
+                cands.append(("damped", tau, out, lam))
+                break
+            tau *= 10.0
+        if not cands:
+            return "failed", tau, None, None
+        mu = max(c[2][5] for c in cands)
+        return min(cands, key=lambda c: self.energy(c[2][0], st.b)
+                   + mu * float(np.linalg.norm(c[2][3])))
+
+    def row_scales(self, J: sps.csr_array, X: NDArray) -> NDArray:
+        """Natural size of each parameter value: ``|X_i| + L ‖J_i‖₁`` ``(m,)``."""
+        return np.abs(X) + self.L * np.asarray(abs(J).sum(axis=1)).ravel()
+
+    def _converged(self, step: NDArray, fac, J: sps.csr_array, X: NDArray) -> bool:
+        """Whether a full Newton step is below ``tol`` — or below the rounding floor.
+
+        The floor is the step that rounding errors of the parameter values (``16 ε`` of their
+        natural size) alone would cause; it only exceeds ``tol`` for ill-conditioned ``J``
+        (nearly dependent parameters), where no smaller step can be computed.
+        """
+        size = float(np.abs(step).max(initial=0.0))
+        if size <= self.step_tol:
+            return True
+        if size > 1e-6 * self.L:
+            return False
+        noise = 16 * np.finfo(float).eps * self.row_scales(J, X)
+        signs = np.where(np.arange(noise.size) % 2 == 0, 1.0, -1.0)
+        floor = float(np.abs(fac.solve(noise * signs)).max(initial=0.0))
+        return size <= 4.0 * floor
+
+    def _stalled_at_a_flat_minimum(self, J: sps.csr_array, r: NDArray,
+                                   energies: list[float]) -> bool:
+        """Converged where the energy is flat: damped steps no longer change anything.
+
+        Only asked after several consecutive damped steps (a direction with neither energy nor
+        curvature, typically a free rotation): the residuals are at tolerance (relative to each
+        row's natural scale ``L·‖J_i‖₁``) and the energy has stopped changing to ``tol``.
+        """
+        tol = self.step_tol / self.L
+        if np.any(np.abs(r) > tol * (self.row_scales(J, r * 0) + 1e-300)):
+            return False
+        E = np.asarray(energies)
+        return bool(np.ptp(E) <= tol * max(float(np.abs(E).max()), 1e-300))
+
+    def _finish(self, D: NDArray, X: NDArray, lam: NDArray, it: int,
+                history: list[float]) -> tuple[NDArray, NDArray, int]:
+        try:
+            _, F = self.values(D)
+        except SolveError as exc:  # pragma: no cover - a step below rounding
+            raise _StageFailed(str(exc), D, it, history) from exc
+        history.append(float(np.abs(X - F).max(initial=0.0)))
+        return D, lam, it
+
+    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, check: bool, base):
+        """The Newton–KKT step for the Hessian ``H`` and its multipliers.
+
+        Returns ``(step, factorization, λ, base)``.  ``base`` is a dense factorization of this
+        ``J`` whose SVD later models reuse (None on the sparse route).  With ``check``,
+        ``step`` is None when ``H`` has no positive curvature along the step, or is singular.
+        """
+        try:
+            if isinstance(base, DenseNullSpace):
+                fac = base.with_energy(H)
+            else:
+                fac = factorize(H, J, method=self.method)
+                if isinstance(fac, DenseNullSpace):
+                    base = fac
+        except SolveError:
+            if check:
+                return None, None, None, base
+            raise
+        step = fac.solve(r, g)
+        HS = np.asarray(H @ step).ravel()
+        if check and not (np.isfinite(step).all()
+                          and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))):
+            return None, None, None, base
+        grad = 2 * (HS + g)
+        lam = (fac.multipliers(grad) if isinstance(fac, DenseNullSpace)
+               else self.multipliers(J, grad))
+        return step, fac, lam, base
+
+    def _line_search(self, D, X, step, H, fac, J, g, b, mu, lam_qp, *, full_only: bool):
+        """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction.
+
+        Returns ``(D, P, F, r, α, μ)`` at the accepted point, or None if no step is accepted
+        (with ``full_only``, only the full step and its correction are tried).
+        """
+        eps = np.finfo(float).eps
+
+        def theta(res: NDArray) -> float:
+            return float(np.linalg.norm(J @ fac.solve(res)))
+
+        def trial(Dt: NDArray):
+            try:
+                Pt, Ft = self.values(Dt)
+            except SolveError:
+                return None
+            rt = X - Ft
+            return Pt, Ft, rt, self.energy(Dt, b), theta(rt)
+
+        th0 = float(np.linalg.norm(J @ step))  # = ‖Π r‖: J step = Π r
+        dE = 2.0 * float(g @ step)
+        curv = max(float(step @ np.asarray(H @ step).ravel()), 0.0)
+        if th0 > 0:
+            mu = max(mu, 1.1 * (dE + curv) / (0.5 * th0), 1.1 * float(np.linalg.norm(lam_qp)),
+                     self.mu_floor)
+        E0 = self.energy(D, b)
+        phi0 = E0 + mu * th0
+        dphi = min(dE - mu * th0, 0.0)
+        # rounding level of E = DᵀKD and of μθ: differences below it carry no information
+        aD = np.abs(D)
+        noise_E = 16 * eps * (abs(E0) + float(aD @ (self.absK @ aD)))
+        noise = noise_E + 16 * eps * mu * float(np.linalg.norm(self.row_scales(J, X)))
+
+        def accept(out, alpha: float) -> bool:
+            if out is None:
+                return False
+            _, _, _, E, th = out
+            if E + mu * th <= phi0 + self.ARMIJO * alpha * dphi + noise:
+                return True
+            # a Pareto improvement is always safe: less residual, no more energy (to rounding)
+            return th <= (1 - self.ARMIJO * alpha) * th0 and E <= E0 + noise_E
+
+        alpha = 1.0
+        while alpha >= self.MIN_STEP:
+            Dt = D + alpha * step
+            out = trial(Dt)
+            if accept(out, alpha):
+                return (Dt, *out[:3], alpha, mu)
+            if alpha == 1.0 and out is not None:
+                # second-order corrections: re-project on the constraints from the full step
+                # (repeated while they help: ill-conditioned J gives large multipliers, so
+                # the merit needs the residual far down)
+                Dc, outc = Dt, out
+                for _ in range(self.MAX_CORRECTIONS):
+                    Dn = Dc + fac.solve(outc[2])
+                    outn = trial(Dn)
+                    if outn is None or outn[4] >= outc[4]:
+                        break
+                    Dc, outc = Dn, outn
+                    if accept(outc, 1.0):
+                        return (Dc, *outc[:3], 1.0, mu)
+            if full_only:
+                return None
+            alpha *= 0.5
+        return None
+
+    # ------------------------------------------------------------------ driver
+    def run(self, D0: NDArray, X: NDArray) -> tuple[NDArray, int, list[float]]:
+        """Converge to ``X`` from ``D0``, by continuation on the targets if needed.
+
+        Returns
+        -------
+        D : (N,) ndarray
+        iterations : int
+            Newton iterations over all stages.
+        history : list of float
+            Max residual (against the stage's targets) after each iteration.
+        """
+        history: list[float] = []
+        try:
+            D, _, its = self.stage(D0, X, None, history)
+            return D, its, history
+        except _StageFailed as exc:
+            iterations, last = exc.iterations, exc
+        try:
+            F0 = self.values(D0)[1]
+        except SolveError as exc:
+            raise SolveError(f"the nonlinear solve cannot start: {exc}") from exc
+        D, lam, t, dt = D0, None, 0.0, 0.5
+        for _ in range(self.MAX_STAGES):
+            t_new = min(1.0, t + dt)
+            Xt = X if t_new == 1.0 else F0 + t_new * (X - F0)
+            try:
+                D_new, lam_new, its = self.stage(D, Xt, lam, history)
+            except _StageFailed as exc:
+                iterations += exc.iterations
+                last = exc
+                dt *= 0.25
+                if dt < self.MIN_INCREMENT:
+                    break
+                continue
+            iterations += its
+            D, lam, t = D_new, lam_new, t_new
+            if t == 1.0:
+                return D, iterations, history
+            dt = min(2.0 * dt, 1.0 - t)
+        self._fail(D, X, t, last, iterations, history)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _fail(self, D: NDArray, X: NDArray, t: float, last: _StageFailed, iterations: int,
+              history: list[float]) -> None:
+        model = self.model
+        try:
+            F = self.values(D)[1]
+            r = X - F
+        except SolveError:  # pragma: no cover - D is a converged stage or the start
+            r = np.full(X.shape, np.nan)
+        off = self.sys.offsets
+        residuals = {p.name: r[a:b] for p, a, b in
+                     zip(model._params, off[:-1], off[1:])}
+        worst = max(residuals, key=lambda n: float(np.abs(residuals[n]).max(initial=0.0)),
+                    default=None)
+        raise SolveError(
+            f"the nonlinear solve did not converge ({last.reason}; {iterations} iterations, "
+            f"continuation reached {100 * t:.0f} % of the target change; max residual "
+            f"{float(np.abs(r).max(initial=0.0)):.3e}"
+            + (f" on {worst!r}" if worst else "") + "); model left unchanged",
+            residuals=residuals,
+            history=history,
+        )
+
+    # ------------------------------------------------------------------ sensitivities
+    def sensitivity(self, D: NDArray) -> NDArray:
+        r"""``dD/dX`` ``(N, m)`` at a converged solution ``D``, by the implicit-function theorem.
+
+        Differentiating the KKT conditions ``2(K D − b) + Jᵀλ = 0``, ``F(D) = X`` gives
+        ``[[H, Jᵀ], [J, 0]] [dD; dλ/2] = [0; dX]`` with ``H = K + ½ Wᵀ(Σ λ_i ∇²F_i)W`` at the
+        solution — the same saddle-point system as a solve, factorized once more.  Exact when
+        the targets are met, or when what is left unmet lies on linear parameters; when a
+        nonlinear parameter is left unmet (an inconsistent problem) the curvature of that
+        residual is neglected.
+        """
+        P = self.points(D)
+        J = self.jacobian(P)
+        g, _ = self.gradient(D)
+        lam = self.multipliers(J, 2 * g)
+        return factorize(self.lagrangian_at(P, lam), J, method=self.method).gain()
