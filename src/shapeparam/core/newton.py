@@ -101,6 +101,9 @@ class _NewtonKKT:
         N = self.K.shape[0]
         self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
         self.curved = any(not p.linear for p in model._params)
+        # all parameters linear (only the energy is local–global, e.g. ARAP): J and K are the
+        # same at every iterate, so the model H = K is factorized once per solve
+        self._fac_K: Any = None
         self._Wd: NDArray | None = None  # dense basis rows, for the curvature
         self._cache: dict[int, tuple[NDArray, Any]] = {}  # scalar parameters' unit curvature
         self.absK = abs(self.K)
@@ -401,7 +404,9 @@ class _NewtonKKT:
         ``step`` is None when ``H`` has no positive curvature along the step, or is singular.
         """
         try:
-            if isinstance(base, DenseNullSpace):
+            if H is self.K and not self.curved and self._fac_K is not None:
+                fac = self._fac_K
+            elif isinstance(base, DenseNullSpace):
                 fac = base.with_energy(H)
             else:
                 fac = factorize(H, J, method=self.method)
@@ -411,6 +416,8 @@ class _NewtonKKT:
             if check:
                 return None, None, None, base
             raise
+        if H is self.K and not self.curved:
+            self._fac_K = fac
         step = fac.solve(r, g)
         HS = np.asarray(H @ step).ravel()
         if check and not (np.isfinite(step).all()
