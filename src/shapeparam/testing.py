@@ -666,6 +666,8 @@ class ConstraintContract(_Contract):
         geometry = case.geometry()
         cls = _registry(self.registry).constraint(case.constraint)
         if not parameter_examples(cls, geometry):
+            if getattr(cls, "contract_examples", None) is not None:
+                pytest.skip(f"{cls.__qualname__} does not apply to the kit's {case.dim}D geometry")
             pytest.skip(f"{cls.__qualname__} has no `contract_examples(geometry)` for the kit")
         return geometry, lambda: parameter_examples(cls, geometry)
 
