@@ -1,4 +1,4 @@
-"""Hook specifications: how a plugin adds deformers, energies and shape parameters.
+"""Hook specifications: how a plugin adds deformers, energies, shape parameters, flow solvers and commands.
 
 A plugin is any module (or object) with functions marked ``@shapeparam.hookspecs.hookimpl``.  It
 is found through the entry-point group ``shapeparam``::
@@ -74,4 +74,25 @@ class ShapeparamHookSpecs:
 
         ``cls`` must be a concrete subclass of
         :class:`shapeparam.core.parameter.ShapeParameter`.
+        """
+
+    @hookspec
+    def shapeparam_register_flow_solvers(self, registry: Registry) -> None:
+        """Register flow solvers (``registry.add_flow_solver(name, cls, ...)``).
+
+        ``cls`` must be a concrete subclass of :class:`shapeparam.flow.FlowSolver` (or an import
+        path ``"pkg.mod:Class"``, loaded on first use).  A solver whose executable is missing
+        still registers; :meth:`~shapeparam.flow.FlowSolver.unavailable_reason` says why it
+        cannot run.
+        """
+
+    @hookspec
+    def shapeparam_register_commands(self, registry: Registry) -> None:
+        """Register command-line commands (``registry.add_command(name, target, ...)``).
+
+        ``target`` is an import path ``"pkg.mod:attr"`` of a :class:`click.Command`, imported only
+        when the command runs (so ``shapeparam --help`` stays fast and a broken plugin cannot
+        break other commands).  ``group="demo"`` adds a ``shapeparam demo NAME`` demonstration;
+        ``group=None`` a top-level command.  ``shapeparam --help`` lists each plugin command with
+        the distribution that added it.
         """

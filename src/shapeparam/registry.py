@@ -1,4 +1,4 @@
-"""The plugin registry: deformers, energies and shape parameters by name.
+"""The plugin registry: deformers, energies, shape parameters, flow solvers and commands by name.
 
 The registry is built lazily by :func:`get_registry` on first use: the built-in plugins (listed in
 :data:`DEFAULT_PLUGINS`, registered through the very same hooks as outside plugins) and every
@@ -29,7 +29,9 @@ from .errors import PluginError, UnknownNameError
 from .hookspecs import PROJECT, ShapeparamHookSpecs
 
 __all__ = [
+    "COMMAND_GROUPS",
     "DEFAULT_PLUGINS",
+    "HOOKS",
     "Entry",
     "Registry",
     "build_registry",
@@ -44,7 +46,19 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "shapeparam.constraints.plugin",
 )
 
-_KINDS = ("deformer", "energy", "constraint")
+_KINDS = ("deformer", "energy", "constraint", "flow_solver", "command")
+
+#: Groups a command may be registered in (``None``: top level; ``"demo"``: ``shapeparam demo``).
+COMMAND_GROUPS: tuple[str | None, ...] = (None, "demo")
+
+#: The hooks called by :func:`build_registry`, in this order.
+HOOKS: tuple[str, ...] = (
+    "shapeparam_register_deformers",
+    "shapeparam_register_energies",
+    "shapeparam_register_constraints",
+    "shapeparam_register_flow_solvers",
+    "shapeparam_register_commands",
+)
 
 
 def _base_class(kind: str) -> type:
@@ -56,6 +70,14 @@ def _base_class(kind: str) -> type:
         from .core.energy import Energy
 
         return Energy
+    if kind == "flow_solver":
+        from .flow import FlowSolver
+
+        return FlowSolver
+    if kind == "command":
+        import click
+
+        return click.Command
     from .core.parameter import ShapeParameter
 
     return ShapeParameter
@@ -67,9 +89,9 @@ class Entry:
 
     Attributes
     ----------
-    kind : {"deformer", "energy", "constraint"}
+    kind : {"deformer", "energy", "constraint", "flow_solver", "command"}
     name : str
-        The name users select it by.
+        The name users select it by (for a command in a group: ``"demo airfoil-opt"``).
     target : type or str
         The class, or an import path ``"module:attr"`` loaded on first use.
     plugin : str
@@ -88,6 +110,12 @@ class Entry:
     version: str | None = None
     description: str = ""
     error: BaseException | None = field(default=None, repr=False)
+    group: str | None = None
+
+    @property
+    def command_name(self) -> str:
+        """For a command: its name inside its group (``"airfoil-opt"``); else :attr:`name`."""
+        return self.name.split(" ", 1)[1] if self.group else self.name
 
     @property
     def source(self) -> str:
@@ -140,6 +168,12 @@ class Entry:
 
 def _validate_class(kind: str, name: str, obj: Any, source: str) -> None:
     base = _base_class(kind)
+    if kind == "command":
+        if not isinstance(obj, base):
+            raise PluginError(
+                f"{source} registered command {name!r} as {obj!r}, which is not a click.Command"
+            )
+        return
     if not (inspect.isclass(obj) and issubclass(obj, base)):
         raise PluginError(
             f"{source} registered {kind} {name!r} as {obj!r}, which is not a subclass of "
@@ -179,10 +213,57 @@ class Registry:
         """Register a shape-parameter class (or ``"module:Class"``) under ``name``."""
         self._add("constraint", name, cls, description)
 
-    def _add(self, kind: str, name: str, target: Any, description: str) -> None:
+    def add_flow_solver(self, name: str, cls: type | str, *, description: str = "") -> None:
+        """Register a flow solver class (or ``"module:Class"``) under ``name``.
+
+        The class must subclass :class:`shapeparam.flow.FlowSolver`.
+        """
+        self._add("flow_solver", name, cls, description)
+
+    def add_command(
+        self, name: str, target: str, *, help: str = "", group: str | None = None
+    ) -> None:
+        """Register a command-line command.
+
+        Parameters
+        ----------
+        name : str
+            The command's name (``"airfoil-opt"``), unique within its group.
+        target : str
+            Import path ``"package.module:attr"`` of a :class:`click.Command`, imported only
+            when the command is run or its help is shown.
+        help : str
+            One line for ``shapeparam --help`` (the command is not imported to list it).
+        group : {None, "demo"}
+            ``None`` for a top-level command, ``"demo"`` for ``shapeparam demo NAME``.
+        """
+        if group not in COMMAND_GROUPS:
+            plugin, dist, version = self._current
+            source = Entry("command", str(name), target, plugin, dist, version).source
+            raise PluginError(
+                f"{source} registered command {name!r} in unknown group {group!r}; "
+                f"choose from {COMMAND_GROUPS}"
+            )
+        if not isinstance(target, str):
+            plugin, dist, version = self._current
+            source = Entry("command", str(name), target, plugin, dist, version).source
+            raise PluginError(
+                f"{source} registered command {name!r} as {target!r}; commands are registered "
+                "by import path 'package.module:attr' so that listing them imports nothing"
+            )
+        key = f"{group} {name}" if group else name
+        self._add("command", key, target, help, group=group)
+
+    def commands(self, group: str | None = None) -> list[Entry]:
+        """The command entries of one group (``None``: top level), sorted by name."""
+        return [e for e in self.entries("command") if e.group == group]
+
+    def _add(
+        self, kind: str, name: str, target: Any, description: str, *, group: str | None = None
+    ) -> None:
         plugin, dist, version = self._current
-        entry = Entry(kind, str(name), target, plugin, dist, version, description)
-        if not isinstance(name, str) or not name:
+        entry = Entry(kind, str(name), target, plugin, dist, version, description, group=group)
+        if not isinstance(name, str) or not name or (kind != "command" and " " in name):
             raise PluginError(f"{entry.source} registered a {kind} with an invalid name {name!r}")
         if not isinstance(target, str):
             _validate_class(kind, name, target, entry.source)
@@ -196,7 +277,7 @@ class Registry:
             raise PluginError(
                 f"{kind} {name!r} is registered twice: by {old.source} and by {entry.source}"
             )
-        if not description and not isinstance(target, str):
+        if not description and not isinstance(target, str) and inspect.isclass(target):
             doc = inspect.getdoc(target) or ""
             entry.description = doc.splitlines()[0] if doc else ""
         self._entries[kind][name] = entry
@@ -234,6 +315,10 @@ class Registry:
     def constraint(self, name: str) -> type:
         """The shape-parameter class registered as ``name``."""
         return self.get("constraint", name).load()
+
+    def flow_solver(self, name: str) -> type:
+        """The flow-solver class registered as ``name``."""
+        return self.get("flow_solver", name).load()
 
 
 def _disabled() -> set[str]:
@@ -311,11 +396,7 @@ def build_registry(
         pm.check_pending()
     except pluggy.PluginValidationError as exc:
         raise PluginError(f"invalid shapeparam plugin: {exc}") from exc
-    for hook_name in (
-        "shapeparam_register_deformers",
-        "shapeparam_register_energies",
-        "shapeparam_register_constraints",
-    ):
+    for hook_name in HOOKS:
         caller = getattr(pm.hook, hook_name)
         for impl in caller.get_hookimpls():  # registration order
             dist, version = origins.get(impl.plugin_name, (None, None))

@@ -33,18 +33,54 @@ DEMOS: dict[str, tuple[str, str]] = {
 
 
 class LazyGroup(click.Group):
-    """A click group whose sub-commands are imported on first use."""
+    """A click group whose sub-commands are imported on first use.
 
-    def __init__(self, *args, lazy: dict[str, tuple[str, str]] | None = None, **kwargs):
+    Besides its own ``lazy`` table it lists the commands plugins registered for its
+    ``registry_group`` (``shapeparam_register_commands``), with the distribution that added them.
+    """
+
+    def __init__(self, *args, lazy: dict[str, tuple[str, str]] | None = None,
+                 registry_group: str | None = None, **kwargs):
         super().__init__(*args, **kwargs)
-        self.lazy = dict(lazy or {})
+        self._own = dict(lazy or {})
+        self._registry_group = registry_group
+        self._plugin_lazy: dict[str, tuple[str, str]] | None = None
+
+    @property
+    def lazy(self) -> dict[str, tuple[str, str]]:
+        """name -> (import path, help): the group's own commands, then the plugins'."""
+        if self._plugin_lazy is None:
+            self._plugin_lazy = {}
+            try:
+                from ..registry import get_registry
+
+                entries = get_registry().commands(self._registry_group)
+            except Exception:  # noqa: BLE001 - a broken plugin must not break the CLI
+                entries = []
+            for e in entries:
+                name = e.command_name
+                if name in self._own:
+                    continue
+                origin = f" [{e.distribution}]" if e.distribution and e.distribution != "shapeparam" else ""
+                self._plugin_lazy[name] = (e.target if isinstance(e.target, str) else "",
+                                           f"{e.description}{origin}", e)
+        merged = dict(self._own)
+        merged.update({k: v[:2] for k, v in self._plugin_lazy.items()})
+        return merged
 
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(set(super().list_commands(ctx)) | set(self.lazy))
 
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
-        if name in self.lazy:
-            path, _ = self.lazy[name]
+        lazy = self.lazy
+        if name in self._plugin_lazy and name not in self._own:
+            entry = self._plugin_lazy[name][2]
+            try:
+                return entry.load()
+            except Exception as exc:  # noqa: BLE001
+                return _unavailable(name, exc)
+        if name in lazy:
+            path, _ = lazy[name]
             module, _, attr = path.partition(":")
             try:
                 return getattr(importlib.import_module(module), attr)
@@ -53,9 +89,10 @@ class LazyGroup(click.Group):
         return super().get_command(ctx, name)
 
     def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
-        rows = [(name, self.lazy[name][1]) for name in sorted(self.lazy)]
+        lazy = self.lazy
+        rows = [(name, lazy[name][1]) for name in sorted(lazy)]
         for name in super().list_commands(ctx):
-            if name not in self.lazy:
+            if name not in lazy:
                 rows.append((name, super().get_command(ctx, name).get_short_help_str()))
         if rows:
             with formatter.section("Commands"):
@@ -70,13 +107,13 @@ def _unavailable(name: str, exc: Exception) -> click.Command:
     return _cmd
 
 
-@click.group(cls=LazyGroup, lazy=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=LazyGroup, lazy=COMMANDS, registry_group=None, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="shapeparam")
 def cli() -> None:
     """Constraint-based shape parameterization of discrete surfaces."""
 
 
-@cli.group(cls=LazyGroup, lazy=DEMOS)
+@cli.group(cls=LazyGroup, lazy=DEMOS, registry_group="demo")
 def demo() -> None:
     """Demonstrations on built-in data that reproduce the paper's examples."""
 
