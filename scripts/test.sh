@@ -1,29 +1,50 @@
 #!/usr/bin/env bash
-# Install shapeparam with its test extras, the plugins in plugins/ and (where a Fortran compiler
-# can be had) the aerodynamics extra, then run the test suite.  Extra arguments go to pytest.
+# Install shapeparam with its test extras and the plugins in plugins/ (the aerodynamics plugin
+# only where a Fortran compiler can be had), then run the test suite.  Extra arguments go to
+# pytest.
+#
+# With CI=true a component this script was supposed to install but could not (gfortran, a
+# working pytsfoil build) is an error, not a skipped test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
 # The suite solves many small dense systems: one BLAS thread each is faster than threads that
 # contend for 2 cores (and far faster on a loaded machine).
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+# pytsfoil builds its Fortran core with meson and ninja installed next to the interpreter: put the
+# interpreter's own bin directory on PATH, so a virtual environment need not be activated.
+PY_BIN=$("$PY" -c 'import os, sys; print(os.path.dirname(sys.executable))')
+export PATH="$PY_BIN:$PATH"
+
+missing() {  # missing COMPONENT WHY: a note, or a failure in CI
+  if [ "${CI:-}" = "true" ]; then
+    echo "error: $1 is missing ($2); CI must install it" >&2
+    exit 1
+  fi
+  echo "note: $1 is missing ($2), so its tests will be skipped" >&2
+}
 
 if ! command -v gfortran >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gfortran >/dev/null
-  else
-    echo "note: gfortran is missing, so the optional aerodynamics tests will be skipped" >&2
   fi
 fi
 
 plugins=()
 for p in plugins/*/; do
-  [ -f "$p/pyproject.toml" ] && plugins+=(-e "$p")
+  [ -f "$p/pyproject.toml" ] || continue
+  [ "$p" = "plugins/shapeparam-aero/" ] && continue   # below, where gfortran is
+  plugins+=(-e "$p")
 done
 "$PY" -m pip install -q --disable-pip-version-check -e ".[test]" "${plugins[@]}"
 if command -v gfortran >/dev/null 2>&1; then
-  "$PY" -m pip install -q --disable-pip-version-check -e ".[test,aero]"
-  # pytsfoil builds its Fortran core on first import: do it once, outside the timed tests
-  "$PY" -c "import pytsfoil" >/dev/null 2>&1 || echo "note: pytsfoil did not build; aero tests will skip" >&2
+  "$PY" -m pip install -q --disable-pip-version-check -e plugins/shapeparam-aero
+  # `import pytsfoil` succeeds even when its Fortran build failed: run one tiny analysis (this
+  # also builds the Fortran core once, outside the tests).
+  if ! out=$("$PY" scripts/check_tsfoil.py 2>&1); then
+    missing "a working pytsfoil (TSFOIL) build" "$(printf '%s' "$out" | tail -n 3 | tr '\n' ' ')"
+  fi
+else
+  missing "gfortran" "needed to build pytsfoil for the aerodynamics plugin"
 fi
 "$PY" -m pytest "$@"

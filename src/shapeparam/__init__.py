@@ -52,7 +52,7 @@ _LAZY = {
     "get_registry": "shapeparam.registry:get_registry",
 }
 _SUBMODULES = {
-    "airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io", "aero",
+    "airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io",
     "plotting", "studies", "wing", "case", "testing",
 }
 

@@ -28,7 +28,6 @@ DEMOS: dict[str, tuple[str, str]] = {
     "airfoil": ("shapeparam.cli.demo_airfoil:airfoil", "Paper Fig. 3-7: energies and lattice resolution."),
     "wingtip": ("shapeparam.cli.demo_wingtip:wingtip", "Paper Fig. 9-12: parametric wingtips."),
     "nonlinear": ("shapeparam.cli.demo_nonlinear:nonlinear", "Volume, area, angle and straightness held exactly."),
-    "airfoil-opt": ("shapeparam.cli.demo_airfoil_opt:airfoil_opt", "Paper §5.B: two-phase airfoil optimization."),
 }
 
 

@@ -49,13 +49,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..airfoil import naca4, station
-from ..constraints.linear import LinearConstraint, PilotPoint, RelativePosition
-from ..core.design import Design, LinearMap
-from ..core.model import ShapeModel
-from ..errors import InputError
-from ..geometry import Geometry
-from ..lattice.lattice import Lattice
+from shapeparam.airfoil import naca4, station
+from shapeparam.constraints.linear import LinearConstraint, PilotPoint, RelativePosition
+from shapeparam.core.design import Design, LinearMap
+from shapeparam.core.model import ShapeModel
+from shapeparam.errors import InputError
+from shapeparam.geometry import Geometry
+from shapeparam.lattice.lattice import Lattice
 
 __all__ = [
     "PHASE1_PILOTS",

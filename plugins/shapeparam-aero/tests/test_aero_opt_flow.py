@@ -12,14 +12,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shapeparam.aero import FlowCase, ParallelAnalyzer, TsfoilSolver, tsfoil_available
-from shapeparam.aero.objective import DesignPoint
-from shapeparam.aero.study import StudyConfig, run_study
+from shapeparam_aero import FlowCase, ParallelAnalyzer, TsfoilSolver, tsfoil_available
+from shapeparam_aero.objective import DesignPoint
+from shapeparam_aero.study import StudyConfig, run_study
 from shapeparam.airfoil import naca4
 from shapeparam.errors import InputError
 
 SKIP_REASON = (
-    "needs the optional aerodynamics extra: `pip install shapeparam[aero]` "
+    "needs pytsfoil with a working Fortran build (`pip install -e plugins/shapeparam-aero`) "
     "(pytsfoil; its Fortran core needs gfortran)"
 )
 pytestmark = pytest.mark.aero

@@ -8,7 +8,7 @@ factor that makes the largest scaled gradient component at the start equal to ``
 (SLSQP's first quasi-Newton step is the negative gradient: this caps the first move at about
 ``first_step`` scale units).
 
-Every evaluation and gradient goes through a :class:`~shapeparam.aero.checkpoint.PhaseLog` first
+Every evaluation and gradient goes through a :class:`~shapeparam_aero.checkpoint.PhaseLog` first
 (a replayed run is answered from it) and is saved right after it is computed; every SLSQP
 iteration — an accepted iterate, where SLSQP asks for the gradient — is reported to
 ``on_event`` and stored as an iteration record.  The phase returns the
@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import Bounds, minimize
 
-from ..errors import InputError, ShapeParamError
+from shapeparam.errors import InputError, ShapeParamError
 from .checkpoint import PhaseLog
 from .evaluator import Evaluation, FlowEvaluator, Gradient
 from .flow import FlowSolverError

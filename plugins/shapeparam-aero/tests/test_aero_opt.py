@@ -16,24 +16,24 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from shapeparam.aero.checkpoint import Checkpoint, PhaseLog
-from shapeparam.aero.evaluator import FlowEvaluator, unit_chord
-from shapeparam.aero.flow import FlowResult, FlowSolver, FlowSolverError
-from shapeparam.aero.objective import (
+from shapeparam_aero.checkpoint import Checkpoint, PhaseLog
+from shapeparam_aero.evaluator import FlowEvaluator, unit_chord
+from shapeparam_aero.flow import AirfoilAnalysis, AirfoilSolver, FlowSolverError
+from shapeparam_aero.objective import (
     PAPER_POINTS,
     DesignPoint,
     objective_gradient,
     objective_value,
 )
-from shapeparam.aero.optimize import optimize_phase
-from shapeparam.aero.parameterization import PHASE2_PILOTS, AirfoilParameterization, PilotSpec
-from shapeparam.aero.study import StudyConfig, run_study
+from shapeparam_aero.optimize import optimize_phase
+from shapeparam_aero.parameterization import PHASE2_PILOTS, AirfoilParameterization, PilotSpec
+from shapeparam_aero.study import StudyConfig, run_study
 from shapeparam.errors import FileFormatError, InputError
 
 N_POINTS = 101
 
 
-class AnalyticFlow(FlowSolver):
+class AnalyticFlow(AirfoilSolver):
     """A smooth stand-in for a flow solver: lift from camber, thickness and angle; drag from
     the upper-surface height and curvature (made up, but differentiable)."""
 
@@ -59,7 +59,7 @@ class AnalyticFlow(FlowSolver):
         cl = 0.2 * alpha + 3.0 * (yu + yl).mean() + 0.5 * (yu - yl).mean()
         cd = (0.004 + 2.0 * np.mean((yu - 0.05) ** 2 * xs) + 0.002 * alpha**2
               + 500.0 * np.mean(np.diff(yu, 2) ** 2))
-        return FlowResult(cl=cl, cd=cd, cm=0.0, alpha=alpha, mach=mach, x=xs, cp_upper=-yu,
+        return AirfoilAnalysis(cl=cl, cd=cd, cm=0.0, alpha=alpha, mach=mach, x=xs, cp_upper=-yu,
                           cp_lower=-yl, converged=True, info={"iterations": 1})
 
 
@@ -405,7 +405,7 @@ def test_checkpoint_refuses_another_configuration(tmp_path):
 
 
 def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
-    from shapeparam.aero.report import markdown, summary, table2, write_figures
+    from shapeparam_aero.report import markdown, summary, table2, write_figures
 
     cfg = StudyConfig(n_points=N_POINTS, phase1_iterations=3, phase2_iterations=2, workers=0)
     solver = AnalyticFlow()
@@ -443,7 +443,7 @@ def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
 def test_cli_progress_and_table_render_a_study(tmp_path):
     from rich.console import Console
 
-    from shapeparam.cli.demo_airfoil_opt import Mesh, _print_table, _Progress
+    from shapeparam_aero.demo import Mesh, _print_table, _Progress
 
     cfg = StudyConfig(n_points=N_POINTS, phase1_iterations=1, phase2_iterations=1, workers=0)
     console = Console(file=__import__("io").StringIO(), width=200)
@@ -469,7 +469,7 @@ class RecordingFlow(AnalyticFlow):
     def analyze_at_alpha(self, points, *, mach, alpha, start=None):
         self.starts.append(None if start is None else start.state)
         res = super().analyze_at_alpha(points, mach=mach, alpha=alpha)
-        return FlowResult(cl=res.cl, cd=res.cd, cm=0.0, alpha=alpha, mach=mach, x=res.x,
+        return AirfoilAnalysis(cl=res.cl, cd=res.cd, cm=0.0, alpha=alpha, mach=mach, x=res.x,
                           cp_upper=res.cp_upper, cp_lower=res.cp_lower, converged=True,
                           state=("design", float(points[10, 1]), alpha))
 

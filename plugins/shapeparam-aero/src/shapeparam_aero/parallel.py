@@ -1,10 +1,12 @@
-"""Many flow analyses at once, in worker processes.
+"""Many flow analyses at once, through one standard executor.
 
 Fortran flow solvers keep their state in process-global memory, so concurrent analyses need
-separate processes.  :class:`ParallelAnalyzer` keeps a pool of worker processes (started with the
-``forkserver`` or ``spawn`` method, so no worker inherits a half-used Fortran state from the
-caller) and sends each :class:`FlowCase` to one of them; results come back in the order of the
-cases.  Finite-difference flow derivatives are the intended use: one case per perturbed design.
+separate processes.  :class:`ParallelAnalyzer` sends each :class:`FlowCase` to an executor from
+:func:`shapeparam.executors.get_executor` — by default a process pool started with
+``forkserver``/``spawn`` (no worker inherits a half-used Fortran state from the caller), or any
+:class:`concurrent.futures.Executor` or ``dask.distributed.Client`` the caller gives; results
+come back in the order of the cases.  Finite-difference flow derivatives are the intended use:
+one case per perturbed design.
 
 Worker processes import the caller's main module again, so a script that uses this module
 must keep its work under ``if __name__ == "__main__":``.
@@ -14,14 +16,17 @@ Examples
 >>> cases = [FlowCase(points, mach=0.75, alpha=a) for a in (0.0, 1.0, 2.0)]  # doctest: +SKIP
 >>> with ParallelAnalyzer(TsfoilSolver(), max_workers=2) as pool:            # doctest: +SKIP
 ...     results = pool.map(cases)
+>>> from dask.distributed import Client                                       # doctest: +SKIP
+>>> with ParallelAnalyzer(TsfoilSolver(), executor=Client()) as pool:         # doctest: +SKIP
+...     results = pool.map(cases)
 """
 
 from __future__ import annotations
 
-import multiprocessing
+import contextlib
 import os
 from collections.abc import Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from types import TracebackType
@@ -29,11 +34,13 @@ from typing import Any, Self
 
 from numpy.typing import NDArray
 
-from ..errors import InputError, ShapeParamError
-from ..geometry import as_points
-from .flow import FlowResult, FlowSolver, FlowSolverError
+from shapeparam.errors import InputError, ShapeParamError
+from shapeparam.executors import get_executor
+from shapeparam.geometry import as_points
 
-__all__ = ["FlowCase", "ParallelAnalyzer", "analyze_many", "default_start_method"]
+from .flow import AirfoilAnalysis, AirfoilSolver, FlowSolverError
+
+__all__ = ["FlowCase", "ParallelAnalyzer", "analyze_many"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,15 +50,15 @@ class FlowCase:
     Parameters
     ----------
     points : (n, 2) array_like or Geometry
-        Airfoil polyline in Selig order (see :func:`shapeparam.aero.flow.airfoil_points`).
+        Airfoil polyline in Selig order (see :func:`shapeparam_aero.flow.airfoil_points`).
     mach : float
         Free-stream Mach number.
     alpha : float, optional
         Angle of attack in degrees.
     cl : float, optional
         Target lift coefficient; give exactly one of ``alpha`` and ``cl``.
-    start : FlowResult, optional
-        A result to warm-start from (see :meth:`FlowSolver.analyze`); its solver state travels
+    start : AirfoilAnalysis, optional
+        A result to warm-start from (see :meth:`AirfoilSolver.analyze`); its solver state travels
         to the worker with the case.
     """
 
@@ -59,13 +66,13 @@ class FlowCase:
     mach: float
     alpha: float | None = None
     cl: float | None = None
-    start: FlowResult | None = None
+    start: AirfoilAnalysis | None = None
 
     def __post_init__(self) -> None:
         pts = as_points(getattr(self.points, "points", self.points), name="points", dim=2)
         object.__setattr__(self, "points", pts)
 
-    def run(self, solver: FlowSolver) -> FlowResult:
+    def run(self, solver: AirfoilSolver) -> AirfoilAnalysis:
         """Analyse this case with ``solver`` in the current process."""
         return solver.analyze(
             self.points, mach=self.mach, alpha=self.alpha, cl=self.cl, start=self.start
@@ -77,83 +84,62 @@ class FlowCase:
         return f"{len(self.points)}-point airfoil at M = {self.mach:g}, {cond}"
 
 
-def default_start_method() -> str:
-    """``"forkserver"`` where the platform has it, else ``"spawn"``."""
-    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-
-
-def _warm_up(solver: FlowSolver) -> None:
-    """Worker initializer: load the solver's backend once per worker (errors surface later)."""
-    check = getattr(solver, "check_available", None)
-    if check is not None:
-        try:
-            check()
-        except ShapeParamError:
-            pass
-
-
-def _run_case(solver: FlowSolver, case: FlowCase) -> FlowResult:
+def _run_case(solver: AirfoilSolver, case: FlowCase) -> AirfoilAnalysis:
     return case.run(solver)
 
 
 class ParallelAnalyzer:
-    """A pool of worker processes that run flow analyses.
+    """Flow analyses in parallel, through one :class:`concurrent.futures.Executor`.
 
     Parameters
     ----------
-    solver : FlowSolver
+    solver : AirfoilSolver
         The solver (picklable; it is sent to the workers).
+    executor : None, "serial", concurrent.futures.Executor or dask.distributed.Client
+        Where the analyses run (see :func:`shapeparam.executors.get_executor`): ``None`` for a
+        process pool owned by this analyzer, ``"serial"`` for the calling process, or an
+        executor / Dask client owned by the caller (never shut down here).
     max_workers : int, optional
-        Number of worker processes (default: the number of CPUs).
-    start_method : {"forkserver", "spawn"}, optional
-        How workers are started (default :func:`default_start_method`).  ``"fork"`` is refused:
-        a forked worker would inherit the caller's Fortran state and threads.
+        Worker processes of the default pool (default: the number of CPUs).
 
     Notes
     -----
-    The pool starts on the first :meth:`map` and lives until :meth:`close` (or the end of a
-    ``with`` block), so repeated batches do not pay the start-up again.
+    The executor is opened on the first :meth:`map` and lives until :meth:`close` (or the end
+    of a ``with`` block), so repeated batches do not pay the start-up again.
     """
 
     def __init__(
         self,
-        solver: FlowSolver,
+        solver: AirfoilSolver,
         *,
+        executor: Any = None,
         max_workers: int | None = None,
-        start_method: str | None = None,
     ) -> None:
-        if not isinstance(solver, FlowSolver):
-            raise InputError(f"`solver` must be a FlowSolver, got {type(solver).__name__}")
-        method = start_method or default_start_method()
-        if method not in ("forkserver", "spawn"):
-            raise InputError(
-                f"`start_method` must be 'forkserver' or 'spawn', got {start_method!r}"
-            )
-        if method not in multiprocessing.get_all_start_methods():
-            raise InputError(f"`start_method` {method!r} is not available on this platform")
+        if not isinstance(solver, AirfoilSolver):
+            raise InputError(f"`solver` must be an AirfoilSolver, got {type(solver).__name__}")
         if max_workers is not None and (not isinstance(max_workers, int) or max_workers < 1):
             raise InputError(f"`max_workers` must be a positive integer, got {max_workers!r}")
         self.solver = solver
+        self.executor = executor
         self.max_workers = max_workers or os.cpu_count() or 1
-        self.start_method = method
-        self._executor: ProcessPoolExecutor | None = None
+        self._stack: contextlib.ExitStack | None = None
+        self._executor: Executor | None = None
 
-    def _pool(self) -> ProcessPoolExecutor:
+    def _pool(self) -> Executor:
         if self._executor is None:
             check = getattr(self.solver, "check_available", None)
             if check is not None:
                 check()  # fail here, with the solver's own message, not in a worker
-            self._executor = ProcessPoolExecutor(
-                max_workers=self.max_workers,
-                mp_context=multiprocessing.get_context(self.start_method),
-                initializer=_warm_up,
-                initargs=(self.solver,),
+            stack = contextlib.ExitStack()
+            self._executor = stack.enter_context(
+                get_executor(self.executor, max_workers=self.max_workers)
             )
+            self._stack = stack
         return self._executor
 
     def map(
         self, cases: Iterable[FlowCase], *, return_exceptions: bool = False
-    ) -> list[FlowResult]:
+    ) -> list[AirfoilAnalysis]:
         """Analyse ``cases`` in the workers.
 
         Parameters
@@ -166,7 +152,7 @@ class ParallelAnalyzer:
 
         Returns
         -------
-        list of FlowResult (or exceptions, with ``return_exceptions``)
+        list of AirfoilAnalysis (or exceptions, with ``return_exceptions``)
             In the order of ``cases``.
 
         Raises
@@ -183,7 +169,7 @@ class ParallelAnalyzer:
         if not cases:
             return []
         pool = self._pool()
-        futures: list[Future[FlowResult]] = [
+        futures: list[Future[AirfoilAnalysis]] = [
             pool.submit(_run_case, self.solver, case) for case in cases
         ]
         results: list[Any] = []
@@ -197,7 +183,7 @@ class ParallelAnalyzer:
                     err = InputError(f"`cases[{i}]` ({cases[i].describe()}): {exc}")
                     err.__cause__ = exc
                 except BrokenProcessPool as exc:
-                    self._executor = None
+                    self.close()
                     raise FlowSolverError(
                         f"a worker process died while analysing case {i} "
                         f"({cases[i].describe()}): the flow solver crashed, or the main "
@@ -215,10 +201,10 @@ class ParallelAnalyzer:
         return results
 
     def close(self) -> None:
-        """Shut the worker processes down."""
-        if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
-            self._executor = None
+        """Shut the worker processes down (an executor given by the caller stays open)."""
+        stack, self._stack, self._executor = self._stack, None, None
+        if stack is not None:
+            stack.close()
 
     def __enter__(self) -> Self:
         return self
@@ -233,30 +219,31 @@ class ParallelAnalyzer:
 
 
 def analyze_many(
-    solver: FlowSolver,
+    solver: AirfoilSolver,
     cases: Sequence[FlowCase],
     *,
+    executor: Any = None,
     max_workers: int | None = None,
-    start_method: str | None = None,
-) -> list[FlowResult]:
-    """Analyse ``cases`` in a temporary pool of worker processes.
+) -> list[AirfoilAnalysis]:
+    """Analyse ``cases`` in parallel, in a temporary pool unless ``executor`` is given.
 
     Parameters
     ----------
-    solver : FlowSolver
+    solver : AirfoilSolver
     cases : sequence of FlowCase
+    executor : None, "serial", Executor or dask.distributed.Client
+        See :class:`ParallelAnalyzer`.
     max_workers : int, optional
-        Default: ``min(len(cases), cpu count)``.
-    start_method : {"forkserver", "spawn"}, optional
+        Workers of the default pool; default ``min(len(cases), cpu count)``.
 
     Returns
     -------
-    list of FlowResult
+    list of AirfoilAnalysis
         In the order of ``cases``.
     """
     cases = list(cases)
     if not cases:
         return []
     workers = max_workers or min(len(cases), os.cpu_count() or 1)
-    with ParallelAnalyzer(solver, max_workers=workers, start_method=start_method) as pool:
+    with ParallelAnalyzer(solver, executor=executor, max_workers=workers) as pool:
         return pool.map(cases)

@@ -1,8 +1,11 @@
-r"""The flow-analysis interface: airfoil geometry in, lift, drag and pressure out.
+r"""Airfoil flow analysis: airfoil geometry in, lift, drag and pressure out.
 
-A :class:`FlowSolver` analyses one two-dimensional airfoil at a free-stream Mach number, either at
+:class:`AirfoilSolver` is the airfoil layer on the one flow-solver interface of shapeparam,
+:class:`shapeparam.flow.FlowSolver`: its :meth:`~AirfoilSolver.setup` / :meth:`~AirfoilSolver.run`
+give a :class:`shapeparam.flow.FlowResult` in a run directory like every other flow solver, and
+:meth:`~AirfoilSolver.analyze` is the in-memory airfoil call the optimization uses.  An airfoil solver analyses one two-dimensional airfoil at a free-stream Mach number, either at
 a given angle of attack :math:`\alpha` or at a given lift coefficient :math:`C_L^*` (fixed-lift
-analysis).  The result is a :class:`FlowResult`.
+analysis).  The result is a :class:`AirfoilAnalysis`.
 
 Fixed-lift analysis solves :math:`C_L(\alpha) = C_L^*` for :math:`\alpha` by a safeguarded secant
 iteration (:func:`solve_for_lift`), starting from the thin-airfoil estimate with the
@@ -13,7 +16,7 @@ Prandtl–Glauert factor,
     \alpha_0 = \frac{C_L^* \sqrt{1 - M^2}}{2 \pi}.
 
 A solver with a native fixed-lift mode, or a cheaper way of re-solving at a nearby angle (a warm
-start), overrides :meth:`FlowSolver.analyze_at_lift`.
+start), overrides :meth:`AirfoilSolver.analyze_at_lift`.
 
 Airfoil convention
 ------------------
@@ -25,21 +28,25 @@ repeating its first vertex is closed by appending it.
 
 from __future__ import annotations
 
+import json
 import math
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError, ShapeParamError
-from ..geometry import as_points
+from shapeparam.errors import InputError
+from shapeparam.flow import FlowResult, FlowRun, FlowSolver, FlowSolverError, FlowSolverUnavailableError
+from shapeparam.geometry import as_points
+from shapeparam.io.atomic import atomic_write
 
 __all__ = [
-    "FlowResult",
-    "FlowSolver",
+    "AirfoilAnalysis",
+    "AirfoilSolver",
     "FlowSolverError",
     "FlowSolverUnavailableError",
     "airfoil_points",
@@ -48,17 +55,11 @@ __all__ = [
 ]
 
 
-class FlowSolverError(ShapeParamError):
-    """A flow analysis failed (diverged, crashed, or could not reach the requested lift)."""
-
-
-class FlowSolverUnavailableError(FlowSolverError, ImportError):
-    """The flow solver's optional dependency is not installed or not usable."""
-
-
 @dataclass(frozen=True, eq=False)
-class FlowResult:
-    """The outcome of one flow analysis.
+class AirfoilAnalysis:
+    """The outcome of one airfoil analysis (lift, drag, moment and surface pressure).
+
+    :meth:`to_flow_result` turns it into the general :class:`shapeparam.flow.FlowResult`.
 
     Attributes
     ----------
@@ -85,7 +86,7 @@ class FlowResult:
         Solver-specific raw data (iteration history, drag breakdown, mesh, ...).
     state : object, optional
         Opaque solver state (for TSFOIL: the converged potential field) from which a later
-        analysis of a nearby airfoil can start (``start=`` of :meth:`FlowSolver.analyze`).
+        analysis of a nearby airfoil can start (``start=`` of :meth:`AirfoilSolver.analyze`).
         Not part of :meth:`as_dict`; ``None`` for solvers without warm starts.
     """
 
@@ -121,9 +122,9 @@ class FlowResult:
         """The ratio ``cl / cd`` (``inf`` when the drag is zero)."""
         return self.cl / self.cd if self.cd != 0.0 else math.copysign(math.inf, self.cl)
 
-    def with_info(self, **extra: Any) -> FlowResult:
+    def with_info(self, **extra: Any) -> AirfoilAnalysis:
         """A copy with ``extra`` merged into :attr:`info`."""
-        return FlowResult(
+        return AirfoilAnalysis(
             cl=self.cl,
             cd=self.cd,
             cm=self.cm,
@@ -135,6 +136,21 @@ class FlowResult:
             converged=self.converged,
             info={**self.info, **extra},
             state=self.state,
+        )
+
+    def to_flow_result(self, run_dir: str | Path | None = None) -> FlowResult:
+        """This analysis as a :class:`shapeparam.flow.FlowResult`.
+
+        ``values`` holds ``cl``, ``cd``, ``cm`` and ``alpha`` (degrees); ``info`` holds ``mach``,
+        the pressure distribution (``x``, ``cp_upper``, ``cp_lower``) and the solver's own
+        :attr:`info`.  No sensitivities: the airfoil solvers have no adjoint.
+        """
+        return FlowResult(
+            values={"cl": self.cl, "cd": self.cd, "cm": self.cm, "alpha": self.alpha},
+            converged=self.converged,
+            run_dir=None if run_dir is None else Path(run_dir),
+            info={"mach": self.mach, "x": self.x, "cp_upper": self.cp_upper,
+                  "cp_lower": self.cp_lower, **self.info},
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -235,7 +251,7 @@ def airfoil_points(points: ArrayLike, *, atol: float = 1e-6) -> NDArray:
 
 
 def solve_for_lift(
-    evaluate: Callable[[float], FlowResult],
+    evaluate: Callable[[float], AirfoilAnalysis],
     target: float,
     *,
     alpha0: float,
@@ -244,7 +260,7 @@ def solve_for_lift(
     max_iter: int = 12,
     max_step: float = 4.0,
     alpha_range: tuple[float, float] = (-90.0, 90.0),
-) -> FlowResult:
+) -> AirfoilAnalysis:
     r"""Find the angle of attack at which ``evaluate(alpha).cl`` equals ``target``.
 
     A secant iteration on the residual :math:`r(\alpha) = C_L(\alpha) - C_L^*`, started with
@@ -255,7 +271,7 @@ def solve_for_lift(
     Parameters
     ----------
     evaluate : callable
-        ``evaluate(alpha) -> FlowResult`` at ``alpha`` degrees.
+        ``evaluate(alpha) -> AirfoilAnalysis`` at ``alpha`` degrees.
     target : float
         The lift coefficient sought.
     alpha0 : float
@@ -273,7 +289,7 @@ def solve_for_lift(
 
     Returns
     -------
-    FlowResult
+    AirfoilAnalysis
         The result of the last evaluation, with ``info["lift_iterations"]`` (the ``(alpha, cl)``
         pairs evaluated, in order) and ``info["cl_target"]``.
 
@@ -288,7 +304,7 @@ def solve_for_lift(
     lo, hi = alpha_range
     history: list[tuple[float, float]] = []
 
-    def run(alpha: float) -> FlowResult:
+    def run(alpha: float) -> AirfoilAnalysis:
         res = evaluate(alpha)
         if not math.isfinite(res.cl):
             raise FlowSolverError(f"fixed-lift analysis: C_L is {res.cl} at alpha = {alpha:.6g}")
@@ -334,19 +350,22 @@ def solve_for_lift(
     return res.with_info(lift_iterations=history, cl_target=float(target))
 
 
-class FlowSolver(ABC):
-    """A two-dimensional airfoil flow solver.
+class AirfoilSolver(FlowSolver):
+    """A two-dimensional airfoil flow solver, on the general :class:`shapeparam.flow.FlowSolver`.
 
     Subclasses implement :meth:`analyze_at_alpha`; :meth:`analyze` validates the input and
     dispatches.  Fixed-lift analysis defaults to :func:`solve_for_lift` over
     :meth:`analyze_at_alpha`.  Instances must be picklable (they are sent to worker processes
-    by :mod:`shapeparam.aero.parallel`).  A solver that can start from a previous solution sets
+    by :mod:`shapeparam_aero.parallel`).  A solver that can start from a previous solution sets
     ``supports_warm_start`` and accepts a ``start=`` keyword in both ``analyze_at_*`` methods.
+
+    Through the general interface, :meth:`setup` writes the airfoil and the flight condition
+    to a run directory and :meth:`run` analyses it, writing ``result.json`` next to it.
 
     Attributes
     ----------
     name : str
-        A short name for reports.
+        A short name for reports (and the name it is registered under).
     mach_range : (2,) float
         Admissible free-stream Mach numbers, ``low <= mach < high``.
     alpha_range : (2,) float
@@ -356,6 +375,7 @@ class FlowSolver(ABC):
     """
 
     name: ClassVar[str] = "flow"
+    dimensions: ClassVar[tuple[int, ...]] = (2,)
     mach_range: ClassVar[tuple[float, float]] = (0.0, 1.0)
     alpha_range: ClassVar[tuple[float, float]] = (-90.0, 90.0)
     lift_tolerance: float = 1e-5
@@ -368,8 +388,8 @@ class FlowSolver(ABC):
         mach: float,
         alpha: float | None = None,
         cl: float | None = None,
-        start: FlowResult | None = None,
-    ) -> FlowResult:
+        start: AirfoilAnalysis | None = None,
+    ) -> AirfoilAnalysis:
         """Analyse an airfoil at a given angle of attack or a given lift coefficient.
 
         Parameters
@@ -382,15 +402,15 @@ class FlowSolver(ABC):
             Angle of attack in degrees.
         cl : float, optional
             Target lift coefficient (fixed-lift analysis); give exactly one of ``alpha``, ``cl``.
-        start : FlowResult, optional
+        start : AirfoilAnalysis, optional
             A previous result (same solver settings and Mach number) to start from — a warm
             start for a nearby airfoil or angle, e.g. the perturbed designs of a
             finite-difference gradient.  Ignored by solvers whose ``supports_warm_start`` is
-            false, and by a solver whose result carries no :attr:`FlowResult.state`.
+            false, and by a solver whose result carries no :attr:`AirfoilAnalysis.state`.
 
         Returns
         -------
-        FlowResult
+        AirfoilAnalysis
 
         Raises
         ------
@@ -428,11 +448,86 @@ class FlowSolver(ABC):
             return self.analyze_at_lift(pts, mach=mach, cl=cl, start=start)
         return self.analyze_at_lift(pts, mach=mach, cl=cl)
 
+    # ------------------------------------------------------------ general flow-solver interface
+    def setup(
+        self,
+        run_dir: str | Path,
+        shape: Any,
+        *,
+        mach: float,
+        alpha: float | None = None,
+        cl: float | None = None,
+        **conditions: Any,
+    ) -> FlowRun:
+        """Write the airfoil and its flight condition to ``run_dir`` (created if missing).
+
+        Parameters
+        ----------
+        run_dir : str or Path
+            The run's own directory; ``airfoil.dat`` (x y per line, Selig order) and
+            ``run.json`` are written there.
+        shape : (n, 2) array_like or Geometry
+            The airfoil (validated by :func:`airfoil_points`).
+        mach : float
+            Free-stream Mach number.
+        alpha, cl : float, optional
+            Angle of attack (degrees) or target lift; exactly one.
+
+        Returns
+        -------
+        shapeparam.flow.FlowRun
+
+        Raises
+        ------
+        InputError
+            A malformed airfoil, an unknown condition, or not exactly one of ``alpha``, ``cl``.
+        """
+        if conditions:
+            raise InputError(
+                f"unknown flow condition(s) {', '.join(map(repr, sorted(conditions)))} for the "
+                f"{self.name} solver; it takes `mach` and one of `alpha`, `cl`"
+            )
+        if (alpha is None) == (cl is None):
+            raise InputError("give exactly one of `alpha` (degrees) and `cl` (target lift)")
+        pts = airfoil_points(shape)
+        path = Path(run_dir)
+        path.mkdir(parents=True, exist_ok=True)
+        with atomic_write(path / "airfoil.dat") as fh:
+            np.savetxt(fh, pts, fmt="%.17g")
+        spec = {"mach": float(mach), "alpha": None if alpha is None else float(alpha),
+                "cl": None if cl is None else float(cl), "airfoil": "airfoil.dat"}
+        run = FlowRun(run_dir=path, solver=self.name, spec=spec)
+        run.write_spec()
+        return run
+
+    def run(self, run: FlowRun, *, nprocs: int = 1) -> FlowResult:
+        """Analyse a run prepared by :meth:`setup`; writes ``result.json`` in its directory.
+
+        ``nprocs`` is accepted for the interface; airfoil solvers run serially (parallel work
+        goes through :class:`~shapeparam_aero.parallel.ParallelAnalyzer`).
+
+        Raises
+        ------
+        FlowSolverError
+            The run directory holds no readable airfoil, or the analysis failed.
+        """
+        path = Path(run.run_dir)
+        try:
+            pts = np.loadtxt(path / str(run.spec.get("airfoil", "airfoil.dat")), ndmin=2)
+        except (OSError, ValueError) as exc:
+            raise FlowSolverError(f"cannot read the airfoil of the run in {path}: {exc}",
+                                  run_dir=path) from exc
+        res = self.analyze(pts, mach=run.spec["mach"], alpha=run.spec.get("alpha"),
+                           cl=run.spec.get("cl"))
+        with atomic_write(path / "result.json") as fh:
+            json.dump(res.as_dict(), fh, indent=1)
+        return res.to_flow_result(path)
+
     @abstractmethod
-    def analyze_at_alpha(self, points: NDArray, *, mach: float, alpha: float) -> FlowResult:
+    def analyze_at_alpha(self, points: NDArray, *, mach: float, alpha: float) -> AirfoilAnalysis:
         """Analyse validated ``points`` ``(n, 2)`` at ``alpha`` degrees and Mach ``mach``."""
 
-    def analyze_at_lift(self, points: NDArray, *, mach: float, cl: float) -> FlowResult:
+    def analyze_at_lift(self, points: NDArray, *, mach: float, cl: float) -> AirfoilAnalysis:
         """Fixed-lift analysis of validated ``points`` ``(n, 2)``: find alpha with C_L = ``cl``."""
         return solve_for_lift(
             lambda a: self.analyze_at_alpha(points, mach=mach, alpha=a),

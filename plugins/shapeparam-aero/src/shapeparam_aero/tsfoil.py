@@ -17,7 +17,7 @@ How the solver is driven
 Every analysis runs in a fresh temporary working directory (pytsfoil changes the process's
 working directory to it) and restores the caller's working directory afterwards, even on error.
 The Fortran state is global to the process, so analyses in one process are serialised by a lock;
-parallel analyses need worker processes (:mod:`shapeparam.aero.parallel`).
+parallel analyses need worker processes (:mod:`shapeparam_aero.parallel`).
 
 pytsfoil's ``PyTSFoil.run`` is reproduced step by step, except that the relaxation sweeps run in
 blocks of ``check_every`` sweeps (bit for bit the same iterates as one long run): the analysis is
@@ -61,10 +61,10 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InputError, ShapeParamError
+from shapeparam.errors import InputError, ShapeParamError
 from .flow import (
-    FlowResult,
-    FlowSolver,
+    AirfoilAnalysis,
+    AirfoilSolver,
     FlowSolverError,
     FlowSolverUnavailableError,
     solve_for_lift,
@@ -74,8 +74,9 @@ from .flow import (
 __all__ = ["INSTALL_HINT", "TsfoilSolver", "tsfoil_available"]
 
 INSTALL_HINT = (
-    "the TSFOIL flow solver needs the optional aerodynamics extra: "
-    "`pip install shapeparam[aero]` (it installs pytsfoil, which compiles its Fortran core on "
+    "the TSFOIL flow solver needs the aerodynamics plugin and its pytsfoil: "
+    "`pip install shapeparam-aero` (from a checkout: `pip install -e plugins/shapeparam-aero`; "
+    "it installs pytsfoil, which compiles its Fortran core on "
     "first import and needs the gfortran compiler, e.g. `apt-get install gfortran`, and the "
     "meson and ninja build tools, `pip install meson ninja`)"
 )
@@ -178,7 +179,7 @@ class _TsfoilState:
 
 
 @dataclass(frozen=True)
-class TsfoilSolver(FlowSolver):
+class TsfoilSolver(AirfoilSolver):
     """Inviscid transonic small-disturbance analysis by TSFOIL (pytsfoil).
 
     Parameters
@@ -258,21 +259,27 @@ class TsfoilSolver(FlowSolver):
         """A solver on a finer mesh, 300 x 100 with 150 points on the chord."""
         return cls(**{"n_x": 300, "n_y": 100, "n_airfoil": 150, **options})
 
+    @classmethod
+    def unavailable_reason(cls) -> str | None:
+        """Why TSFOIL cannot run here (pytsfoil missing or its Fortran build failed), or None."""
+        ok, why = tsfoil_available()
+        return None if ok else why
+
     @staticmethod
     def check_available() -> None:
         """Raise :class:`FlowSolverUnavailableError` when pytsfoil cannot be used."""
         _backend()
 
-    # ------------------------------------------------------------------ FlowSolver
+    # ------------------------------------------------------------------ AirfoilSolver
     def analyze_at_alpha(
-        self, points: NDArray, *, mach: float, alpha: float, start: FlowResult | None = None
-    ) -> FlowResult:
+        self, points: NDArray, *, mach: float, alpha: float, start: AirfoilAnalysis | None = None
+    ) -> AirfoilAnalysis:
         with self._session(points, mach, alpha, start) as run:
             return run.solve()
 
     def analyze_at_lift(
-        self, points: NDArray, *, mach: float, cl: float, start: FlowResult | None = None
-    ) -> FlowResult:
+        self, points: NDArray, *, mach: float, cl: float, start: AirfoilAnalysis | None = None
+    ) -> AirfoilAnalysis:
         # start at half the thin-airfoil angle: the transonic lift slope is steeper, and an
         # overshoot into a trailing-edge shock gives TSFOIL's least reliable solutions; a
         # warm start begins at the angle of the solution it starts from
@@ -281,7 +288,7 @@ class TsfoilSolver(FlowSolver):
         alpha0 = min(max(alpha0, self.alpha_range[0]), self.alpha_range[1])
         with self._session(points, mach, alpha0, start) as run:
 
-            def evaluate(alpha: float) -> FlowResult:
+            def evaluate(alpha: float) -> AirfoilAnalysis:
                 run.set_alpha(alpha)
                 return run.solve()
 
@@ -295,7 +302,7 @@ class TsfoilSolver(FlowSolver):
             )
 
     # ------------------------------------------------------------------ internals
-    def _start_state(self, start: FlowResult | None, mach: float) -> _TsfoilState | None:
+    def _start_state(self, start: AirfoilAnalysis | None, mach: float) -> _TsfoilState | None:
         """The warm-start state of ``start``, checked against this solver and ``mach``."""
         if start is None or start.state is None:
             return None
@@ -314,7 +321,7 @@ class TsfoilSolver(FlowSolver):
 
     @contextlib.contextmanager
     def _session(
-        self, points: NDArray, mach: float, alpha: float, start: FlowResult | None = None
+        self, points: NDArray, mach: float, alpha: float, start: AirfoilAnalysis | None = None
     ) -> Iterator[_Session]:
         state = self._start_state(start, mach)
         backend = _backend()
@@ -412,7 +419,7 @@ class _Session:
         tsf.solver_functions.setbc(0)
         self.alpha = alpha
 
-    def solve(self) -> FlowResult:
+    def solve(self) -> AirfoilAnalysis:
         """Relax to convergence (or ``max_iterations``) and collect the result."""
         tsf, solver = self.backend.tsf, self.solver
         imax, jmax = int(tsf.common_data.imax), int(tsf.common_data.jmax)
@@ -449,7 +456,7 @@ class _Session:
 
     def _result(
         self, converged: bool, iterations: int, history: list[tuple[int, float, float, float]]
-    ) -> FlowResult:
+    ) -> AirfoilAnalysis:
         ts, tsf = self.ts, self.backend.tsf
         with self.quiet():
             ts.compute_data_summary()
@@ -494,7 +501,7 @@ class _Session:
             dub=float(sd.dub),
             pjump=np.array(sd.pjump[:imax], dtype=np.float32),
         )
-        return FlowResult(
+        return AirfoilAnalysis(
             cl=values[0],
             cd=cd_wave,
             cm=values[2],

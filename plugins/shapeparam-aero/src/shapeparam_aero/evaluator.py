@@ -1,12 +1,12 @@
 r"""Flow evaluations of a parameterized airfoil: the objective and its finite-difference gradient.
 
 The design vector is ``x = (θ, α_1, ..., α_k)``: the geometric design variables of an
-:class:`~shapeparam.aero.parameterization.AirfoilParameterization` followed by one angle of
+:class:`~shapeparam_aero.parameterization.AirfoilParameterization` followed by one angle of
 attack (degrees) per design point.  :meth:`FlowEvaluator.evaluate` solves the shape model at
 ``θ`` and analyses the airfoil at each point's Mach number and angle;
 :meth:`FlowEvaluator.gradient` adds the flow derivatives by one-sided finite differences, with
 every perturbed analysis sent to a worker process
-(:class:`~shapeparam.aero.parallel.ParallelAnalyzer`)
+(:class:`~shapeparam_aero.parallel.ParallelAnalyzer`)
 in one batch:
 
 * a geometric variable ``θ_i`` moves the surface along its **exact** sensitivity mode,
@@ -16,7 +16,7 @@ in one batch:
 
 Each perturbed analysis warm-starts from the unperturbed solution at its design point, and
 each new design from the solution at the last design differentiated — the optimizer's current
-iterate — never from a rejected line-search trial (see :mod:`shapeparam.aero.tsfoil`).  That
+iterate — never from a rejected line-search trial (see :mod:`shapeparam_aero.tsfoil`).  That
 matters: near C_L 0.81 at M 0.75 TSFOIL has more than one converged solution for one airfoil
 (a weak-shock one and a strong-shock one with C_L near 1.2), and a chain of warm starts through
 a trial on the strong branch stays on it.  A step that would
@@ -40,8 +40,8 @@ from typing import Any, Self
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError, ShapeParamError
-from .flow import FlowResult, FlowSolver
+from shapeparam.errors import InputError, ShapeParamError
+from .flow import AirfoilAnalysis, AirfoilSolver
 from .objective import PAPER_POINTS, DesignPoint, objective_gradient, objective_value
 from .parallel import FlowCase, ParallelAnalyzer
 from .parameterization import AirfoilParameterization
@@ -94,7 +94,7 @@ class Evaluation:
         The error message when an analysis failed.
     seconds : float
         Wall time.
-    results : list of FlowResult or None
+    results : list of AirfoilAnalysis or None
         The analyses (live runs only; not stored in checkpoints).
     """
 
@@ -108,7 +108,7 @@ class Evaluation:
     check: dict[str, Any]
     failed: str | None = None
     seconds: float = 0.0
-    results: list[FlowResult] | None = field(default=None, repr=False)
+    results: list[AirfoilAnalysis] | None = field(default=None, repr=False)
 
     def as_record(self) -> dict[str, Any]:
         """A JSON-able dict (floats round-trip exactly)."""
@@ -209,8 +209,8 @@ class FlowEvaluator:
     ----------
     space : AirfoilParameterization
         The geometry; its model is solved at every design.
-    solver : FlowSolver
-        The flow solver (e.g. :class:`~shapeparam.aero.TsfoilSolver`).
+    solver : AirfoilSolver
+        The flow solver (e.g. :class:`~shapeparam_aero.TsfoilSolver`).
     points : sequence of DesignPoint
         The design points (default the paper's three).
     workers : int
@@ -229,7 +229,7 @@ class FlowEvaluator:
     def __init__(
         self,
         space: AirfoilParameterization,
-        solver: FlowSolver,
+        solver: AirfoilSolver,
         points: Sequence[DesignPoint] = PAPER_POINTS,
         *,
         workers: int = 2,
@@ -240,8 +240,8 @@ class FlowEvaluator:
     ) -> None:
         if not isinstance(space, AirfoilParameterization):
             raise InputError(f"`space` must be an AirfoilParameterization, got {type(space)!r}")
-        if not isinstance(solver, FlowSolver):
-            raise InputError(f"`solver` must be a FlowSolver, got {type(solver)!r}")
+        if not isinstance(solver, AirfoilSolver):
+            raise InputError(f"`solver` must be a AirfoilSolver, got {type(solver)!r}")
         self.points = tuple(points)
         if not self.points:
             raise InputError("`points` must hold at least one DesignPoint")
@@ -259,8 +259,8 @@ class FlowEvaluator:
         self._pool = pool
         self._own_pool = pool is None
         self._modes = space.sensitivities()  # (n, 2, p), constant for linear parameters
-        self._anchor: list[FlowResult | None] = [None] * len(self.points)
-        self._live: tuple[bytes, list[FlowResult]] | None = None
+        self._anchor: list[AirfoilAnalysis | None] = [None] * len(self.points)
+        self._live: tuple[bytes, list[AirfoilAnalysis]] | None = None
 
     # ------------------------------------------------------------------ layout
     @property
@@ -294,12 +294,12 @@ class FlowEvaluator:
             self._pool = ParallelAnalyzer(self.solver, max_workers=max(self.workers, 1))
         return self._pool
 
-    def run_cases(self, cases: Sequence[FlowCase]) -> list[FlowResult | ShapeParamError]:
+    def run_cases(self, cases: Sequence[FlowCase]) -> list[AirfoilAnalysis | ShapeParamError]:
         """Analyse ``cases`` (in the workers, or here with ``workers=0``); errors in place."""
         pool = self._pool_or_none()
         if pool is not None:
             return pool.map(cases, return_exceptions=True)
-        out: list[FlowResult | ShapeParamError] = []
+        out: list[AirfoilAnalysis | ShapeParamError] = []
         for case in cases:
             try:
                 out.append(case.run(self.solver))
@@ -442,7 +442,7 @@ class FlowEvaluator:
                         min_margin=float(min_margin) if math.isfinite(min_margin) else 0.0,
                         seconds=time.perf_counter() - t0)
 
-    def _base_results(self, x: NDArray) -> list[FlowResult]:
+    def _base_results(self, x: NDArray) -> list[AirfoilAnalysis]:
         """The unperturbed analyses at ``x`` (from the last evaluation, or run now); they become
         the anchor from which later designs start."""
         if self._live is not None and self._live[0] == x.tobytes():

@@ -1,6 +1,6 @@
 """The flow-analysis interface and its TSFOIL implementation.
 
-The TSFOIL tests need the optional aerodynamics extra (``pip install shapeparam[aero]``, which
+The TSFOIL tests need pytsfoil with a working Fortran build (a dependency of this plugin, which
 needs gfortran); they are skipped with that message when it is missing.  The interface tests
 (validation, fixed-lift iteration, parallel plumbing) run everywhere.
 """
@@ -16,10 +16,10 @@ import sys
 import numpy as np
 import pytest
 
-from shapeparam.aero import (
+from shapeparam_aero import (
     FlowCase,
-    FlowResult,
-    FlowSolver,
+    AirfoilAnalysis,
+    AirfoilSolver,
     FlowSolverError,
     FlowSolverUnavailableError,
     ParallelAnalyzer,
@@ -28,11 +28,11 @@ from shapeparam.aero import (
     solve_for_lift,
     tsfoil_available,
 )
-from shapeparam.aero import tsfoil as tsfoil_module
+from shapeparam_aero import tsfoil as tsfoil_module
 from shapeparam.errors import InputError, ShapeParamError
 
 SKIP_REASON = (
-    "needs the optional aerodynamics extra: `pip install shapeparam[aero]` "
+    "needs pytsfoil with a working Fortran build (`pip install -e plugins/shapeparam-aero`) "
     "(pytsfoil; its Fortran core needs gfortran)"
 )
 
@@ -54,7 +54,7 @@ def mirrored(points: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------- interface
-class CubicLift(FlowSolver):
+class CubicLift(AirfoilSolver):
     """A fake solver with a known, nonlinear lift curve C_L = 0.1 a + 0.004 a^3 (a in degrees)."""
 
     name = "cubic"
@@ -66,7 +66,7 @@ class CubicLift(FlowSolver):
         self.calls.append(alpha)
         cl = 0.1 * alpha + 0.004 * alpha**3
         x = np.linspace(0.0, 1.0, 5)
-        return FlowResult(
+        return AirfoilAnalysis(
             cl=cl,
             cd=0.01,
             cm=0.0,
@@ -90,9 +90,9 @@ def test_fixed_lift_secant_on_a_known_lift_curve():
 
 
 def test_fixed_lift_reports_an_unreachable_target():
-    def bounded(alpha: float) -> FlowResult:
+    def bounded(alpha: float) -> AirfoilAnalysis:
         x = np.linspace(0.0, 1.0, 3)
-        return FlowResult(
+        return AirfoilAnalysis(
             cl=math.tanh(alpha),
             cd=0.0,
             cm=0.0,
@@ -142,7 +142,7 @@ def test_airfoil_points_checks_the_selig_order():
 
 def test_flow_result_serialises_to_json():
     x = np.linspace(0.0, 1.0, 4)
-    res = FlowResult(
+    res = AirfoilAnalysis(
         cl=0.5,
         cd=0.02,
         cm=-0.1,
@@ -165,7 +165,7 @@ def test_missing_pytsfoil_gives_an_install_hint(monkeypatch):
     try:
         with pytest.raises(FlowSolverUnavailableError) as info:
             TsfoilSolver().analyze(naca00(), mach=0.75, alpha=0.0)
-        assert "pip install shapeparam[aero]" in str(info.value)
+        assert "pip install shapeparam-aero" in str(info.value)
         assert "gfortran" in str(info.value)
         assert isinstance(info.value, ShapeParamError)
         assert tsfoil_available()[0] is False
@@ -175,7 +175,7 @@ def test_missing_pytsfoil_gives_an_install_hint(monkeypatch):
 
 def test_importing_shapeparam_does_not_import_pytsfoil():
     code = (
-        "import sys, shapeparam, shapeparam.aero; "
+        "import sys, shapeparam, shapeparam_aero; "
         "sys.exit('pytsfoil' in sys.modules or 'tsfoil_fortran' in sys.modules)"
     )
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
@@ -192,7 +192,7 @@ def solver() -> TsfoilSolver:
 
 
 @pytest.fixture(scope="module")
-def sweep(solver) -> dict[float, FlowResult]:
+def sweep(solver) -> dict[float, AirfoilAnalysis]:
     """NACA 0012 at M = 0.75 and alpha = -1.5, 0, 1.5 degrees (transonic, with shocks)."""
     foil = naca00()
     return {a: solver.analyze(foil, mach=0.75, alpha=a) for a in (-1.5, 0.0, 1.5)}

@@ -5,7 +5,7 @@ starting angle of attack by a fixed-lift analysis of the NACA 0012, optimizes (p
 enriches the parameterization on the phase I surface (Fig. 15: rebase, reset lattice, four pilot
 points near the trailing edge), optimizes again (phase II), and re-analyses the three airfoils
 on the validation mesh.  Everything computed goes to the checkpoint, so an interrupted run
-resumes where it stopped (see :mod:`shapeparam.aero.checkpoint`).
+resumes where it stopped (see :mod:`shapeparam_aero.checkpoint`).
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InputError, ShapeParamError
+from shapeparam.errors import InputError, ShapeParamError
 from .checkpoint import Checkpoint, PhaseLog
 from .evaluator import FlowEvaluator, unit_chord
-from .flow import FlowResult, FlowSolver
+from .flow import AirfoilAnalysis, AirfoilSolver
 from .objective import PAPER_POINTS, DesignPoint
 from .optimize import PhaseResult, optimize_phase
 from .parallel import FlowCase, ParallelAnalyzer
@@ -107,7 +107,7 @@ class StudyConfig:
         if sum(p.primary for p in self.points) != 1:
             raise InputError("exactly one design point must be `primary`")
 
-    def solver(self, mesh: Sequence[int] | None = None) -> FlowSolver:
+    def solver(self, mesh: Sequence[int] | None = None) -> AirfoilSolver:
         """The TSFOIL solver on ``mesh`` (default the optimization mesh)."""
         from .tsfoil import TsfoilSolver
 
@@ -200,7 +200,7 @@ class StudyResult:
     validation_alpha: dict[str, Any] = field(default_factory=dict)
 
 
-def _flow_record(res: FlowResult | Exception) -> dict[str, Any]:
+def _flow_record(res: AirfoilAnalysis | Exception) -> dict[str, Any]:
     if isinstance(res, Exception):
         return {"failed": str(res)}
     return {"cl": res.cl, "cd": res.cd, "cm": res.cm, "alpha": res.alpha,
@@ -209,7 +209,7 @@ def _flow_record(res: FlowResult | Exception) -> dict[str, Any]:
             "cp_lower": res.cp_lower.tolist()}
 
 
-def _run(cases: list[FlowCase], solver: FlowSolver, pool: ParallelAnalyzer | None) -> list[Any]:
+def _run(cases: list[FlowCase], solver: AirfoilSolver, pool: ParallelAnalyzer | None) -> list[Any]:
     if pool is not None:
         return pool.map(cases, return_exceptions=True)
     out: list[Any] = []
@@ -221,7 +221,7 @@ def _run(cases: list[FlowCase], solver: FlowSolver, pool: ParallelAnalyzer | Non
     return out
 
 
-def _fixed_lift(cases: list[FlowCase], solver: FlowSolver, pool: ParallelAnalyzer | None,
+def _fixed_lift(cases: list[FlowCase], solver: AirfoilSolver, pool: ParallelAnalyzer | None,
                 *, retries: int = 2) -> list[Any]:
     """Fixed-lift analyses; a failed one is retried here with a 4x, then 16x looser C_L tolerance.
 
@@ -260,8 +260,8 @@ def _shape(space: AirfoilParameterization, new: Sequence[str] = ()) -> PhaseShap
 def run_study(
     config: StudyConfig | None = None,
     *,
-    solver: FlowSolver | None = None,
-    validation_solver: FlowSolver | None = None,
+    solver: AirfoilSolver | None = None,
+    validation_solver: AirfoilSolver | None = None,
     checkpoint: str | Path | None = None,
     resume: bool = True,
     on_event: EventHandler | None = None,
@@ -271,7 +271,7 @@ def run_study(
     Parameters
     ----------
     config : StudyConfig, optional
-    solver, validation_solver : FlowSolver, optional
+    solver, validation_solver : AirfoilSolver, optional
         Flow solvers of the optimization and of the validation (default: TSFOIL on
         ``config.mesh`` and ``config.validation_mesh``).
     checkpoint : path, optional
@@ -355,7 +355,7 @@ def run_study(
                        validation_alpha=at_alpha)
 
 
-def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: FlowSolver,
+def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: AirfoilSolver,
                   pool: ParallelAnalyzer | None, log: PhaseLog,
                   save: Callable[[], None]) -> dict[str, Any]:
     """Angles of attack at which the baseline meets each C*_L (fixed-lift analyses)."""
@@ -375,7 +375,7 @@ def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: Flow
 
 def _validate(
     cfg: StudyConfig,
-    solver: FlowSolver,
+    solver: AirfoilSolver,
     shapes: dict[str, PhaseShape],
     alphas: dict[str, NDArray],
     log: PhaseLog,

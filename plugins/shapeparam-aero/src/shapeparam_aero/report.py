@@ -275,7 +275,7 @@ def write_figures(result: StudyResult, out: str | Path, *,
         fig = fn()
         if fig is None:
             continue
-        from ..plotting import save_figure
+        from shapeparam.plotting import save_figure
 
         path = out / f"{prefix}{name}.png"
         save_figure(fig, path)
@@ -288,7 +288,7 @@ STYLE = {"initial": {"color": "0.35", "ls": "--"}, "phase1": {"color": "tab:blue
 
 
 def _cp_figure(result: StudyResult, keys: list[str]) -> Any:
-    from ..plotting import new_figure
+    from shapeparam.plotting import new_figure
 
     if not all(k in result.cp and "cp_upper" in result.cp[k] for k in keys):
         return None
@@ -313,7 +313,7 @@ def _cp_figure(result: StudyResult, keys: list[str]) -> Any:
 
 
 def _airfoil_figure(result: StudyResult, key: str, reference: str) -> Any:
-    from ..plotting import draw_lattice, draw_pilots, draw_polyline, new_figure
+    from shapeparam.plotting import draw_lattice, draw_pilots, draw_polyline, new_figure
 
     if key not in result.shapes:
         return None
@@ -354,7 +354,7 @@ def _iteration_axis(result: StudyResult) -> list[tuple[str, list[dict[str, Any]]
 
 
 def _constraints_figure(result: StudyResult) -> Any:
-    from ..plotting import new_figure
+    from shapeparam.plotting import new_figure
 
     if result.phase1 is None:
         return None
@@ -399,7 +399,7 @@ def _constraints_figure(result: StudyResult) -> Any:
 
 
 def _history_figure(result: StudyResult) -> Any:
-    from ..plotting import new_figure
+    from shapeparam.plotting import new_figure
 
     if result.phase1 is None:
         return None

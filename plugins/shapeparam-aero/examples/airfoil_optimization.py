@@ -1,9 +1,10 @@
 """Paper §5.B: two-phase constrained transonic drag minimisation of the NACA 0012.
 
-Run from the repository root (needs ``pip install -e .[aero]``, i.e. pytsfoil and gfortran)::
+Run from the repository root (needs the aerodynamics plugin, ``pip install -e
+plugins/shapeparam-aero``: pytsfoil, which needs gfortran)::
 
-    python examples/airfoil_optimization.py --quick          # a few minutes
-    python examples/airfoil_optimization.py                  # the full run (about an hour)
+    python plugins/shapeparam-aero/examples/airfoil_optimization.py --quick   # a few minutes
+    python plugins/shapeparam-aero/examples/airfoil_optimization.py           # about an hour
 
 It writes report.md, report.json, the figures and a checkpoint into ``out/airfoil-opt-example``;
 running it again resumes from the checkpoint.  The same study is ``shapeparam demo airfoil-opt``.
@@ -18,9 +19,9 @@ import argparse
 import json
 from pathlib import Path
 
-from shapeparam.aero.report import markdown, summary, table2, write_figures
-from shapeparam.aero.study import StudyConfig, run_study
 from shapeparam.io.atomic import atomic_write
+from shapeparam_aero.report import markdown, summary, table2, write_figures
+from shapeparam_aero.study import StudyConfig, run_study
 
 
 def show(kind: str, data: dict) -> None:
@@ -38,13 +39,13 @@ def show(kind: str, data: dict) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/airfoil-opt-example"))
-    parser.add_argument("--quick", action="store_true", help="coarse mesh, 2 + 1 iterations")
+    parser.add_argument("--quick", action="store_true", help="coarse meshes, 2 + 1 iterations")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
 
     if args.quick:
-        config = StudyConfig(mesh=(120, 60, 60), phase1_iterations=2, phase2_iterations=1,
-                             workers=args.workers)
+        config = StudyConfig(mesh=(120, 60, 60), validation_mesh=(160, 64, 80),
+                             phase1_iterations=2, phase2_iterations=1, workers=args.workers)
     else:
         config = StudyConfig(workers=args.workers)  # 160x64x80 mesh, 20 + 10 iterations
     args.out.mkdir(parents=True, exist_ok=True)

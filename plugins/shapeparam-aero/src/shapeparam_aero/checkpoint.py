@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import FileFormatError, InputError
-from ..io.atomic import atomic_write
+from shapeparam.errors import FileFormatError, InputError
+from shapeparam.io.atomic import atomic_write
 from .evaluator import Evaluation, Gradient, _plain
 
 __all__ = ["Checkpoint", "PhaseLog"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
+from shapeparam.errors import InputError
 
 __all__ = ["PAPER_POINTS", "DesignPoint", "objective_gradient", "objective_value"]
 

@@ -1,6 +1,7 @@
 """``shapeparam demo airfoil-opt``: the paper's two-phase transonic airfoil optimization (§5.B).
 
-Needs the optional aerodynamics extra (``pip install shapeparam[aero]``: pytsfoil, gfortran).
+Comes with the aerodynamics plugin (``pip install -e plugins/shapeparam-aero``; pytsfoil needs
+gfortran).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any
 
 import click
 
-from ._options import out_dir_option
+from shapeparam.cli._options import out_dir_option
 
 
 class Mesh(click.ParamType):
@@ -32,7 +33,10 @@ class Mesh(click.ParamType):
         return mesh  # type: ignore[return-value]
 
 
-QUICK = {"mesh": (120, 60, 60), "phase1_iterations": 2, "phase2_iterations": 1}
+#: ``--quick``: coarse meshes (the fine validation mesh took 8 of the 11 minutes) and 2 + 1
+#: iterations; see docs/airfoil-optimization.md for the time measured.
+QUICK = {"mesh": (120, 60, 60), "validation_mesh": (160, 64, 80), "phase1_iterations": 2,
+         "phase2_iterations": 1}
 
 
 @click.command()
@@ -43,9 +47,9 @@ QUICK = {"mesh": (120, 60, 60), "phase1_iterations": 2, "phase2_iterations": 1}
               help="SLSQP iterations of phase II  [default: 10; --quick: 1]")
 @click.option("--mesh", type=Mesh(), default=None, metavar="NXxNYxNC",
               help="TSFOIL mesh of the optimization  [default: 160x64x80; --quick: 120x60x60]")
-@click.option("--validation-mesh", type=Mesh(), default="200x80x100", show_default=True,
-              metavar="NXxNYxNC",
-              help="TSFOIL mesh of the final fixed-lift analyses.")
+@click.option("--validation-mesh", type=Mesh(), default=None, metavar="NXxNYxNC",
+              help="TSFOIL mesh of the final fixed-lift analyses  "
+                   "[default: 200x80x100; --quick: 160x64x80]")
 @click.option("--no-validate", is_flag=True, help="Skip the fixed-lift re-analysis.")
 @click.option("--workers", type=click.IntRange(min=0), default=2, show_default=True,
               help="Flow-analysis worker processes (0: in this process).")
@@ -55,9 +59,9 @@ QUICK = {"mesh": (120, 60, 60), "phase1_iterations": 2, "phase2_iterations": 1}
               help="Checkpoint file  [default: OUT/checkpoint.json]")
 @click.option("--fresh", is_flag=True, help="Ignore an existing checkpoint and start afresh.")
 @click.option("--quick", is_flag=True,
-              help="A run of a few minutes: coarse mesh, 2 + 1 iterations (explicit options win).")
+              help="A run of a few minutes: coarse meshes, 2 + 1 iterations (explicit options win).")
 def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int | None,
-                mesh: tuple[int, int, int] | None, validation_mesh: tuple[int, int, int],
+                mesh: tuple[int, int, int] | None, validation_mesh: tuple[int, int, int] | None,
                 no_validate: bool, workers: int, n_points: int, checkpoint: Path | None,
                 fresh: bool, quick: bool) -> None:
     """Paper §5.B: two-phase constrained drag minimisation of the NACA 0012 at M 0.75.
@@ -72,7 +76,7 @@ def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int
     """
     from rich.console import Console
 
-    from ..aero.study import StudyConfig, run_study
+    from .study import StudyConfig, run_study
 
     console = Console(width=max(Console().width, 150))
     preset = QUICK if quick else {}
@@ -83,6 +87,7 @@ def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int
         "phase2_iterations": (phase2_iterations if phase2_iterations is not None
                               else preset.get("phase2_iterations", 10)),
     }
+    validation_mesh = validation_mesh or preset.get("validation_mesh", (200, 80, 100))
     config = StudyConfig(n_points=n_points, validation_mesh=validation_mesh, workers=workers,
                          validate=not no_validate, **options)
     out.mkdir(parents=True, exist_ok=True)
@@ -95,8 +100,8 @@ def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int
     result = run_study(config, checkpoint=ck, resume=not fresh, on_event=progress)
     wall = time.perf_counter() - t0
 
-    from ..aero.report import markdown, summary, write_figures
-    from ..io.atomic import atomic_write
+    from .report import markdown, summary, write_figures
+    from shapeparam.io.atomic import atomic_write
 
     with console.status("drawing figures"):
         figures = write_figures(result, out)
@@ -152,7 +157,7 @@ class _Progress:
 def _print_table(console: Any, result: Any) -> None:
     from rich.table import Table
 
-    from ..aero.report import TITLES, table2
+    from .report import TITLES, table2
 
     rows = table2(result)
     cfg = result.config
