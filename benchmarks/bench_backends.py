@@ -1,4 +1,4 @@
-"""Every installed deformation backend on the same problems (see :mod:`shapeparam.cli.bench`).
+"""Every installed deformation backend on the same problems (see :mod:`shapeparam.benchmark`).
 
 Groups ``backends-<problem>-setup`` (model + :meth:`ShapeModel.prepare`) and
 ``backends-<problem>-deform`` (one solve with new targets, after a warm-up solve), one case per
@@ -19,10 +19,10 @@ from functools import lru_cache
 
 import pytest
 
-from shapeparam.cli.bench import PROBLEMS, build_model, configs_for, roughness, spread
+from shapeparam.benchmark import PROBLEMS, build_model, configs_for, roughness, spread
 from shapeparam.registry import get_registry
 
-CONFIGS = configs_for(get_registry().available("deformer"))
+CONFIGS = configs_for(get_registry())
 
 
 @lru_cache(maxsize=1)

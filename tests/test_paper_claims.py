@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from shapeparam.studies.airfoil_energies import ENERGIES, run_study
+from shapeparam.demos.airfoil_study import ENERGIES, run_study
 
 
 @pytest.fixture(scope="module")

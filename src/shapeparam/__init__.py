@@ -53,7 +53,7 @@ _LAZY = {
 }
 _SUBMODULES = {
     "airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io",
-    "plotting", "studies", "wing", "case", "testing",
+    "plotting", "wing", "case", "testing",
 }
 
 __all__ = sorted(_LAZY) + sorted(_SUBMODULES)

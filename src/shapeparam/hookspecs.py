@@ -1,4 +1,5 @@
-"""Hook specifications: how a plugin adds deformers, energies, shape parameters, flow solvers and commands.
+"""Hook specifications: how a plugin adds deformers, energies, shape parameters, flow solvers,
+commands and benchmark configurations.
 
 A plugin is any module (or object) with functions marked ``@shapeparam.hookspecs.hookimpl``.  It
 is found through the entry-point group ``shapeparam``::
@@ -95,4 +96,15 @@ class ShapeparamHookSpecs:
         break other commands).  ``group="demo"`` adds a ``shapeparam demo NAME`` demonstration;
         ``group=None`` a top-level command.  ``shapeparam --help`` lists each plugin command with
         the distribution that added it.
+        """
+
+    @hookspec
+    def shapeparam_register_benchmarks(self, registry: Registry) -> None:
+        """Register benchmark configurations of a backend (``registry.add_benchmark(...)``).
+
+        Each call names a deformer, an energy and ``for_geometry`` options per benchmark problem
+        (``"airfoil"``, ``"wing"``, ``"large"`` of :mod:`shapeparam.benchmark.problems`);
+        ``shapeparam bench`` and ``benchmarks/bench_backends.py`` run every configuration whose
+        deformer is available, so the harness names no backend.  A deformer with no registered
+        configuration runs with its defaults and the least-squares energy.
         """

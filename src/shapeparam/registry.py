@@ -44,9 +44,10 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "shapeparam.core.plugin",
     "shapeparam.lattice.plugin",
     "shapeparam.constraints.plugin",
+    "shapeparam.cli.plugin",
 )
 
-_KINDS = ("deformer", "energy", "constraint", "flow_solver", "command")
+_KINDS = ("deformer", "energy", "constraint", "flow_solver", "command", "benchmark")
 
 #: Groups a command may be registered in (``None``: top level; ``"demo"``: ``shapeparam demo``).
 COMMAND_GROUPS: tuple[str | None, ...] = (None, "demo")
@@ -58,6 +59,7 @@ HOOKS: tuple[str, ...] = (
     "shapeparam_register_constraints",
     "shapeparam_register_flow_solvers",
     "shapeparam_register_commands",
+    "shapeparam_register_benchmarks",
 )
 
 
@@ -78,6 +80,10 @@ def _base_class(kind: str) -> type:
         import click
 
         return click.Command
+    if kind == "benchmark":
+        from .benchmark.harness import BenchmarkConfig
+
+        return BenchmarkConfig
     from .core.parameter import ShapeParameter
 
     return ShapeParameter
@@ -89,7 +95,7 @@ class Entry:
 
     Attributes
     ----------
-    kind : {"deformer", "energy", "constraint", "flow_solver", "command"}
+    kind : {"deformer", "energy", "constraint", "flow_solver", "command", "benchmark"}
     name : str
         The name users select it by (for a command in a group: ``"demo airfoil-opt"``).
     target : type or str
@@ -174,6 +180,13 @@ def _validate_class(kind: str, name: str, obj: Any, source: str) -> None:
                 f"{source} registered command {name!r} as {obj!r}, which is not a click.Command"
             )
         return
+    if kind == "benchmark":
+        if not isinstance(obj, base):
+            raise PluginError(
+                f"{source} registered benchmark {name!r} as {obj!r}, which is not a "
+                "shapeparam.benchmark.BenchmarkConfig"
+            )
+        return
     if not (inspect.isclass(obj) and issubclass(obj, base)):
         raise PluginError(
             f"{source} registered {kind} {name!r} as {obj!r}, which is not a subclass of "
@@ -253,6 +266,46 @@ class Registry:
             )
         key = f"{group} {name}" if group else name
         self._add("command", key, target, help, group=group)
+
+    def add_benchmark(
+        self,
+        label: str,
+        *,
+        deformer: str,
+        energy: str,
+        options: dict[str, dict[str, Any]] | None = None,
+        problems: tuple[str, ...] | None = None,
+        model_options: dict[str, Any] | None = None,
+        description: str = "",
+    ) -> None:
+        """Register a benchmark configuration of a backend for ``shapeparam bench``.
+
+        Parameters
+        ----------
+        label : str
+            Row label, unique (``"rbf-bending"``).
+        deformer, energy : str
+            Registry names; the configuration runs only where ``deformer`` is available.
+        options : dict of problem name to dict, optional
+            ``for_geometry`` options per benchmark problem (``"airfoil"``, ``"wing"``,
+            ``"large"``); a missing problem uses the backend's defaults.
+        problems : tuple of str, optional
+            Restrict to these problems.
+        model_options : dict, optional
+            Extra :class:`~shapeparam.core.model.ShapeModel` keywords (``tol``, ``max_iter``).
+        description : str
+            One line for listings (default: ``"<deformer> + <energy>"``).
+        """
+        from .benchmark.harness import BenchmarkConfig
+
+        cfg = BenchmarkConfig(str(label), str(deformer), str(energy), dict(options or {}),
+                              None if problems is None else tuple(problems),
+                              dict(model_options or {}))
+        self._add("benchmark", label, cfg, description or f"{deformer} + {energy}")
+
+    def benchmarks(self) -> list[Entry]:
+        """The benchmark entries, sorted by label (``entry.load()`` is the configuration)."""
+        return self.entries("benchmark")
 
     def commands(self, group: str | None = None) -> list[Entry]:
         """The command entries of one group (``None``: top level), sorted by name."""

@@ -23,9 +23,18 @@ class LinearLift(AirfoilSolver):
     def analyze_at_alpha(self, points, *, mach, alpha):
         x = np.linspace(0.0, 1.0, 4)
         thick = float(np.ptp(points[:, 1]))
-        return AirfoilAnalysis(cl=0.1 * alpha + 0.01 * thick, cd=0.002 * mach, cm=-0.01 * alpha,
-                               alpha=alpha, mach=mach, x=x, cp_upper=-x, cp_lower=x,
-                               converged=True, info={"thread": threading.get_ident()})
+        return AirfoilAnalysis(
+            cl=0.1 * alpha + 0.01 * thick,
+            cd=0.002 * mach,
+            cm=-0.01 * alpha,
+            alpha=alpha,
+            mach=mach,
+            x=x,
+            cp_upper=-x,
+            cp_lower=x,
+            converged=True,
+            info={"thread": threading.get_ident()},
+        )
 
 
 def naca(t: float = 0.12, n: int = 41) -> np.ndarray:
@@ -85,7 +94,9 @@ def test_setup_refuses_bad_conditions(tmp_path):
 
 
 def test_parallel_analyzer_uses_the_executor_it_is_given():
-    cases = [FlowCase(naca(t), mach=0.6, alpha=a) for t, a in [(0.1, 0.0), (0.12, 1.0), (0.15, 2.0)]]
+    cases = [
+        FlowCase(naca(t), mach=0.6, alpha=a) for t, a in [(0.1, 0.0), (0.12, 1.0), (0.15, 2.0)]
+    ]
     serial = [c.run(LinearLift()) for c in cases]
     with ThreadPoolExecutor(max_workers=2) as ex:
         with ParallelAnalyzer(LinearLift(), executor=ex) as pool:

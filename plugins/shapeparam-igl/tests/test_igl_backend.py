@@ -312,3 +312,15 @@ def test_large_surfaces_use_the_sparse_factorization_once(monkeypatch):
         res = model.solve({top: z})
         assert res.values["top"][0] == pytest.approx(z, abs=1e-10)
     assert len(made) == 1 and isinstance(made[0], SparseKKT)
+
+
+def test_registers_its_own_benchmark_configurations():
+    from shapeparam.benchmark import configs_for
+
+    reg = sp.get_registry()
+    assert {e.name: e.distribution for e in reg.benchmarks() if e.name.startswith("surface")} == {
+        "surface-arap": "shapeparam-igl", "surface-biharmonic": "shapeparam-igl"}
+    labels = [c.label for c in configs_for(reg, ["surface"])]
+    assert labels == ["surface-arap", "surface-biharmonic"]
+    arap = configs_for(reg, ["surface-arap"])[0]
+    assert arap.problems == ("airfoil", "wing") and arap.model_options["max_iter"] == 2000

@@ -240,3 +240,14 @@ def test_bad_input_names_the_argument():
         RBFDeformer(pts, "gaussian", length_scale=-1.0)
     with pytest.raises(InputError, match="`centres`"):
         RBFDeformer.for_geometry(sp.Geometry(pts), centres="random")
+
+
+def test_registers_its_own_benchmark_configuration():
+    from shapeparam.benchmark import configs_for
+
+    reg = sp.get_registry()
+    entry = reg.get("benchmark", "rbf-bending")
+    assert entry.distribution == "shapeparam-rbf"
+    (cfg,) = configs_for(reg, ["rbf"])
+    assert (cfg.deformer, cfg.energy) == ("rbf", "rbf-bending")
+    assert cfg.options["airfoil"]["grid_shape"] == (18, 10)

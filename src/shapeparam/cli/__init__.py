@@ -1,101 +1,77 @@
 """The ``shapeparam`` command.
 
-Sub-commands live in their own modules and are imported only when invoked, so ``shapeparam
---help`` stays fast and one broken command cannot break the others.  To add a command, add its
-``"module:attribute"`` to :data:`COMMANDS` (or :data:`DEMOS` for ``shapeparam demo NAME``).
+Every sub-command — built-in or from a plugin — is registered through the
+``shapeparam_register_commands`` hook (the built-ins in :mod:`shapeparam.cli.plugin`) and imported
+only when invoked, so ``shapeparam --help`` stays fast and one broken command cannot break the
+others.  To add a command, register it from a plugin with ``registry.add_command(name,
+"package.module:attr", help=..., group=None | "demo")``.
 """
 
 from __future__ import annotations
 
-import importlib
 import sys
 
 import click
 
-__all__ = ["main", "COMMANDS", "DEMOS"]
+__all__ = ["LazyGroup", "cli", "main"]
 
-#: name -> (import path of a click command, one-line help)
-COMMANDS: dict[str, tuple[str, str]] = {
-    "backends": ("shapeparam.cli.backends:backends", "List deformers, energies and parameters."),
-    "inspect": ("shapeparam.cli.workflow:inspect", "Describe a geometry file."),
-    "deform": ("shapeparam.cli.workflow:deform", "Solve a parameterization file and write the result."),
-    "sensitivities": ("shapeparam.cli.workflow:sensitivities", "Write exact sensitivity fields."),
-    "plot": ("shapeparam.cli.workflow:plot", "Picture of a parameterization."),
-    "bench": ("shapeparam.cli.bench:bench", "Compare the installed backends on the same problems."),
-}
 
-DEMOS: dict[str, tuple[str, str]] = {
-    "airfoil": ("shapeparam.cli.demo_airfoil:airfoil", "Paper Fig. 3-7: energies and lattice resolution."),
-    "wingtip": ("shapeparam.cli.demo_wingtip:wingtip", "Paper Fig. 9-12: parametric wingtips."),
-    "nonlinear": ("shapeparam.cli.demo_nonlinear:nonlinear", "Volume, area, angle and straightness held exactly."),
-}
+def _registry():
+    """The process-wide registry; the built-ins alone if a plugin breaks building it."""
+    from ..errors import PluginError
+    from ..registry import build_registry, get_registry
+
+    try:
+        return get_registry(), None
+    except PluginError as exc:
+        return build_registry(entry_points=False), exc
 
 
 class LazyGroup(click.Group):
-    """A click group whose sub-commands are imported on first use.
+    """A click group whose sub-commands come from the registry and are imported on first use.
 
-    Besides its own ``lazy`` table it lists the commands plugins registered for its
-    ``registry_group`` (``shapeparam_register_commands``), with the distribution that added them.
+    Parameters
+    ----------
+    registry_group : {None, "demo"}
+        Which registry group's commands this click group shows.
     """
 
-    def __init__(self, *args, lazy: dict[str, tuple[str, str]] | None = None,
-                 registry_group: str | None = None, **kwargs):
+    def __init__(self, *args, registry_group: str | None = None, **kwargs):
         super().__init__(*args, **kwargs)
-        self._own = dict(lazy or {})
         self._registry_group = registry_group
-        self._plugin_lazy: dict[str, tuple[str, str]] | None = None
 
-    @property
-    def lazy(self) -> dict[str, tuple[str, str]]:
-        """name -> (import path, help): the group's own commands, then the plugins'."""
-        if self._plugin_lazy is None:
-            self._plugin_lazy = {}
-            try:
-                from ..registry import get_registry
-
-                entries = get_registry().commands(self._registry_group)
-            except Exception:  # noqa: BLE001 - a broken plugin must not break the CLI
-                entries = []
-            for e in entries:
-                name = e.command_name
-                if name in self._own:
-                    continue
-                origin = f" [{e.distribution}]" if e.distribution and e.distribution != "shapeparam" else ""
-                self._plugin_lazy[name] = (e.target if isinstance(e.target, str) else "",
-                                           f"{e.description}{origin}", e)
-        merged = dict(self._own)
-        merged.update({k: v[:2] for k, v in self._plugin_lazy.items()})
-        return merged
+    def _entries(self) -> dict:
+        reg, _ = _registry()
+        return {e.command_name: e for e in reg.commands(self._registry_group)}
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(set(super().list_commands(ctx)) | set(self.lazy))
+        return sorted(set(super().list_commands(ctx)) | set(self._entries()))
 
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
-        lazy = self.lazy
-        if name in self._plugin_lazy and name not in self._own:
-            entry = self._plugin_lazy[name][2]
-            try:
-                return entry.load()
-            except Exception as exc:  # noqa: BLE001
-                return _unavailable(name, exc)
-        if name in lazy:
-            path, _ = lazy[name]
-            module, _, attr = path.partition(":")
-            try:
-                return getattr(importlib.import_module(module), attr)
-            except (ImportError, AttributeError) as exc:
-                return _unavailable(name, exc)
-        return super().get_command(ctx, name)
+        entry = self._entries().get(name)
+        if entry is None:
+            return super().get_command(ctx, name)
+        try:
+            return entry.load()
+        except Exception as exc:  # noqa: BLE001 - a broken command must not break the CLI
+            return _unavailable(name, exc)
 
     def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
-        lazy = self.lazy
-        rows = [(name, lazy[name][1]) for name in sorted(lazy)]
+        rows = []
+        for name, e in self._entries().items():
+            origin = (
+                f" [{e.distribution}]" if e.distribution and e.distribution != "shapeparam" else ""
+            )
+            rows.append((name, f"{e.description}{origin}"))
         for name in super().list_commands(ctx):
-            if name not in lazy:
-                rows.append((name, super().get_command(ctx, name).get_short_help_str()))
+            rows.append((name, super().get_command(ctx, name).get_short_help_str()))
         if rows:
             with formatter.section("Commands"):
                 formatter.write_dl(sorted(rows))
+        _, error = _registry()
+        if error is not None:
+            with formatter.section("Plugin error"):
+                formatter.write_text(f"plugin commands are not listed: {error}")
 
 
 def _unavailable(name: str, exc: Exception) -> click.Command:
@@ -106,13 +82,15 @@ def _unavailable(name: str, exc: Exception) -> click.Command:
     return _cmd
 
 
-@click.group(cls=LazyGroup, lazy=COMMANDS, registry_group=None, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(
+    cls=LazyGroup, registry_group=None, context_settings={"help_option_names": ["-h", "--help"]}
+)
 @click.version_option(package_name="shapeparam")
 def cli() -> None:
     """Constraint-based shape parameterization of discrete surfaces."""
 
 
-@cli.group(cls=LazyGroup, lazy=DEMOS, registry_group="demo")
+@cli.group(cls=LazyGroup, registry_group="demo")
 def demo() -> None:
     """Demonstrations on built-in data that reproduce the paper's examples."""
 

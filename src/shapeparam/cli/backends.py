@@ -1,4 +1,4 @@
-"""``shapeparam backends``: what the registry has, where it came from, whether it loads."""
+"""``shapeparam backends``: what the registry has (every kind), who added it, whether it loads."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import click
 @click.command()
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 def backends(as_json: bool) -> None:
-    """List deformers, energies and shape parameters with their plugin and availability."""
+    """List deformers, energies, shape parameters, flow solvers and commands: who added each
+    (distribution, plugin) and whether it loads."""
     from rich.console import Console
     from rich.table import Table
 

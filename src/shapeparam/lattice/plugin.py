@@ -29,3 +29,19 @@ def shapeparam_register_energies(registry: Registry) -> None:
         "shapeparam.lattice.energies:ElasticEnergy",
         description="lattice linear elasticity K = SᵀBS (Eq. 11-13)",
     )
+
+
+@hookimpl
+def shapeparam_register_benchmarks(registry) -> None:
+    """The lattice on ``shapeparam bench``: the resolution of Fig. 3-7's fine case, the paper's
+    240-point wing lattice and Table 1's 4x4x4."""
+    registry.add_benchmark(
+        "lattice-elastic",
+        deformer="lattice",
+        energy="elastic",
+        options={
+            "airfoil": {"shape": (18, 10), "padding": 0.15},
+            "wing": {"shape": (5, 12, 4)},
+            "large": {"shape": (4, 4, 4)},
+        },
+    )

@@ -12,7 +12,7 @@ the parametric wingtip generator (paper §4 and §5.A).
   :func:`straight_edge`.
 * :mod:`~shapeparam.wing.wingtip` — :class:`WingtipGenerator`: blended winglets and C-wings.
 * :mod:`~shapeparam.wing.metrics` — airfoil preservation (Fig. 11).
-* :mod:`~shapeparam.wing.render` — matplotlib pictures.
+* pictures of wings are in :mod:`shapeparam.plotting.wing` (the plotting layer, matplotlib).
 """
 
 from .baseline import section_loop, straight_wing, write_surface

@@ -30,3 +30,18 @@ def shapeparam_register_energies(registry) -> None:
                         description="surface Laplacian energy S M⁻¹ S")
     registry.add_energy("arap", "shapeparam_igl.arap:ArapEnergy",
                         description="as-rigid-as-possible on the surface (nonlinear, local-global)")
+
+
+@hookimpl
+def shapeparam_register_benchmarks(registry) -> None:
+    """The surface backend on ``shapeparam bench``: biharmonic everywhere, ARAP on the two
+    smaller problems."""
+    registry.add_benchmark("surface-biharmonic", deformer="surface", energy="biharmonic")
+    # local-global converges linearly (hundreds of iterations): a looser step tolerance
+    registry.add_benchmark(
+        "surface-arap",
+        deformer="surface",
+        energy="arap",
+        problems=("airfoil", "wing"),
+        model_options={"tol": 1e-5, "max_iter": 2000},
+    )

@@ -33,3 +33,18 @@ def shapeparam_register_energies(registry) -> None:
         "shapeparam_rbf.energies:CentreLaplacianEnergy",
         description="graph Laplacian LᵀL over the RBF centres",
     )
+
+
+@hookimpl
+def shapeparam_register_benchmarks(registry) -> None:
+    """The RBF backend on ``shapeparam bench``: centre grids as fine as the lattice's."""
+    registry.add_benchmark(
+        "rbf-bending",
+        deformer="rbf",
+        energy="rbf-bending",
+        options={
+            "airfoil": {"grid_shape": (18, 10), "padding": 0.15},
+            "wing": {"grid_shape": (5, 12, 4), "kernel": "biharmonic"},
+            "large": {"grid_shape": (4, 4, 4), "kernel": "biharmonic"},
+        },
+    )

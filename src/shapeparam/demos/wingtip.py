@@ -17,7 +17,7 @@ from typing import Any
 import click
 import numpy as np
 
-from ._options import lattice_shape_option, out_dir_option
+from ..cli._options import lattice_shape_option, out_dir_option
 
 #: instances of the family picture (Fig. 10): label and parameter overrides, per kind
 FAMILY: dict[str, list[tuple[str, dict[str, float]]]] = {
@@ -280,7 +280,7 @@ def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem
               dpi: int, group: Any, vertex: int, fields: list[tuple[str, np.ndarray]],
               family_points: list[tuple[str, np.ndarray]], progress: Any, task: Any) -> list[Path]:
     from ..plotting import save_figure
-    from ..wing import render
+    from ..plotting import wing as render
     from ..wing.metrics import profile
 
     written = []

@@ -11,7 +11,7 @@ from typing import Any
 import click
 import numpy as np
 
-from ._options import lattice_shape_option, out_dir_option
+from ..cli._options import lattice_shape_option, out_dir_option
 
 TITLES = {"least-squares": "least-squares (Eq. 3)", "laplacian": "lattice Laplacian (Eq. 9-10)",
           "elastic": "elastic (Eq. 11-13)"}
@@ -40,7 +40,7 @@ def airfoil(out: Path, n_points: int, coarse: tuple[int, ...], fine: tuple[int, 
     from rich.console import Console
     from rich.table import Table
 
-    from ..studies.airfoil_energies import ENERGIES, run_study
+    from .airfoil_study import ENERGIES, run_study
 
     console = Console()
     if len(coarse) != 2 or len(fine) != 2:

@@ -73,7 +73,7 @@ def draw_pilots(ax: Any, points: NDArray, moved: list[int], pinned: list[int], *
 
 def save_figure(fig: Any, path: str | os.PathLike[str], *, dpi: int = 130) -> None:
     """Write ``fig`` as PNG through an atomic replace, then close it."""
-    from .io.atomic import atomic_write
+    from ..io.atomic import atomic_write
 
     try:
         with atomic_write(path, mode="wb") as fh:

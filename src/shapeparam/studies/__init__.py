@@ -1,1 +1,0 @@
-"""Reproducible studies of the paper's examples: pure computation, no output."""
