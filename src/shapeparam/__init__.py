@@ -52,7 +52,8 @@ _LAZY = {
     "get_registry": "shapeparam.registry:get_registry",
 }
 _SUBMODULES = {
-    "airfoil", "errors", "geometry", "registry", "core", "lattice", "constraints", "io",
+    "airfoil", "benchmark", "errors", "executors", "flow", "geometry", "registry", "core",
+    "lattice", "constraints", "io",
     "plotting", "wing", "case", "testing",
 }
 

@@ -15,7 +15,7 @@ import click
 import numpy as np
 
 from . import _workflow_support as support
-from ._options import force_option, json_option, output_option, set_option
+from .options import force_option, json_option, output_option, set_option
 
 __all__ = ["inspect", "deform", "sensitivities", "plot"]
 

@@ -11,7 +11,7 @@ from typing import Any
 import click
 import numpy as np
 
-from ..cli._options import lattice_shape_option, out_dir_option
+from ..cli.options import lattice_shape_option, out_dir_option
 
 TITLES = {"least-squares": "least-squares (Eq. 3)", "laplacian": "lattice Laplacian (Eq. 9-10)",
           "elastic": "elastic (Eq. 11-13)"}

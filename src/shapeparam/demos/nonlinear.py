@@ -26,7 +26,7 @@ from typing import Any
 import click
 import numpy as np
 
-from ..cli._options import out_dir_option
+from ..cli.options import out_dir_option
 
 __all__ = ["airfoil_case", "lofted_wing", "nonlinear", "run_all", "volume_case", "wing_case"]
 

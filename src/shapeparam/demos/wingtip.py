@@ -17,7 +17,7 @@ from typing import Any
 import click
 import numpy as np
 
-from ..cli._options import lattice_shape_option, out_dir_option
+from ..cli.options import lattice_shape_option, out_dir_option
 
 #: instances of the family picture (Fig. 10): label and parameter overrides, per kind
 FAMILY: dict[str, list[tuple[str, dict[str, float]]]] = {

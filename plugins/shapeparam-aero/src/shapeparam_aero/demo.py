@@ -13,7 +13,7 @@ from typing import Any
 
 import click
 
-from shapeparam.cli._options import out_dir_option
+from shapeparam.cli.options import out_dir_option
 
 
 class Mesh(click.ParamType):

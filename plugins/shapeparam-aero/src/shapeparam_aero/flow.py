@@ -3,9 +3,11 @@ r"""Airfoil flow analysis: airfoil geometry in, lift, drag and pressure out.
 :class:`AirfoilSolver` is the airfoil layer on the one flow-solver interface of shapeparam,
 :class:`shapeparam.flow.FlowSolver`: its :meth:`~AirfoilSolver.setup` / :meth:`~AirfoilSolver.run`
 give a :class:`shapeparam.flow.FlowResult` in a run directory like every other flow solver, and
-:meth:`~AirfoilSolver.analyze` is the in-memory airfoil call the optimization uses.  An airfoil solver analyses one two-dimensional airfoil at a free-stream Mach number, either at
-a given angle of attack :math:`\alpha` or at a given lift coefficient :math:`C_L^*` (fixed-lift
-analysis).  The result is a :class:`AirfoilAnalysis`.
+:meth:`~AirfoilSolver.analyze` is the in-memory airfoil call the optimization uses.
+
+An airfoil solver analyses one two-dimensional airfoil at a free-stream Mach number, either at a
+given angle of attack :math:`\alpha` or at a given lift coefficient :math:`C_L^*` (fixed-lift
+analysis).  The result is an :class:`AirfoilAnalysis`.
 
 Fixed-lift analysis solves :math:`C_L(\alpha) = C_L^*` for :math:`\alpha` by a safeguarded secant
 iteration (:func:`solve_for_lift`), starting from the thin-airfoil estimate with the
@@ -40,7 +42,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shapeparam.errors import InputError
-from shapeparam.flow import FlowResult, FlowRun, FlowSolver, FlowSolverError, FlowSolverUnavailableError
+from shapeparam.flow import (
+    FlowResult,
+    FlowRun,
+    FlowSolver,
+    FlowSolverError,
+    FlowSolverUnavailableError,
+)
 from shapeparam.geometry import as_points
 from shapeparam.io.atomic import atomic_write
 

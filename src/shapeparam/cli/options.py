@@ -1,4 +1,5 @@
-"""Options shared by several commands."""
+"""Click options shared by several commands — the built-in ones and plugin commands alike
+(``shapeparam_aero.demo`` uses :func:`out_dir_option`)."""
 
 from __future__ import annotations
 
