@@ -11,6 +11,8 @@ import shapeparam
 
 #: The application and plotting layers: the only places allowed to need matplotlib.
 APPLICATION_LAYERS = ("shapeparam.demos", "shapeparam.cli", "shapeparam.plotting")
+#: Modules that only say where their content went (taking a name from them raises ImportError).
+MOVED = {"shapeparam.aero": ("shapeparam_aero", "TsfoilSolver")}
 
 
 def library_modules() -> list[str]:
@@ -109,3 +111,16 @@ def test_a_public_name_loads_its_module_on_first_use_only():
         "print(json.dumps([a, b, 'matplotlib' in sys.modules]))\n"
     )
     assert _run(code) == [False, True, False]
+
+
+def test_a_moved_module_says_where_it_went():
+    import importlib
+
+    import pytest
+
+    for old, (new, name) in MOVED.items():
+        module = importlib.import_module(old)
+        with pytest.raises(ImportError, match=rf"{old} moved .*`import {new}`.*'{name}'"):
+            getattr(module, name)
+        with pytest.raises(ImportError, match=f"{old} moved"):
+            exec(f"from {old} import {name}", {})

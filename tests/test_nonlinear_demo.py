@@ -7,7 +7,7 @@ import json
 import numpy as np
 import trimesh
 
-from shapeparam.demos.nonlinear import airfoil_case, lofted_wing, volume_case, wing_case
+from shapeparam.demos.nonlinear_cases import airfoil_case, lofted_wing, volume_case, wing_case
 
 
 def test_volume_case_holds_the_volume_the_free_solve_changes():
