@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,3 +132,33 @@ def test_parallel_analyzer_refuses_a_bad_executor():
     with pytest.raises(InputError, match="`executor`"):
         with ParallelAnalyzer(LinearLift(), executor="threads") as pool:
             pool.map([FlowCase(naca(), mach=0.6, alpha=0.0)])
+
+
+CHECK = Path(__file__).resolve().parents[3] / "scripts" / "check_tsfoil.py"
+
+
+def _check_tsfoil(prelude: str) -> subprocess.CompletedProcess:
+    if not CHECK.exists():
+        pytest.skip(f"{CHECK} not found (plugin tested outside the repository)")
+    code = f"{prelude}; import runpy; runpy.run_path({str(CHECK)!r}, run_name='__main__')"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+
+
+def test_build_check_fails_when_pytsfoil_does_not_work():
+    # `import pytsfoil` failing stands in for a broken Fortran build
+    out = _check_tsfoil("import sys; sys.modules['pytsfoil'] = None")
+    assert out.returncode == 1
+    assert "TSFOIL does not run: FlowSolverUnavailableError" in out.stderr
+
+
+@pytest.mark.aero
+def test_build_check_passes_with_a_real_analysis():
+    from shapeparam_aero import tsfoil_available
+
+    ok, why = tsfoil_available()
+    if not ok:
+        pytest.skip(why)
+    out = _check_tsfoil("pass")
+    assert out.returncode == 0, out.stderr
+    cl = float(out.stdout.split("C_L = ")[1].split()[0])
+    assert 0.05 < cl < 0.25  # thin-airfoil theory: about 0.13 at 1 degree, M = 0.5
