@@ -45,7 +45,8 @@ def main() -> None:
 
     if args.quick:
         config = StudyConfig(mesh=(120, 60, 60), validation_mesh=(160, 64, 80),
-                             phase1_iterations=2, phase2_iterations=1, workers=args.workers)
+                             validate_at_alpha=False, phase1_iterations=2, phase2_iterations=1,
+                             workers=args.workers)
     else:
         config = StudyConfig(workers=args.workers)  # 160x64x80 mesh, 20 + 10 iterations
     args.out.mkdir(parents=True, exist_ok=True)

@@ -440,6 +440,19 @@ def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
     assert np.array_equal(again.phase2.x, result.phase2.x)
 
 
+def test_validation_at_alpha_can_be_left_out_and_halves_the_validation():
+    kw = dict(n_points=N_POINTS, phase1_iterations=1, phase2_iterations=0, workers=0)
+    both, lift_only = AnalyticFlow(), AnalyticFlow()
+    full = run_study(StudyConfig(**kw), solver=AnalyticFlow(), validation_solver=both)
+    short = run_study(StudyConfig(**kw, validate_at_alpha=False), solver=AnalyticFlow(),
+                      validation_solver=lift_only)
+    assert short.validation_alpha == {} and full.validation_alpha
+    assert short.validation == full.validation  # the fixed-lift records are the same
+    n_at_alpha = sum(len(v) for v in full.validation_alpha.values())
+    assert n_at_alpha == 3 * len(PAPER_POINTS)
+    assert both.calls - lift_only.calls == n_at_alpha  # one analysis per shape and point
+
+
 def test_cli_progress_and_table_render_a_study(tmp_path):
     from rich.console import Console
 

@@ -33,10 +33,11 @@ class Mesh(click.ParamType):
         return mesh  # type: ignore[return-value]
 
 
-#: ``--quick``: coarse meshes (the fine validation mesh took 8 of the 11 minutes) and 2 + 1
-#: iterations; see docs/airfoil-optimization.md for the time measured.
+#: ``--quick``: coarse meshes, 2 + 1 iterations, and the validation at fixed lift only (the
+#: validation on the fine mesh took 8 of the 11 minutes); see docs/airfoil-optimization.md for
+#: the time measured.
 QUICK = {"mesh": (120, 60, 60), "validation_mesh": (160, 64, 80), "phase1_iterations": 2,
-         "phase2_iterations": 1}
+         "phase2_iterations": 1, "validate_at_alpha": False}
 
 
 @click.command()
@@ -59,7 +60,8 @@ QUICK = {"mesh": (120, 60, 60), "validation_mesh": (160, 64, 80), "phase1_iterat
               help="Checkpoint file  [default: OUT/checkpoint.json]")
 @click.option("--fresh", is_flag=True, help="Ignore an existing checkpoint and start afresh.")
 @click.option("--quick", is_flag=True,
-              help="A run of a few minutes: coarse meshes, 2 + 1 iterations (explicit options win).")
+              help="A run of a few minutes: coarse meshes, 2 + 1 iterations, validation at fixed lift "
+                   "only (explicit options win).")
 def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int | None,
                 mesh: tuple[int, int, int] | None, validation_mesh: tuple[int, int, int] | None,
                 no_validate: bool, workers: int, n_points: int, checkpoint: Path | None,
@@ -89,7 +91,8 @@ def airfoil_opt(out: Path, phase1_iterations: int | None, phase2_iterations: int
     }
     validation_mesh = validation_mesh or preset.get("validation_mesh", (200, 80, 100))
     config = StudyConfig(n_points=n_points, validation_mesh=validation_mesh, workers=workers,
-                         validate=not no_validate, **options)
+                         validate=not no_validate,
+                         validate_at_alpha=preset.get("validate_at_alpha", True), **options)
     out.mkdir(parents=True, exist_ok=True)
     ck = checkpoint or out / "checkpoint.json"
     console.print(f"[bold]Two-phase airfoil optimization[/bold]: mesh "

@@ -34,7 +34,7 @@ __all__ = ["PhaseShape", "StudyConfig", "StudyResult", "run_study"]
 EventHandler = Callable[[str, dict[str, Any]], None]
 
 #: Configuration keys that may change when a run is resumed.
-MUTABLE = ("phase1_iterations", "phase2_iterations", "workers", "validate")
+MUTABLE = ("phase1_iterations", "phase2_iterations", "workers", "validate", "validate_at_alpha")
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,9 @@ class StudyConfig:
     phase1_pilots, phase2_pilots : sequence of PilotSpec
     validate : bool
         Re-analyse the initial and optimized airfoils at fixed lift on ``validation_mesh``.
+    validate_at_alpha : bool
+        Also re-analyse them there at the optimizer's angles of attack, from cold starts (as
+        many analyses again; ``demo airfoil-opt --quick`` leaves it out).
     """
 
     n_points: int = 201
@@ -89,6 +92,7 @@ class StudyConfig:
     phase1_pilots: tuple[PilotSpec, ...] = PHASE1_PILOTS
     phase2_pilots: tuple[PilotSpec, ...] = PHASE2_PILOTS
     validate: bool = True
+    validate_at_alpha: bool = True
 
     def __post_init__(self) -> None:
         for key in ("mesh", "validation_mesh"):
@@ -386,9 +390,10 @@ def _validate(
     names = list(shapes)
     pool = None
     try:
-        if "fixed_lift" not in log.extra or "fixed_alpha" not in log.extra:
+        keys = ("fixed_lift", "fixed_alpha") if cfg.validate_at_alpha else ("fixed_lift",)
+        if any(key not in log.extra for key in keys):
             pool = ParallelAnalyzer(solver, max_workers=cfg.workers) if cfg.workers > 0 else None
-        for key in ("fixed_lift", "fixed_alpha"):
+        for key in keys:
             if key in log.extra:
                 continue
             cases = []
@@ -411,4 +416,4 @@ def _validate(
     data = log.extra["fixed_lift"]
     primary = next(p for p in cfg.points if p.primary).label
     cp = {n: data[n][primary] for n in data}
-    return data, log.extra["fixed_alpha"], cp
+    return data, log.extra.get("fixed_alpha", {}), cp
