@@ -1,4 +1,5 @@
-"""The plugin registry: deformers, energies, shape parameters, flow solvers and commands by name.
+"""The plugin registry: deformers, energies, shape parameters, flow solvers, commands and
+benchmark configurations by name.
 
 The registry is built lazily by :func:`get_registry` on first use: the built-in plugins (listed in
 :data:`DEFAULT_PLUGINS`, registered through the very same hooks as outside plugins) and every
@@ -201,11 +202,13 @@ def _validate_class(kind: str, name: str, obj: Any, source: str) -> None:
 
 
 class Registry:
-    """Names of deformers, energies and shape parameters, filled by plugin hooks.
+    """Names of deformers, energies, shape parameters, flow solvers, commands and benchmark
+    configurations, filled by plugin hooks.
 
-    Plugins call :meth:`add_deformer`, :meth:`add_energy` and :meth:`add_constraint`; users call
-    :meth:`deformer`, :meth:`energy`, :meth:`constraint` (the class), :meth:`entries` and
-    :meth:`available`.
+    Plugins call :meth:`add_deformer`, :meth:`add_energy`, :meth:`add_constraint`,
+    :meth:`add_flow_solver`, :meth:`add_command` and :meth:`add_benchmark`; users call
+    :meth:`deformer`, :meth:`energy`, :meth:`constraint`, :meth:`flow_solver` (the class),
+    :meth:`commands`, :meth:`benchmarks`, :meth:`entries` and :meth:`available`.
     """
 
     def __init__(self) -> None:
