@@ -15,11 +15,13 @@ import sys
 
 import numpy as np
 import pytest
+from _tsfoil import require_tsfoil
 
+from shapeparam.errors import InputError, ShapeParamError
 from shapeparam_aero import (
-    FlowCase,
     AirfoilAnalysis,
     AirfoilSolver,
+    FlowCase,
     FlowSolverError,
     FlowSolverUnavailableError,
     ParallelAnalyzer,
@@ -29,11 +31,10 @@ from shapeparam_aero import (
     tsfoil_available,
 )
 from shapeparam_aero import tsfoil as tsfoil_module
-from shapeparam.errors import InputError, ShapeParamError
 
 SKIP_REASON = (
     "needs pytsfoil with a working Fortran build (`pip install -e plugins/shapeparam-aero`) "
-    "(pytsfoil; its Fortran core needs gfortran)"
+    "(its Fortran core needs gfortran)"
 )
 
 
@@ -184,10 +185,7 @@ def test_importing_shapeparam_does_not_import_pytsfoil():
 # ---------------------------------------------------------------------------------- TSFOIL
 @pytest.fixture(scope="module")
 def solver() -> TsfoilSolver:
-    pytest.importorskip("pytsfoil", reason=SKIP_REASON)
-    ok, why = tsfoil_available()
-    if not ok:
-        pytest.skip(f"{SKIP_REASON}: {why}")
+    require_tsfoil(SKIP_REASON)
     return TsfoilSolver()
 
 

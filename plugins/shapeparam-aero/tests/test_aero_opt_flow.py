@@ -11,16 +11,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _tsfoil import require_tsfoil
 
-from shapeparam_aero import FlowCase, ParallelAnalyzer, TsfoilSolver, tsfoil_available
-from shapeparam_aero.objective import DesignPoint
-from shapeparam_aero.study import StudyConfig, run_study
 from shapeparam.airfoil import naca4
 from shapeparam.errors import InputError
+from shapeparam_aero import FlowCase, ParallelAnalyzer, TsfoilSolver
+from shapeparam_aero.objective import DesignPoint
+from shapeparam_aero.study import StudyConfig, run_study
 
 SKIP_REASON = (
     "needs pytsfoil with a working Fortran build (`pip install -e plugins/shapeparam-aero`) "
-    "(pytsfoil; its Fortran core needs gfortran)"
+    "(its Fortran core needs gfortran)"
 )
 pytestmark = pytest.mark.aero
 
@@ -29,10 +30,7 @@ MESH = {"n_x": 100, "n_y": 40, "n_airfoil": 50}
 
 @pytest.fixture(scope="module")
 def solver() -> TsfoilSolver:
-    pytest.importorskip("pytsfoil", reason=SKIP_REASON)
-    ok, why = tsfoil_available()
-    if not ok:
-        pytest.skip(f"{SKIP_REASON}: {why}")
+    require_tsfoil(SKIP_REASON)
     return TsfoilSolver(**MESH, check_every=100, max_iterations=6000, lift_tolerance=2e-4)
 
 
