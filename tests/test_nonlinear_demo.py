@@ -1,4 +1,4 @@
-"""``shapeparam demo nonlinear``: the demonstrations hold what they claim, and the CLI writes them."""
+"""``shapeparam demo nonlinear``: the demonstrations hold what they claim; the CLI writes them."""
 
 from __future__ import annotations
 

@@ -156,7 +156,8 @@ def _markdown(summary: dict[str, Any]) -> str:
         f"{'x'.join(map(str, summary['lattices']['coarse']))}, fine "
         f"{'x'.join(map(str, summary['lattices']['fine']))}.",
         "",
-        "| energy | lattice | set-up (ms) | solve (ms) | max residual | energy DᵀKD | far field | mean abs(u) |",
+        "| energy | lattice | set-up (ms) | solve (ms) | max residual | energy DᵀKD | far field "
+        "| mean abs(u) |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in summary["cases"]:

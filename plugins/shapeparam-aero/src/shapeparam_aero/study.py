@@ -367,7 +367,7 @@ def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: Airf
         pts, _ = unit_chord(space.model.points)
         cases = [FlowCase(pts, mach=p.mach, cl=p.cl_target) for p in cfg.points]
         results = _fixed_lift(cases, solver, pool)
-        for p, res in zip(cfg.points, results):
+        for res in results:
             if isinstance(res, Exception):
                 raise res
         log.extra["alpha"] = [float(r.alpha) for r in results]
