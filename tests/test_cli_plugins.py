@@ -124,3 +124,29 @@ def test_listing_commands_imports_none_of_them():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
+
+
+def test_a_plugin_that_breaks_the_registry_leaves_the_builtin_commands(monkeypatch, capsys):
+    module = types.ModuleType("fake_broken_plugin")
+
+    @hookimpl
+    def shapeparam_register_commands(registry):
+        raise RuntimeError("boom in the hook")
+
+    module.shapeparam_register_commands = shapeparam_register_commands
+    eps = [_EP("broken", module, _Dist("shapeparam-broken", "0.1"))]
+    monkeypatch.setattr(
+        regmod.metadata,
+        "entry_points",
+        lambda group=None, **_: [e for e in eps if group in (None, e.group)],
+    )
+    regmod.reset_registry()
+    try:
+        assert main(["--help"]) == 0
+        out = capsys.readouterr().out
+        assert "deform" in out and "inspect" in out
+        assert "plugin commands are not listed" in out and "boom in the hook" in out
+        assert main(["demo", "--help"]) == 0
+        assert "wingtip" in capsys.readouterr().out
+    finally:
+        regmod.reset_registry()
