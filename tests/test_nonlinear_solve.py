@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.optimize as so
 import trimesh
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import shapeparam as sp
@@ -126,6 +126,7 @@ def test_area_and_trailing_edge_angle_held_while_camber_changes():
 
 
 @given(thickness=st.floats(0.5, 2.0), angle=st.floats(-0.15, 0.6))
+@example(thickness=1.4375, angle=-0.0625)  # once stopped "flat" at a saddle: KKT residual 6e-7
 @settings(max_examples=8)
 def test_large_distance_and_angle_changes_converge(thickness, angle):
     model = foil_model(shape=(8, 4), n=61)
@@ -304,6 +305,50 @@ def test_an_unreachable_target_fails_cleanly():
         model.solve({t: -0.05})
     assert info.value.residuals["thick"].shape == (1,)
     assert np.array_equal(model.points, before)
+
+
+def flat_exit_probe(model: sp.ShapeModel):
+    """The Newton–KKT iteration of ``model`` and the flat-minimum exit test at a given D."""
+    from shapeparam.core.newton import _NewtonKKT
+
+    newton = _NewtonKKT(model, model._build_system(), tol=model.tol, max_iter=model.max_iter)
+
+    def probe(D: np.ndarray) -> bool:
+        P, F = newton.values(D)
+        r = model.target_vector() - F
+        E = newton.energy(D, None)
+        return newton._stalled_at_a_flat_minimum(P, D, r, [E] * 4)
+
+    return newton, probe
+
+
+def test_the_flat_minimum_exit_requires_a_stationary_point():
+    """Targets met and energy flat are not enough: the gradient must lie in the row space of J.
+
+    Pilot points are linear, so moving ``D*`` along the null space of ``J`` keeps every target
+    met exactly while the energy gradient leaves the row space: not a minimum, and the exit
+    must refuse it; at ``D*`` itself it must accept.
+    """
+    model = foil_model(shape=(6, 4), n=41)
+    foil = model.geometry
+    model.add(EnclosedArea.of(foil), name="area")
+    model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
+    iu, _ = sp.airfoil.station(foil, 0.4)
+    up = model.add(sp.PilotPoint(iu, components="y"), name="up")
+    model.remove("area")  # linear parameters only; the Newton machinery is used directly
+    model.solve({up: foil.points[iu, 1] + 0.03})
+    newton, probe = flat_exit_probe(model)
+    D = model.D.reshape(-1)
+    assert newton.stationarity(newton.jacobian(newton.points(D)), D) <= 1e-12
+    assert probe(D)
+    J = newton.jacobian(newton.points(D)).toarray()
+    Z = np.linalg.svd(J)[2][J.shape[0]:].T  # null space of J
+    z = Z @ np.random.default_rng(0).standard_normal(Z.shape[1])
+    Dz = D + 1e-6 * z / np.abs(z).max()
+    P, F = newton.values(Dz)
+    assert np.abs(model.target_vector() - F).max() <= 1e-15  # still feasible
+    assert newton.stationarity(newton.jacobian(P), Dz) > 1e-4
+    assert not probe(Dz)
 
 
 def test_linear_problems_keep_the_single_cached_solve():

@@ -86,6 +86,8 @@ class _NewtonKKT:
     #: damping ``τ`` of the Newton model, relative to the largest entry of K
     TAU_MIN, TAU_MAX, TAU_CONVERGED = 1e-9, 1e3, 1e-6
     MAX_STAGES = 24
+    #: least first-order optimality asked of a flat-minimum exit (rounding of the multipliers)
+    KKT_FLOOR = 1e-9
     MIN_INCREMENT = 1.0 / 512
 
     def __init__(self, model: ShapeModel, sys: _System, *, tol: float, max_iter: int) -> None:
@@ -96,6 +98,8 @@ class _NewtonKKT:
         self.shape = model._D.shape
         self.L = model._scale()
         self.step_tol = max(float(tol), 64 * np.finfo(float).eps) * self.L
+        #: first-order optimality a flat-minimum exit must reach (see :meth:`stationarity`)
+        self.kkt_tol = max(float(tol), self.KKT_FLOOR)
         self.max_iter = int(max_iter)
         self.method = model.solver
         N = self.K.shape[0]
@@ -296,7 +300,7 @@ class _NewtonKKT:
             history.append(float(np.abs(r).max(initial=0.0)))
             energies.append(self.energy(D, st.b))
             damped = damped + 1 if kind != "newton" else 0
-            if damped >= 3 and self._stalled_at_a_flat_minimum(st.J, r, energies[-4:]):
+            if damped >= 3 and self._stalled_at_a_flat_minimum(P, D, r, energies[-4:]):
                 return D, lam, it
             tau = 0.0 if tau <= self.TAU_MIN else 0.1 * tau
         raise _StageFailed(f"no convergence in {self.max_iter} iterations", it_state.D,
@@ -373,19 +377,44 @@ class _NewtonKKT:
         floor = float(np.abs(fac.solve(noise * signs)).max(initial=0.0))
         return size <= 4.0 * floor
 
-    def _stalled_at_a_flat_minimum(self, J: sps.csr_array, r: NDArray,
+    def stationarity(self, J: sps.csr_array, D: NDArray) -> float:
+        """First-order optimality ``‖2g + Jᵀλ‖ / ‖2g‖`` at ``D``, least-squares multipliers ``λ``.
+
+        Zero at a KKT point of ``min E(D)`` s.t. ``F(D) = X``: the energy gradient ``2g``
+        (``g = K D − b``, ``(N,)``) lies in the row space of ``J`` ``(m, N)``.  A remainder at
+        rounding level of the products summed in ``K D`` counts as zero (a deformation the
+        energy does not see, such as a rigid motion under the elastic energy, has ``g ≈ 0``).
+        """
+        g = self.gradient(D)[0]
+        grad = 2.0 * g
+        lam = self.multipliers(J, grad)
+        rest = float(np.linalg.norm(J.T @ lam + grad))
+        aD = np.abs(D)
+        noise = 64 * np.finfo(float).eps * float(np.linalg.norm(2.0 * (self.absK @ aD)))
+        if rest <= noise:
+            return 0.0
+        return rest / float(np.linalg.norm(grad))
+
+    def _stalled_at_a_flat_minimum(self, P: NDArray, D: NDArray, r: NDArray,
                                    energies: list[float]) -> bool:
         """Converged where the energy is flat: damped steps no longer change anything.
 
         Only asked after several consecutive damped steps (a direction with neither energy nor
-        curvature, typically a free rotation): the residuals are at tolerance (relative to each
-        row's natural scale ``L·‖J_i‖₁``) and the energy has stopped changing to ``tol``.
+        curvature, typically a free rotation).  Three conditions, all required: the residuals
+        at ``D`` are at tolerance (relative to each row's natural scale ``L·‖J_i‖₁``), the
+        energy has stopped changing to ``tol``, and ``D`` is stationary —
+        :meth:`stationarity` at most :attr:`kkt_tol`.  A flat energy alone is not enough: near
+        a saddle of the Lagrangian the energy changes by rounding-level amounts per damped
+        step while the iterate is still escaping along a direction of negative curvature.
         """
+        J = self.jacobian(P)
         tol = self.step_tol / self.L
         if np.any(np.abs(r) > tol * (self.row_scales(J, r * 0) + 1e-300)):
             return False
         E = np.asarray(energies)
-        return bool(np.ptp(E) <= tol * max(float(np.abs(E).max()), 1e-300))
+        if np.ptp(E) > tol * max(float(np.abs(E).max()), 1e-300):
+            return False
+        return self.stationarity(J, D) <= self.kkt_tol
 
     def _finish(self, D: NDArray, X: NDArray, lam: NDArray, it: int,
                 history: list[float]) -> tuple[NDArray, NDArray, int]:
