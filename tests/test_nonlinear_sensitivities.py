@@ -139,11 +139,10 @@ def test_vjp_and_selected_columns_and_rows_agree_with_the_full_matrix():
 def test_sensitivities_keep_the_constraints_to_first_order():
     """dF/dX = I at the solution: moving one target moves that value only (chain rule)."""
     model = body_model()
-    sys = model._build_system()
-    P = model.points[sys.verts]
-    JT = model._stack_jacobian(sys, P).toarray()  # dF/dT on the vertices read
+    stacked = model.stacked()
+    JT = stacked.jacobian.toarray()  # dF/dT on the vertices read
     d = model.geometry.dim
-    rows = (sys.verts[:, None] * d + np.arange(d)).reshape(-1)
+    rows = (stacked.vertices[:, None] * d + np.arange(d)).reshape(-1)
     dFdX = JT @ model.sensitivities()[rows]
     assert np.allclose(dFdX, np.eye(model.n_values), atol=1e-9)
 

@@ -46,9 +46,8 @@ def relative_residuals(model: sp.ShapeModel, res) -> dict[str, float]:
 
 def kkt_residual(model: sp.ShapeModel) -> float:
     """Relative distance of the energy gradient 2 K D from the row space of J = dF/dD."""
-    sys = model._build_system()
-    P = sys.P0 + sys.W @ model.D
-    J = (model._stack_jacobian(sys, P) @ sys.Wx).toarray()
+    stacked = model.stacked()
+    J = stacked.chain(model.embedding.rows(stacked.vertices)).toarray()
     grad = 2 * (model.K @ model.D.reshape(-1))
     lam = np.linalg.lstsq(J.T, -grad, rcond=None)[0]
     return float(np.linalg.norm(J.T @ lam + grad) / max(np.linalg.norm(grad), 1e-300))
@@ -154,13 +153,12 @@ def test_matches_an_independent_optimizer():
     model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
     model.add(Distance(0, foil.nearest((0, 0))), name="chord")
     res = model.solve({"up": foil.points[iu, 1] + 0.04, "chord": 1.1})
-    sys = model._build_system()
     X = model.target_vector()
     K = model.K.toarray()
 
-    def cons(Df):
-        P = sys.P0 + sys.W @ Df.reshape(model.D.shape)
-        return model._stack_values(sys, P) - X
+    def cons(Df):  # F(T0 + W D) − X, through the public stacked values
+        T = model.geometry.points + model.embedding.displacement(Df.reshape(model.D.shape))
+        return model.stacked(T).values - X
 
     out = so.minimize(lambda Df: Df @ K @ Df, np.zeros(K.shape[0]), jac=lambda Df: 2 * K @ Df,
                       constraints=[{"type": "eq", "fun": cons}], method="SLSQP",
@@ -309,9 +307,10 @@ def test_an_unreachable_target_fails_cleanly():
 
 def flat_exit_probe(model: sp.ShapeModel):
     """The Newton–KKT iteration of ``model`` and the flat-minimum exit test at a given D."""
-    from shapeparam.core.newton import _NewtonKKT
+    from shapeparam.core.newton import NewtonKKT
 
-    newton = _NewtonKKT(model, model._build_system(), tol=model.tol, max_iter=model.max_iter)
+    newton = NewtonKKT(model._nonlinear_problem(model._build_system()), tol=model.tol,
+                       max_iter=model.max_iter)
 
     def probe(D: np.ndarray) -> bool:
         P, F = newton.values(D)

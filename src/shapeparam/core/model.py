@@ -14,7 +14,8 @@ Linear parameters with a quadratic energy are solved in one step with a factoriz
 parameter *set*: new target values cost a matrix–vector product.  Otherwise the Newton–KKT
 iteration of Eq. 8 re-linearises at each iterate, with the Lagrangian's curvature for quadratic
 convergence, a merit line search on the achievable residual and continuation on the targets
-(:class:`_NewtonKKT`).
+(:class:`~shapeparam.core.newton.NewtonKKT`, which works from the matrices and the stacked
+parameters of :mod:`shapeparam.core.stacked` alone).
 
 Sensitivities ``dT/dX`` are exact: for the linear case ``D = A (X − F(T0))`` with a fixed ``A``;
 at a converged nonlinear solution the implicit-function theorem on the KKT conditions gives ``A``
@@ -32,14 +33,15 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError, ShapeParamError, SolveError
+from ..errors import InputError, ShapeParamError
 from ..geometry import Geometry
 from .deformer import Deformer, Embedding, expand_basis
 from .energy import Energy
+from .newton import NewtonKKT, NonlinearProblem
 from .parameter import ShapeParameter
 from .result import SolveResult
-from .newton import _NewtonKKT
 from .solver import KKTFactorization, factorize
+from .stacked import ParameterStack, StackedParameters
 
 __all__ = ["ShapeModel"]
 
@@ -50,16 +52,24 @@ Handle = ShapeParameter | str
 class _System:
     """Everything that depends on the parameter *set* (not on the target values)."""
 
-    verts: NDArray  # (k,) union of the vertices read, sorted
-    local: list[NDArray]  # per parameter: positions of its vertices in `verts`
-    offsets: NDArray  # (p+1,) start of each parameter in X
-    W: sps.csr_array  # (k, n_control) basis rows of `verts`
+    stack: ParameterStack  # the parameters, the vertices they read, their rows in X
+    W: sps.csr_array  # (k, n_control) basis rows of `stack.vertices`
     Wx: sps.csr_array  # (k d, N) = W ⊗ I_d
     P0: NDArray  # (k, d) rest coordinates of `verts`
     linear: bool  # all parameters linear and the energy quadratic
     F0: NDArray | None = None  # (m,) values at rest (linear case)
     J: sps.csr_array | None = None  # (m, N) dF/dD (linear case)
     fac: KKTFactorization | None = None  # cached factorization (linear case)
+
+    @property
+    def verts(self) -> NDArray:
+        """``(k,)`` the vertices read."""
+        return self.stack.vertices
+
+    @property
+    def offsets(self) -> NDArray:
+        """``(p + 1,)`` start of each parameter in ``X``."""
+        return self.stack.offsets
 
 
 class ShapeModel:
@@ -372,78 +382,49 @@ class ShapeModel:
         if self._system is not None:
             return self._system
         d = self._deformer.dim
-        if self._params:
-            verts, inverse = np.unique(
-                np.concatenate([p.vertices for p in self._params]), return_inverse=True
-            )
-        else:
-            verts, inverse = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        local, start = [], 0
-        for p in self._params:
-            k = p.vertices.size
-            local.append(inverse[start : start + k])
-            start += k
-        offsets = np.cumsum([0] + [p.size for p in self._params])
+        stack = ParameterStack.of(self._params, d)
+        verts = stack.vertices
         W = self._embedding.rows(verts) if verts.size else sps.csr_array((0, self._deformer.n_control))
         Wx = expand_basis(W, d)
-        linear = all(p.linear for p in self._params) and self._energy.is_quadratic
-        sys = _System(verts, local, offsets, W, Wx, self._geometry.points[verts], linear)
+        linear = stack.linear and self._energy.is_quadratic
+        sys = _System(stack, W, Wx, self._geometry.points[verts], linear)
         if linear:
-            sys.F0 = self._stack_values(sys, sys.P0)
-            sys.J = sps.csr_array(self._stack_jacobian(sys, sys.P0) @ Wx)
+            sys.F0 = stack.values(sys.P0)
+            sys.J = sps.csr_array(stack.jacobian(sys.P0) @ Wx)
             sys.fac = factorize(self.K, sys.J, method=self.solver)
         self._system = sys
         return sys
 
-    def _stack_values(self, sys: _System, P: NDArray) -> NDArray:
-        if not self._params:
-            return np.zeros(0)
-        return np.concatenate([
-            self._checked(p, p.value(P[loc]), "value") for p, loc in zip(self._params, sys.local)
-        ])
+    def _nonlinear_problem(self, sys: _System) -> NonlinearProblem:
+        """The matrices and stacked parameters the Newton–KKT iteration works from."""
+        energy, deformer = self._energy, self._deformer
+        term = None if energy.is_quadratic else (lambda D: energy.linear_term(deformer, D))
+        return NonlinearProblem(K=self.K, W=sys.W, P0=sys.P0, stack=sys.stack,
+                                size=self._scale(), linear_term=term)
 
-    @staticmethod
-    def _checked(p: ShapeParameter, val: Any, what: str) -> NDArray:
-        arr = np.asarray(val, dtype=np.float64).reshape(-1)
-        if not np.isfinite(arr).all():
-            raise SolveError(f"{p.label} has a non-finite {what}")
-        return arr
+    def stacked(self, points: ArrayLike | None = None, *,
+                weights: ArrayLike | None = None) -> StackedParameters:
+        """The parameters' values, jacobian (and weighted Hessian) at the current surface.
 
-    def _stack_jacobian(self, sys: _System, P: NDArray) -> sps.csr_array:
-        """``dF/dT`` restricted to the vertices read: ``(m, k d)`` sparse."""
-        d = P.shape[1]
-        rows, cols, vals = [], [], []
-        for p, loc, off in zip(self._params, sys.local, sys.offsets[:-1]):
-            Jp = sps.coo_array(p.jacobian(P[loc]))
-            if Jp.shape != (p.size, loc.size * d):
-                raise ShapeParamError(
-                    f"{p.label} returned a jacobian of shape {Jp.shape}, "
-                    f"expected {(p.size, loc.size * d)}"
-                )
-            rows.append(Jp.row + off)
-            cols.append(loc[Jp.col // d] * d + Jp.col % d)
-            vals.append(Jp.data)
-        m = int(sys.offsets[-1])
-        if not rows:
-            return sps.csr_array((m, sys.verts.size * d))
-        return sps.csr_array(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(m, sys.verts.size * d),
-        )
+        Parameters
+        ----------
+        points : (n, d) array_like, optional
+            Another shape of the surface (default the current one).
+        weights : (m,) array_like, optional
+            Multipliers ``λ``; then :attr:`StackedParameters.hessian` is ``Σ λ_i ∇²F_i``.
 
-    def _stack_hessian(self, sys: _System, P: NDArray, lam: NDArray) -> sps.csr_array:
-        """``Σ_i λ_i ∇²_T F_i`` on the vertices read, ``(k d, k d)`` sparse."""
-        d = P.shape[1]
-        kd = sys.verts.size * d
-        H = sps.csr_array((kd, kd))
-        for p, loc, a, b in zip(self._params, sys.local, sys.offsets[:-1], sys.offsets[1:]):
-            if p.linear:
-                continue
-            Hp = sps.coo_array(p.hessian(P[loc], lam[a:b]))
-            g = loc[Hp.row // d] * d + Hp.row % d
-            h = loc[Hp.col // d] * d + Hp.col % d
-            H = H + sps.csr_array((Hp.data, (g, h)), shape=(kd, kd))
-        return H
+        Returns
+        -------
+        StackedParameters
+            ``values`` ``(m,)``, ``jacobian`` ``dF/dT`` ``(m, k d)`` on the vertices read
+            (``vertices`` ``(k,)``); ``chain(model.embedding.rows(vertices))`` is ``dF/dD``.
+        """
+        stack = self._build_system().stack
+        pts = self._points if points is None else np.asarray(points, dtype=np.float64)
+        if pts.shape != self._points.shape:
+            raise InputError(f"`points` must have shape {self._points.shape}, got {pts.shape}")
+        w = None if weights is None else np.asarray(weights, dtype=np.float64)
+        return stack.assemble(pts[stack.vertices], weights=w)
 
     # ------------------------------------------------------------------ solve
     def prepare(self) -> None:
@@ -509,7 +490,7 @@ class ShapeModel:
         points = self._embedding.apply(D)
         t3 = time.perf_counter()
         P = points[sys.verts]
-        vals = self._stack_values(sys, P) if self._params else np.zeros(0)
+        vals = sys.stack.values(P)
         if sys.linear:
             history = [float(np.abs(X - vals).max()) if X.size else 0.0]
         flat = D.reshape(-1)
@@ -543,10 +524,11 @@ class ShapeModel:
         iteration (against the targets of the stage it belongs to).  Raises
         :class:`SolveError` with the residuals; nothing of the model is changed here.
         """
-        newton = _NewtonKKT(self, sys, tol=tol, max_iter=max_iter)
-        D, iterations, history = newton.run(self._D.reshape(-1).copy(), X)
+        newton = NewtonKKT(self._nonlinear_problem(sys), tol=tol, max_iter=max_iter,
+                           method=self.solver)
+        out = newton.run(self._D.reshape(-1).copy(), X)
         self._newton_state = newton  # its curvature cache serves gain() at this solution
-        return D.reshape(self._D.shape), iterations, history, True
+        return out.D.reshape(self._D.shape), out.iterations, out.history, True
 
     # ------------------------------------------------------------------ sensitivities
     def gain(self) -> NDArray:
@@ -555,7 +537,7 @@ class ShapeModel:
         For linear problems this is the cached solve operator; after a nonlinear solve it is
         the implicit-function derivative at the converged solution: the KKT matrix with the
         Lagrangian's curvature ``K + ½ Wᵀ(Σ λ_i ∇²F_i)W``, factorized with ``J`` at the solution
-        (see :meth:`_NewtonKKT.sensitivity`).
+        (see :meth:`NewtonKKT.sensitivity <shapeparam.core.newton.NewtonKKT.sensitivity>`).
         """
         if self._gain is not None:
             return self._gain
@@ -564,8 +546,9 @@ class ShapeModel:
             self._gain = sys.fac.gain()
             return self._gain
         newton = self._newton_state
-        if newton is None or newton.sys is not sys:
-            newton = _NewtonKKT(self, sys, tol=self.tol, max_iter=self.max_iter)
+        if newton is None or newton.stack is not sys.stack:
+            newton = NewtonKKT(self._nonlinear_problem(sys), tol=self.tol,
+                               max_iter=self.max_iter, method=self.solver)
         self._gain = newton.sensitivity(self._D.reshape(-1))
         return self._gain
 
@@ -683,5 +666,3 @@ class ShapeModel:
                            for p in self._params],
         }
 
-
-# ---------------------------------------------------------------------- nonlinear solve

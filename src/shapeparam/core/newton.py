@@ -1,15 +1,21 @@
 """The Newton–KKT iteration for nonlinear shape parameters and energies (paper Eq. 8).
 
-:class:`_NewtonKKT` is used by :meth:`shapeparam.core.model.ShapeModel.solve` whenever a shape
-parameter is nonlinear or the energy is local–global, and by
-:meth:`~shapeparam.core.model.ShapeModel.gain` for the implicit-function sensitivities at the
-converged solution.  Linear problems never come here: they keep their single cached solve.
+:class:`NewtonKKT` works from matrices and the stacked parameters only (a
+:class:`NonlinearProblem`: the energy ``K``, the basis rows ``W`` of the vertices read, their rest
+coordinates, the :class:`~shapeparam.core.stacked.ParameterStack` and the energy's linear term),
+in the precompute/solve manner: build it once per parameter set, then :meth:`NewtonKKT.run` for
+each set of targets and :meth:`NewtonKKT.sensitivity` at a solution.
+:meth:`shapeparam.core.model.ShapeModel.solve` uses it whenever a shape parameter is nonlinear
+or the energy is local–global, :meth:`~shapeparam.core.model.ShapeModel.gain` for the
+implicit-function sensitivities at the converged solution.  Linear problems never come here:
+they keep their single cached solve.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sps
@@ -18,10 +24,130 @@ from numpy.typing import NDArray
 from ..errors import ShapeParamError, SolveError
 from .deformer import expand_basis
 from .parameter import ShapeParameter
-from .solver import DenseNullSpace, factorize
+from .solver import DENSE_LIMIT, DenseNullSpace, factorize
+from .stacked import ParameterStack
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .model import ShapeModel, _System
+__all__ = ["NewtonKKT", "NewtonOutcome", "NonlinearProblem"]
+
+
+@dataclass(frozen=True, eq=False)
+class NonlinearProblem:
+    """What the Newton–KKT iteration needs: matrices and the stacked parameters.
+
+    Attributes
+    ----------
+    K : (N, N) csr_array
+        The energy matrix, ``N = n_control d``.
+    W : (k, n_control) csr_array
+        The deformer's basis rows of the vertices the parameters read (``stack.vertices``).
+    P0 : (k, d) ndarray
+        Rest coordinates of those vertices.
+    stack : ParameterStack
+        The parameter set.
+    size : float
+        Size ``L`` of the geometry (tolerances are relative to it).
+    linear_term : callable, optional
+        ``b(D)`` ``(N,)`` of a local–global energy for control displacements ``D``
+        ``(n_control, d)`` (returns None for a quadratic energy); None: quadratic.
+    """
+
+    K: sps.csr_array
+    W: sps.csr_array
+    P0: NDArray
+    stack: ParameterStack
+    size: float
+    linear_term: Callable[[NDArray], NDArray | None] | None = None
+    Wx: sps.csr_array = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "K", sps.csr_array(self.K))
+        object.__setattr__(self, "W", sps.csr_array(self.W))
+        object.__setattr__(self, "Wx", expand_basis(self.W, self.stack.dim))
+        N = self.W.shape[1] * self.stack.dim
+        if self.K.shape != (N, N):
+            raise ShapeParamError(f"`K` has shape {self.K.shape}, expected {(N, N)}")
+        if self.P0.shape != (self.stack.vertices.size, self.stack.dim):
+            raise ShapeParamError(
+                f"`P0` has shape {self.P0.shape}, expected "
+                f"{(self.stack.vertices.size, self.stack.dim)}"
+            )
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(n_control, d)``: the shape of the control displacements ``D``."""
+        return (int(self.W.shape[1]), self.stack.dim)
+
+
+class NewtonOutcome(NamedTuple):
+    """A converged Newton–KKT solve.
+
+    Attributes
+    ----------
+    D : (N,) ndarray
+        Flattened control displacements.
+    iterations : int
+        Newton iterations over all stages.
+    history : list of float
+        Max residual (against the stage's targets) after each iteration.
+    """
+
+    D: NDArray
+    iterations: int
+    history: list[float]
+
+
+class _Evaluation(NamedTuple):
+    """The parameters evaluated at a trial point of the line search."""
+
+    P: NDArray  # (k, d)
+    F: NDArray  # (m,)
+    r: NDArray  # (m,) X − F
+    E: float  # energy
+    theta: float  # ‖Π r‖, the achievable residual
+
+
+class _Accepted(NamedTuple):
+    """A step the line search accepted."""
+
+    D: NDArray
+    P: NDArray
+    F: NDArray
+    r: NDArray
+    alpha: float
+    mu: float
+
+
+class _QPStep(NamedTuple):
+    """The Newton–KKT step of one model ``H`` (``step`` None: rejected)."""
+
+    step: NDArray | None
+    fac: Any
+    lam: NDArray | None
+    base: Any
+
+
+class _Attempt(NamedTuple):
+    """One candidate step: converged (``final`` set), accepted, or neither."""
+
+    final: NDArray | None  # D when the step itself is below tolerance
+    accepted: _Accepted | None
+    lam: NDArray | None
+
+
+class _Choice(NamedTuple):
+    """The step chosen for an iteration."""
+
+    kind: str  # "newton", "eq8", "damped", "converged" or "failed"
+    tau: float
+    accepted: _Accepted | None
+    lam: NDArray | None
+    final: NDArray | None = None
+
+
+class _StageResult(NamedTuple):
+    D: NDArray
+    lam: NDArray
+    iterations: int
 
 
 class _StageFailed(Exception):
@@ -48,7 +174,7 @@ class _Iterate:
     base: Any = None  # dense factorization of this J (its SVD is reused)
 
 
-class _NewtonKKT:
+class NewtonKKT:
     r"""Newton–KKT (SQP) iteration of paper Eq. 8, globalised for large target changes.
 
     Each iteration re-linearises the parameters at ``Dᵏ`` and solves the quadratic programme
@@ -90,21 +216,22 @@ class _NewtonKKT:
     KKT_FLOOR = 1e-9
     MIN_INCREMENT = 1.0 / 512
 
-    def __init__(self, model: ShapeModel, sys: _System, *, tol: float, max_iter: int) -> None:
-        from .solver import DENSE_LIMIT
-
-        self.model, self.sys = model, sys
-        self.K = model.K
-        self.shape = model._D.shape
-        self.L = model._scale()
+    def __init__(
+        self, problem: NonlinearProblem, *, tol: float, max_iter: int, method: str = "auto"
+    ) -> None:
+        self.problem = problem
+        self.stack = problem.stack
+        self.K = problem.K
+        self.shape = problem.shape
+        self.L = float(problem.size)
         self.step_tol = max(float(tol), 64 * np.finfo(float).eps) * self.L
         #: first-order optimality a flat-minimum exit must reach (see :meth:`stationarity`)
         self.kkt_tol = max(float(tol), self.KKT_FLOOR)
         self.max_iter = int(max_iter)
-        self.method = model.solver
+        self.method = method
         N = self.K.shape[0]
-        self.sparse = model.solver == "sparse" or (model.solver == "auto" and N > DENSE_LIMIT)
-        self.curved = any(not p.linear for p in model._params)
+        self.sparse = method == "sparse" or (method == "auto" and N > DENSE_LIMIT)
+        self.curved = not self.stack.linear
         # all parameters linear (only the energy is local–global, e.g. ARAP): J and K are the
         # same at every iterate, so the model H = K is factorized once per solve
         self._fac_K: Any = None
@@ -119,19 +246,22 @@ class _NewtonKKT:
 
     # ------------------------------------------------------------------ pieces
     def points(self, D: NDArray) -> NDArray:
-        return self.sys.P0 + self.sys.W @ D.reshape(self.shape)
+        """Coordinates ``(k, d)`` of the vertices read, for flattened ``D`` ``(N,)``."""
+        return self.problem.P0 + self.problem.W @ D.reshape(self.shape)
 
     def values(self, D: NDArray) -> tuple[NDArray, NDArray]:
+        """``(P, F)``: the vertices read ``(k, d)`` and the parameter values ``(m,)`` at ``D``."""
         P = self.points(D)
-        return P, self.model._stack_values(self.sys, P)
+        return P, self.stack.values(P)
 
     def jacobian(self, P: NDArray) -> sps.csr_array:
-        return sps.csr_array(self.model._stack_jacobian(self.sys, P) @ self.sys.Wx)
+        """``J = dF/dD`` ``(m, N)`` at the vertex coordinates ``P`` ``(k, d)``."""
+        return sps.csr_array(self.stack.jacobian(P) @ self.problem.Wx)
 
     def gradient(self, D: NDArray) -> tuple[NDArray, NDArray | None]:
         """``g = K D − b`` (half the energy gradient) and the linear term ``b``."""
-        m = self.model
-        b = m._energy.linear_term(m._deformer, D.reshape(self.shape))
+        term = self.problem.linear_term
+        b = None if term is None else term(D.reshape(self.shape))
         Kd = self.K @ D
         return (Kd if b is None else Kd - b), b
 
@@ -149,11 +279,11 @@ class _NewtonKKT:
             return np.linalg.lstsq(J.toarray().T, -grad, rcond=None)[0]
         import scipy.sparse.linalg as spla
 
-        return spla.lsqr(J.T, -grad, atol=1e-15, btol=1e-15, conlim=1e14,
-                         iter_lim=20 * m)[0]
+        return spla.lsqr(J.T, -grad, atol=1e-15, btol=1e-15, conlim=1e14, iter_lim=20 * m)[0]
 
-    def curvature(self, P: NDArray, lam: NDArray, *,
-                  reuse: float = 0.0) -> NDArray | sps.csr_array | None:
+    def curvature(
+        self, P: NDArray, lam: NDArray, *, reuse: float = 0.0
+    ) -> NDArray | sps.csr_array | None:
         """``Wᵀ(Σ λ_i ∇²F_i)W`` in the flattened controls ``(N, N)``, or None if negligible.
 
         Each nonlinear parameter is projected on its own basis rows ``W_p``: with ``H_ij`` the
@@ -165,13 +295,12 @@ class _NewtonKKT:
         """
         if not self.curved or not np.any(lam):
             return None
-        sys, d = self.sys, self.shape[1]
-        nc = sys.W.shape[1]
-        dense = not (self.sparse or sys.W.shape[0] * nc > 3e7)
+        W, d = self.problem.W, self.shape[1]
+        nc = W.shape[1]
+        dense = not (self.sparse or W.shape[0] * nc > 3e7)
         total = np.zeros((nc * d, nc * d)) if dense else None
         parts = []
-        for p, loc, a, b in zip(self.model._params, sys.local, sys.offsets[:-1],
-                                sys.offsets[1:]):
+        for p, loc, a, b in self.stack.blocks:
             w = lam[a:b]
             if p.linear or not np.any(w):
                 continue
@@ -195,23 +324,26 @@ class _NewtonKKT:
         # curvature at rounding level of K only adds noise to K's (near) null space
         return None if big <= 1e-10 * self.Kmax else H
 
-    def _project(self, p: ShapeParameter, loc: NDArray, Pp: NDArray, w: NDArray,
-                 dense: bool) -> NDArray | sps.csr_array:
+    def _project(
+        self, p: ShapeParameter, loc: NDArray, Pp: NDArray, w: NDArray, dense: bool
+    ) -> NDArray | sps.csr_array:
         """``W_pᵀ (Σ w_i ∇²F_i) W_p`` for one parameter, ``(N, N)``."""
         d = self.shape[1]
-        nc = self.sys.W.shape[1]
+        W = self.problem.W
+        nc = W.shape[1]
         Hp = sps.coo_array(p.hessian(Pp, w))
         kd = loc.size * d
         if Hp.shape != (kd, kd):
-            raise ShapeParamError(f"{p.label} returned a hessian of shape {Hp.shape}, "
-                                  f"expected {(kd, kd)}")
+            raise ShapeParamError(
+                f"{p.label} returned a hessian of shape {Hp.shape}, expected {(kd, kd)}"
+            )
         if not np.isfinite(Hp.data).all():
             raise SolveError(f"{p.label} has a non-finite hessian")
         if not dense:
-            Wx = expand_basis(self.sys.W[loc], d)
+            Wx = expand_basis(W[loc], d)
             return sps.csr_array(Wx.T @ sps.csr_array(Hp) @ Wx)
         if self._Wd is None:
-            self._Wd = self.sys.W.toarray()
+            self._Wd = W.toarray()
         whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
         Wp = self._Wd if whole else self._Wd[loc]
         out = np.zeros((nc, d, nc, d))
@@ -221,8 +353,9 @@ class _NewtonKKT:
                 sel = (ri == i) & (ci == j)
                 if not sel.any():
                     continue
-                Hij = sps.csr_array((Hp.data[sel], (Hp.row[sel] // d, Hp.col[sel] // d)),
-                                    shape=(loc.size, loc.size))
+                Hij = sps.csr_array(
+                    (Hp.data[sel], (Hp.row[sel] // d, Hp.col[sel] // d)), shape=(loc.size, loc.size)
+                )
                 B = Wp.T @ (Hij @ Wp)
                 out[:, i, :, j] = B
                 if j != i:
@@ -252,8 +385,9 @@ class _NewtonKKT:
         return self.lagrangian(self.curvature(P, lam, reuse=self.REUSE_EXACT), 0.0)
 
     # ------------------------------------------------------------------ one stage
-    def stage(self, D: NDArray, X: NDArray, lam: NDArray | None,
-              history: list[float]) -> tuple[NDArray, NDArray, int]:
+    def stage(
+        self, D: NDArray, X: NDArray, lam: NDArray | None, history: list[float]
+    ) -> _StageResult:
         """Converge to the targets ``X`` from ``D``; returns ``(D, λ, iterations)``.
 
         Each iteration takes the full Newton step if the merit accepts it (with second-order
@@ -283,78 +417,92 @@ class _NewtonKKT:
                 st.J = self.jacobian(st.P)
                 st.g, st.b = self.gradient(st.D)
                 if lam is None:
-                    lam = (self.multipliers(st.J, 2 * st.g) if np.any(st.g)
-                           else np.zeros(st.J.shape[0]))
+                    lam = (
+                        self.multipliers(st.J, 2 * st.g)
+                        if np.any(st.g)
+                        else np.zeros(st.J.shape[0])
+                    )
                 st.C = self.curvature(st.P, lam, reuse=self.REUSE)
             except SolveError as exc:
                 raise _StageFailed(str(exc), st.D, it - 1, history) from exc
-            kind, tau, out, lam_qp = self._step(st, tau)
-            if kind == "converged":
-                return self._finish(out, X, lam_qp, it, history)
-            if out is None:
-                raise _StageFailed("the line search stalled (no decrease of energy + residual)",
-                                   st.D, it, history)
-            D, P, F, r, alpha, mu = out
-            lam = lam + alpha * (lam_qp - lam)
-            it_state = _Iterate(D=D, P=P, r=r, X=X, mu=mu)
-            history.append(float(np.abs(r).max(initial=0.0)))
-            energies.append(self.energy(D, st.b))
-            damped = damped + 1 if kind != "newton" else 0
-            if damped >= 3 and self._stalled_at_a_flat_minimum(P, D, r, energies[-4:]):
-                return D, lam, it
+            choice = self._step(st, tau)
+            tau = choice.tau
+            if choice.final is not None:
+                return self._finish(choice.final, X, choice.lam, it, history)
+            step = choice.accepted
+            if step is None:
+                raise _StageFailed(
+                    "the line search stalled (no decrease of energy + residual)", st.D, it, history
+                )
+            lam = lam + step.alpha * (choice.lam - lam)
+            it_state = _Iterate(D=step.D, P=step.P, r=step.r, X=X, mu=step.mu)
+            history.append(float(np.abs(step.r).max(initial=0.0)))
+            energies.append(self.energy(step.D, st.b))
+            damped = damped + 1 if choice.kind != "newton" else 0
+            if damped >= 3 and self._stalled_at_a_flat_minimum(
+                step.P, step.D, step.r, energies[-4:]
+            ):
+                return _StageResult(step.D, lam, it)
             tau = 0.0 if tau <= self.TAU_MIN else 0.1 * tau
-        raise _StageFailed(f"no convergence in {self.max_iter} iterations", it_state.D,
-                           self.max_iter, history)
+        raise _StageFailed(
+            f"no convergence in {self.max_iter} iterations", it_state.D, self.max_iter, history
+        )
 
-    def _attempt(self, st: _Iterate, H, *, check: bool, full_only: bool = True,
-                 damping: float = 0.0):
-        """One candidate step with the model ``H``: ``(line-search result or None, λ)``.
+    def _attempt(
+        self, st: _Iterate, H, *, check: bool, full_only: bool = True, damping: float = 0.0
+    ) -> _Attempt:
+        """One candidate step with the model ``H``: converged, accepted by the line search, or
+        neither (``accepted`` None)."""
+        qp = self._qp(H, st.J, st.g, st.r, check, st.base)
+        st.base = qp.base
+        if qp.step is None:
+            return _Attempt(None, None, None)
+        if damping <= self.TAU_CONVERGED and self._converged(qp.step, qp.fac, st.J, st.X):
+            return _Attempt(st.D + qp.step, None, qp.lam)
+        out = self._line_search(
+            st.D, st.X, qp.step, H, qp.fac, st.J, st.g, st.b, st.mu, qp.lam, full_only=full_only
+        )
+        return _Attempt(None, out, qp.lam)
 
-        Returns ``("converged", (D + step, λ))`` when the step itself is below tolerance.
-        """
-        step, fac, lam_qp, st.base = self._qp(H, st.J, st.g, st.r, check, st.base)
-        if step is None:
-            return None, None
-        if damping <= self.TAU_CONVERGED and self._converged(step, fac, st.J, st.X):
-            return "converged", (st.D + step, lam_qp)
-        out = self._line_search(st.D, st.X, step, H, fac, st.J, st.g, st.b, st.mu, lam_qp,
-                                full_only=full_only)
-        return out, lam_qp
+    def _step(self, st: _Iterate, tau: float) -> _Choice:
+        """Choose this iteration's step (see :meth:`stage`).
 
-    def _step(self, st: _Iterate, tau: float):
-        """Choose this iteration's step; returns ``(kind, τ used, result, λ)``.
-
-        ``kind`` is ``"newton"``, ``"eq8"``, ``"damped"`` or ``"converged"`` (then ``result``
-        is the final ``D``); ``result`` is None if no step was accepted.
+        ``kind`` is ``"newton"``, ``"eq8"``, ``"damped"``, ``"converged"`` (then ``final`` is
+        the final ``D``) or ``"failed"`` (no step accepted).
         """
         if st.C is not None:
-            out, lam = self._attempt(st, self.lagrangian(st.C, 0.0), check=True)
-            if isinstance(out, str):
-                return "converged", 0.0, *lam
-            if out is not None:
-                return "newton", 0.0, out, lam
-        cands = []
-        out, lam = self._attempt(st, self.K, check=False, full_only=False)
-        if isinstance(out, str):
-            return "converged", 0.0, *lam
-        if out is not None:
-            if out[4] == 1.0 and st.C is None:  # a full Eq. 8 step and nothing to damp
-                return "eq8", 0.0, out, lam
-            cands.append(("eq8", 0.0, out, lam))
+            a = self._attempt(st, self.lagrangian(st.C, 0.0), check=True)
+            if a.final is not None:
+                return _Choice("converged", 0.0, None, a.lam, a.final)
+            if a.accepted is not None:
+                return _Choice("newton", 0.0, a.accepted, a.lam)
+        cands: list[_Choice] = []
+        a = self._attempt(st, self.K, check=False, full_only=False)
+        if a.final is not None:
+            return _Choice("converged", 0.0, None, a.lam, a.final)
+        if a.accepted is not None:
+            eq8 = _Choice("eq8", 0.0, a.accepted, a.lam)
+            if a.accepted.alpha == 1.0 and st.C is None:  # a full Eq. 8 step, nothing to damp
+                return eq8
+            cands.append(eq8)
         tau = max(tau, self.TAU_MIN)
         while tau <= self.TAU_MAX:
-            out, lam = self._attempt(st, self.lagrangian(st.C, tau), check=True, damping=tau)
-            if isinstance(out, str):
-                return "converged", tau, *lam
-            if out is not None:
-                cands.append(("damped", tau, out, lam))
+            a = self._attempt(st, self.lagrangian(st.C, tau), check=True, damping=tau)
+            if a.final is not None:
+                return _Choice("converged", tau, None, a.lam, a.final)
+            if a.accepted is not None:
+                cands.append(_Choice("damped", tau, a.accepted, a.lam))
                 break
             tau *= 10.0
         if not cands:
-            return "failed", tau, None, None
-        mu = max(c[2][5] for c in cands)
-        return min(cands, key=lambda c: self.energy(c[2][0], st.b)
-                   + mu * float(np.linalg.norm(c[2][3])))
+            return _Choice("failed", tau, None, None)
+        mu = max(c.accepted.mu for c in cands)
+        return min(
+            cands,
+            key=lambda c: (
+                self.energy(c.accepted.D, st.b) + mu * float(np.linalg.norm(c.accepted.r))
+            ),
+        )
 
     def row_scales(self, J: sps.csr_array, X: NDArray) -> NDArray:
         """Natural size of each parameter value: ``|X_i| + L ‖J_i‖₁`` ``(m,)``."""
@@ -395,8 +543,9 @@ class _NewtonKKT:
             return 0.0
         return rest / float(np.linalg.norm(grad))
 
-    def _stalled_at_a_flat_minimum(self, P: NDArray, D: NDArray, r: NDArray,
-                                   energies: list[float]) -> bool:
+    def _stalled_at_a_flat_minimum(
+        self, P: NDArray, D: NDArray, r: NDArray, energies: list[float]
+    ) -> bool:
         """Converged where the energy is flat: damped steps no longer change anything.
 
         Only asked after several consecutive damped steps (a direction with neither energy nor
@@ -416,16 +565,17 @@ class _NewtonKKT:
             return False
         return self.stationarity(J, D) <= self.kkt_tol
 
-    def _finish(self, D: NDArray, X: NDArray, lam: NDArray, it: int,
-                history: list[float]) -> tuple[NDArray, NDArray, int]:
+    def _finish(
+        self, D: NDArray, X: NDArray, lam: NDArray, it: int, history: list[float]
+    ) -> _StageResult:
         try:
             _, F = self.values(D)
         except SolveError as exc:  # pragma: no cover - a step below rounding
             raise _StageFailed(str(exc), D, it, history) from exc
         history.append(float(np.abs(X - F).max(initial=0.0)))
-        return D, lam, it
+        return _StageResult(D, lam, it)
 
-    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, check: bool, base):
+    def _qp(self, H, J: sps.csr_array, g: NDArray, r: NDArray, check: bool, base) -> _QPStep:
         """The Newton–KKT step for the Hessian ``H`` and its multipliers.
 
         Returns ``(step, factorization, λ, base)``.  ``base`` is a dense factorization of this
@@ -443,21 +593,25 @@ class _NewtonKKT:
                     base = fac
         except SolveError:
             if check:
-                return None, None, None, base
+                return _QPStep(None, None, None, base)
             raise
         if H is self.K and not self.curved:
             self._fac_K = fac
         step = fac.solve(r, g)
         HS = np.asarray(H @ step).ravel()
-        if check and not (np.isfinite(step).all()
-                          and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))):
-            return None, None, None, base
+        if check and not (
+            np.isfinite(step).all() and float(step @ HS) > 1e-10 * float(step @ (self.K @ step))
+        ):
+            return _QPStep(None, None, None, base)
         grad = 2 * (HS + g)
-        lam = (fac.multipliers(grad) if isinstance(fac, DenseNullSpace)
-               else self.multipliers(J, grad))
-        return step, fac, lam, base
+        lam = (
+            fac.multipliers(grad) if isinstance(fac, DenseNullSpace) else self.multipliers(J, grad)
+        )
+        return _QPStep(step, fac, lam, base)
 
-    def _line_search(self, D, X, step, H, fac, J, g, b, mu, lam_qp, *, full_only: bool):
+    def _line_search(
+        self, D, X, step, H, fac, J, g, b, mu, lam_qp, *, full_only: bool
+    ) -> _Accepted | None:
         """Backtracking on ``φ = E + μ‖Π r‖`` with a second-order correction.
 
         Returns ``(D, P, F, r, α, μ)`` at the accepted point, or None if no step is accepted
@@ -468,20 +622,24 @@ class _NewtonKKT:
         def theta(res: NDArray) -> float:
             return float(np.linalg.norm(J @ fac.solve(res)))
 
-        def trial(Dt: NDArray):
+        def trial(Dt: NDArray) -> _Evaluation | None:
             try:
                 Pt, Ft = self.values(Dt)
             except SolveError:
                 return None
             rt = X - Ft
-            return Pt, Ft, rt, self.energy(Dt, b), theta(rt)
+            return _Evaluation(Pt, Ft, rt, self.energy(Dt, b), theta(rt))
 
         th0 = float(np.linalg.norm(J @ step))  # = ‖Π r‖: J step = Π r
         dE = 2.0 * float(g @ step)
         curv = max(float(step @ np.asarray(H @ step).ravel()), 0.0)
         if th0 > 0:
-            mu = max(mu, 1.1 * (dE + curv) / (0.5 * th0), 1.1 * float(np.linalg.norm(lam_qp)),
-                     self.mu_floor)
+            mu = max(
+                mu,
+                1.1 * (dE + curv) / (0.5 * th0),
+                1.1 * float(np.linalg.norm(lam_qp)),
+                self.mu_floor,
+            )
         E0 = self.energy(D, b)
         phi0 = E0 + mu * th0
         dphi = min(dE - mu * th0, 0.0)
@@ -490,10 +648,10 @@ class _NewtonKKT:
         noise_E = 16 * eps * (abs(E0) + float(aD @ (self.absK @ aD)))
         noise = noise_E + 16 * eps * mu * float(np.linalg.norm(self.row_scales(J, X)))
 
-        def accept(out, alpha: float) -> bool:
+        def accept(out: _Evaluation | None, alpha: float) -> bool:
             if out is None:
                 return False
-            _, _, _, E, th = out
+            E, th = out.E, out.theta
             if E + mu * th <= phi0 + self.ARMIJO * alpha * dphi + noise:
                 return True
             # a Pareto improvement is always safe: less residual, no more energy (to rounding)
@@ -504,41 +662,39 @@ class _NewtonKKT:
             Dt = D + alpha * step
             out = trial(Dt)
             if accept(out, alpha):
-                return (Dt, *out[:3], alpha, mu)
+                return _Accepted(Dt, out.P, out.F, out.r, alpha, mu)
             if alpha == 1.0 and out is not None:
                 # second-order corrections: re-project on the constraints from the full step
                 # (repeated while they help: ill-conditioned J gives large multipliers, so
                 # the merit needs the residual far down)
                 Dc, outc = Dt, out
                 for _ in range(self.MAX_CORRECTIONS):
-                    Dn = Dc + fac.solve(outc[2])
+                    Dn = Dc + fac.solve(outc.r)
                     outn = trial(Dn)
-                    if outn is None or outn[4] >= outc[4]:
+                    if outn is None or outn.theta >= outc.theta:
                         break
                     Dc, outc = Dn, outn
                     if accept(outc, 1.0):
-                        return (Dc, *outc[:3], 1.0, mu)
+                        return _Accepted(Dc, outc.P, outc.F, outc.r, 1.0, mu)
             if full_only:
                 return None
             alpha *= 0.5
         return None
 
     # ------------------------------------------------------------------ driver
-    def run(self, D0: NDArray, X: NDArray) -> tuple[NDArray, int, list[float]]:
-        """Converge to ``X`` from ``D0``, by continuation on the targets if needed.
+    def run(self, D0: NDArray, X: NDArray) -> NewtonOutcome:
+        """Converge to ``X`` ``(m,)`` from ``D0`` ``(N,)``, by continuation on the targets if
+        needed.
 
-        Returns
-        -------
-        D : (N,) ndarray
-        iterations : int
-            Newton iterations over all stages.
-        history : list of float
-            Max residual (against the stage's targets) after each iteration.
+        Raises
+        ------
+        SolveError
+            No convergence; the residuals per parameter and the history are attached.
         """
         history: list[float] = []
         try:
-            D, _, its = self.stage(D0, X, None, history)
-            return D, its, history
+            first = self.stage(D0, X, None, history)
+            return NewtonOutcome(first.D, first.iterations, history)
         except _StageFailed as exc:
             iterations, last = exc.iterations, exc
         try:
@@ -550,7 +706,7 @@ class _NewtonKKT:
             t_new = min(1.0, t + dt)
             Xt = X if t_new == 1.0 else F0 + t_new * (X - F0)
             try:
-                D_new, lam_new, its = self.stage(D, Xt, lam, history)
+                done = self.stage(D, Xt, lam, history)
             except _StageFailed as exc:
                 iterations += exc.iterations
                 last = exc
@@ -558,32 +714,38 @@ class _NewtonKKT:
                 if dt < self.MIN_INCREMENT:
                     break
                 continue
-            iterations += its
-            D, lam, t = D_new, lam_new, t_new
+            iterations += done.iterations
+            D, lam, t = done.D, done.lam, t_new
             if t == 1.0:
-                return D, iterations, history
+                return NewtonOutcome(D, iterations, history)
             dt = min(2.0 * dt, 1.0 - t)
         self._fail(D, X, t, last, iterations, history)
         raise AssertionError("unreachable")  # pragma: no cover
 
-    def _fail(self, D: NDArray, X: NDArray, t: float, last: _StageFailed, iterations: int,
-              history: list[float]) -> None:
-        model = self.model
+    def _fail(
+        self,
+        D: NDArray,
+        X: NDArray,
+        t: float,
+        last: _StageFailed,
+        iterations: int,
+        history: list[float],
+    ) -> None:
         try:
             F = self.values(D)[1]
             r = X - F
         except SolveError:  # pragma: no cover - D is a converged stage or the start
             r = np.full(X.shape, np.nan)
-        off = self.sys.offsets
-        residuals = {p.name: r[a:b] for p, a, b in
-                     zip(model._params, off[:-1], off[1:])}
-        worst = max(residuals, key=lambda n: float(np.abs(residuals[n]).max(initial=0.0)),
-                    default=None)
+        residuals = {str(b.parameter.name): r[b.start : b.stop] for b in self.stack.blocks}
+        worst = max(
+            residuals, key=lambda n: float(np.abs(residuals[n]).max(initial=0.0)), default=None
+        )
         raise SolveError(
             f"the nonlinear solve did not converge ({last.reason}; {iterations} iterations, "
             f"continuation reached {100 * t:.0f} % of the target change; max residual "
             f"{float(np.abs(r).max(initial=0.0)):.3e}"
-            + (f" on {worst!r}" if worst else "") + "); model left unchanged",
+            + (f" on {worst!r}" if worst else "")
+            + "); model left unchanged",
             residuals=residuals,
             history=history,
         )
