@@ -23,7 +23,7 @@ from shapeparam.constraints.distance import Distance
 from shapeparam.constraints.planarity import Planarity
 from shapeparam.constraints.surface_area import SurfaceArea
 from shapeparam.constraints.volume import EnclosedVolume
-from shapeparam.errors import SolveError
+from shapeparam.errors import InputError, SolveError
 from shapeparam.geometry import Geometry
 
 
@@ -293,14 +293,18 @@ def test_non_convergence_raises_with_residuals_and_leaves_the_model_unchanged():
 
 
 def test_an_unreachable_target_fails_cleanly():
-    """A negative distance: the best fit makes the vertices coincide, where it has no gradient."""
+    """A negative distance is refused when it is set (it has no best fit with a gradient), and
+    a reachable target the iteration caps do not allow fails with the residuals attached."""
     model = foil_model(shape=(6, 4), n=41)
     foil = model.geometry
     iu, il = sp.airfoil.station(foil, 0.5)
     t = model.add(Distance(iu, il), name="thick")
     before = model.points
-    with pytest.raises(SolveError, match="did not converge.*'thick'") as info:
+    with pytest.raises(InputError, match="'thick'.*impossible.*> 0"):
         model.solve({t: -0.05})
+    assert np.array_equal(model.points, before)
+    with pytest.raises(SolveError, match="did not converge.*'thick'") as info:
+        model.solve({t: 0.5}, max_iter=1, max_total_iter=2)
     assert info.value.residuals["thick"].shape == (1,)
     assert np.array_equal(model.points, before)
 

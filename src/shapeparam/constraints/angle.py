@@ -30,6 +30,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.parameter import TargetDomain
 from ..errors import InputError
 from ..geometry import Geometry
 from ._common import NonlinearParameter, describe_with, skew
@@ -182,6 +183,12 @@ class Angle(NonlinearParameter):
                 "angle is not differentiable at 0 or pi, give an `axis` for a signed angle"
             )
         self._ref = float(np.arctan2(s, c))
+        if not self.signed:
+            self.target_domain = TargetDomain(
+                0.0, np.pi, open_lower=True, open_upper=True,
+                reason="an unsigned 3D angle lies strictly between 0 and pi (no derivative at "
+                       "either end); give an `axis` for a signed angle",
+            )
 
     # ------------------------------------------------------------------ kernels
     def _directions(self, P: NDArray) -> tuple[NDArray, NDArray]:

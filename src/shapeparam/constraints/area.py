@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.parameter import TargetDomain
 from ..errors import InputError
 from ..geometry import Geometry
 from ._common import NonlinearParameter, describe_with, skew
@@ -64,6 +65,11 @@ class EnclosedArea(NonlinearParameter):
     """
 
     kind: ClassVar[str] = "enclosed-area"
+    #: the area is measured with the baseline's orientation, so it is positive
+    target_domain = TargetDomain(
+        0.0, open_lower=True,
+        reason="an area of zero or less turns the outline inside out (it would cross itself)",
+    )
 
     def __init__(self, loop: ArrayLike, *, planar_tol: float = 1e-6,
                  name: str | None = None) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
+from ..core.parameter import TargetDomain
 from ..errors import InputError
 from ..geometry import Geometry
 from ._common import NonlinearParameter, describe_with
@@ -49,6 +50,12 @@ class Distance(NonlinearParameter):
     """
 
     kind: ClassVar[str] = "distance"
+    #: a distance is positive; at 0 it has no derivative (no direction between the vertices)
+    target_domain = TargetDomain(
+        0.0, open_lower=True,
+        reason="a distance is positive, and at 0 it has no derivative; to make two vertices "
+               "coincide use a RelativePosition (linear) instead",
+    )
 
     def __init__(self, vertex_i: int, vertex_j: int, *, name: str | None = None) -> None:
         if int(vertex_i) == int(vertex_j):

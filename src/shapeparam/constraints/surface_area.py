@@ -22,6 +22,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.parameter import TargetDomain
 from ..errors import InputError
 from ..geometry import Geometry
 from ._common import NonlinearParameter, assemble_blocks, describe_with, scatter_gradient, skew
@@ -78,6 +79,9 @@ class SurfaceArea(NonlinearParameter):
     """
 
     kind: ClassVar[str] = "surface-area"
+    target_domain = TargetDomain(
+        0.0, open_lower=True, reason="a surface area is positive"
+    )
 
     def __init__(self, faces: ArrayLike, *, name: str | None = None) -> None:
         faces_g, verts, local = local_faces(faces, name or self.kind)

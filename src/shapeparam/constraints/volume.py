@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.parameter import TargetDomain
 from ..errors import InputError
 from ..geometry import Geometry
 from ._common import NonlinearParameter, describe_with, scatter_gradient
@@ -106,6 +107,11 @@ class EnclosedVolume(NonlinearParameter):
     """
 
     kind: ClassVar[str] = "volume"
+    #: the volume is measured with the baseline's orientation, so it is positive
+    target_domain = TargetDomain(
+        0.0, open_lower=True,
+        reason="a volume of zero or less flattens the surface or turns it inside out",
+    )
 
     def __init__(self, faces: ArrayLike, *, name: str | None = None) -> None:
         faces_g, verts, local = local_faces(faces, name or self.kind)

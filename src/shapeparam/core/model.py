@@ -33,17 +33,56 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError, ShapeParamError
+from ..errors import InputError, ShapeParamError, SolveError
 from ..geometry import Geometry
 from .deformer import Deformer, Embedding, expand_basis
 from .energy import Energy
 from .newton import NewtonKKT, NonlinearProblem
+from .orientation import FoldCheck
 from .parameter import ShapeParameter
 from .result import SolveResult
 from .solver import KKTFactorization, factorize
 from .stacked import ParameterStack, StackedParameters
 
-__all__ = ["ShapeModel"]
+__all__ = ["ShapeModel", "check_solve_controls"]
+
+
+def check_solve_controls(
+    *, tol: Any, max_iter: Any, max_total_iter: Any = None, max_time: Any = None
+) -> tuple[float, int, int, float | None]:
+    """Validate the controls of a nonlinear solve; returns them as ``(tol, max_iter,
+    max_total_iter, max_time)`` with the default ``max_total_iter = 4 * max_iter`` filled in.
+
+    Raises
+    ------
+    InputError
+        Naming the control: ``tol`` not a positive finite number, ``max_iter`` or
+        ``max_total_iter`` not a positive integer, ``max_time`` not positive (or None).
+    """
+
+    def positive_int(name: str, v: Any) -> int:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise InputError(f"`{name}` must be a positive integer, got {v!r}")
+        return int(v)
+
+    try:
+        t = float(tol)
+    except (TypeError, ValueError):
+        t = float("nan")
+    if not (np.isfinite(t) and t > 0):
+        raise InputError(f"`tol` must be a positive finite number, got {tol!r}")
+    mi = positive_int("max_iter", max_iter)
+    mt = 4 * mi if max_total_iter is None else positive_int("max_total_iter", max_total_iter)
+    if max_time is not None:
+        try:
+            s = float(max_time)
+        except (TypeError, ValueError):
+            s = float("nan")
+        if not s > 0:  # NaN fails too
+            raise InputError(f"`max_time` must be a positive number of seconds or None, "
+                             f"got {max_time!r}")
+        max_time = s
+    return t, mi, mt, max_time
 
 Handle = ShapeParameter | str
 
@@ -91,9 +130,22 @@ class ShapeModel:
         Factorization (see :mod:`shapeparam.core.solver`).
     tol : float
         Nonlinear solves stop when the step and the residual are below ``tol`` times the
-        geometry's size.
+        geometry's size; a solve that stops where the energy is flat must moreover be
+        stationary, the energy gradient in the row space of ``dF/dD`` to ``max(tol, 1e-9)``
+        relative.  A positive finite number.
     max_iter : int
-        Iteration cap of nonlinear solves.
+        Iteration cap of each stage of a nonlinear solve (a positive integer).
+    max_total_iter : int, optional
+        Hard cap on the iterations of one nonlinear solve over all its continuation stages;
+        default ``4 * max_iter``.
+    max_time : float or None
+        Hard cap on the wall time of one nonlinear solve, in seconds (checked before each
+        iteration); default 300, None for no limit.
+    flips : {"report", "raise"}
+        What a solve does when elements (3D triangles, 2D segments) of the surface turn over
+        against their neighbours (a fold, see :mod:`shapeparam.core.orientation`): report them
+        in :attr:`SolveResult.flipped <shapeparam.core.result.SolveResult.flipped>` (the
+        default), or raise :class:`SolveError` naming them and leave the model unchanged.
     registry : Registry, optional
         Where names are looked up; default the process-wide registry.
 
@@ -120,6 +172,9 @@ class ShapeModel:
         solver: str = "auto",
         tol: float = 1e-11,
         max_iter: int = 50,
+        max_total_iter: int | None = None,
+        max_time: float | None = 300.0,
+        flips: str = "report",
         registry: Any = None,
     ) -> None:
         if not isinstance(geometry, Geometry):
@@ -133,8 +188,12 @@ class ShapeModel:
                 f"deformer is {self._deformer.dim}D but the geometry is {geometry.dim}D"
             )
         self.solver = solver
-        self.tol = float(tol)
-        self.max_iter = int(max_iter)
+        self.tol, self.max_iter, self.max_total_iter, self.max_time = check_solve_controls(
+            tol=tol, max_iter=max_iter, max_total_iter=max_total_iter, max_time=max_time
+        )
+        if flips not in ("raise", "report"):
+            raise InputError(f"`flips` must be 'raise' or 'report', got {flips!r}")
+        self.flips = flips
         self._embedding = self._deformer.embed(geometry.points)
         self._K: sps.csr_array | None = None
         self._params: list[ShapeParameter] = []
@@ -144,6 +203,7 @@ class ShapeModel:
         self._system: _System | None = None
         self._gain: NDArray | None = None
         self._newton_state: Any = None  # last converged nonlinear solve, reused by gain()
+        self._folds: FoldCheck | None = None  # neighbouring elements of the baseline
         self._counter = 0
         self.result: SolveResult | None = None
 
@@ -438,6 +498,8 @@ class ShapeModel:
         *,
         tol: float | None = None,
         max_iter: int | None = None,
+        max_total_iter: int | None = None,
+        max_time: float | None = None,
     ) -> SolveResult:
         """Deform the baseline so the parameters meet their targets, with minimal energy.
 
@@ -445,8 +507,9 @@ class ShapeModel:
         ----------
         targets : mapping of parameter (or name) to value, optional
             New targets; the other parameters keep theirs.
-        tol, max_iter : optional
-            Override the model's nonlinear tolerance and iteration cap for this call.
+        tol, max_iter, max_total_iter, max_time : optional
+            Override the model's nonlinear tolerance and caps for this call (validated as in
+            the constructor).
 
         Returns
         -------
@@ -455,17 +518,26 @@ class ShapeModel:
         Raises
         ------
         InputError
-            A bad target (NaN, wrong size, unknown parameter).
+            A bad target (NaN, wrong size, outside the parameter's domain, unknown
+            parameter) or a bad control (``tol``, ``max_iter``, ...).
         SolveError
-            No convergence; the residuals are attached.  In every error case the model —
-            targets, deformation, surface — is left exactly as it was.
+            No convergence within the caps, or faces turned over (with ``flips="raise"``);
+            the residuals are attached.  In every error case the model — targets,
+            deformation, surface — is left exactly as it was.
         """
         new_targets = self._checked_targets(targets)
+        mi = self.max_iter if max_iter is None else max_iter
+        controls = check_solve_controls(
+            tol=self.tol if tol is None else tol,
+            max_iter=mi,
+            max_total_iter=(max_total_iter if max_total_iter is not None
+                            else self.max_total_iter if max_iter is None else None),
+            max_time=self.max_time if max_time is None else max_time,
+        )
         saved = dict(self._targets)
         self._targets.update(new_targets)
         try:
-            result = self._solve(tol=self.tol if tol is None else tol,
-                                 max_iter=self.max_iter if max_iter is None else max_iter)
+            result = self._solve(*controls)
         except BaseException:
             self._targets = saved
             raise
@@ -475,7 +547,8 @@ class ShapeModel:
         self.result = result
         return result
 
-    def _solve(self, *, tol: float, max_iter: int) -> SolveResult:
+    def _solve(self, tol: float, max_iter: int, max_total_iter: int,
+               max_time: float | None) -> SolveResult:
         t0 = time.perf_counter()
         sys = self._build_system()
         t1 = time.perf_counter()
@@ -485,7 +558,10 @@ class ShapeModel:
             D = flat.reshape(self._D.shape)
             iterations, history, converged = 1, [], True
         else:
-            D, iterations, history, converged = self._newton(sys, X, tol=tol, max_iter=max_iter)
+            D, iterations, history, converged = self._newton(
+                sys, X, tol=tol, max_iter=max_iter, max_total_iter=max_total_iter,
+                max_time=max_time,
+            )
         t2 = time.perf_counter()
         points = self._embedding.apply(D)
         t3 = time.perf_counter()
@@ -497,6 +573,21 @@ class ShapeModel:
         energy = float(flat @ (self.K @ flat))
         names = self.names
         sl = [slice(a, b) for a, b in zip(sys.offsets[:-1], sys.offsets[1:])]
+        if self._folds is None:
+            self._folds = FoldCheck.of(self._geometry)
+        flipped = self._folds.folded(points)
+        if flipped.size and self.flips == "raise":
+            word = self._folds.word
+            shown = ", ".join(map(str, flipped[:8].tolist())) + (", ..." if flipped.size > 8
+                                                                 else "")
+            raise SolveError(
+                f"the solve turned {flipped.size} of {len(self._folds.elements)} {word}s over "
+                f"({word}s {shown}): the targets ask for a surface that folds onto itself; "
+                "change the targets, or pass flips='report' to keep such shapes; model left "
+                "unchanged",
+                residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
+                history=history,
+            )
         return SolveResult(
             points=points,
             D=D,
@@ -508,6 +599,7 @@ class ShapeModel:
             converged=converged,
             history=history,
             timings={"factorize": t1 - t0, "solve": t2 - t1, "apply": t3 - t2},
+            flipped=flipped,
         )
 
     def _scale(self) -> float:
@@ -515,7 +607,8 @@ class ShapeModel:
         return max(float(np.max(b[1] - b[0])), 1e-300)
 
     def _newton(
-        self, sys: _System, X: NDArray, *, tol: float, max_iter: int
+        self, sys: _System, X: NDArray, *, tol: float, max_iter: int, max_total_iter: int,
+        max_time: float | None,
     ) -> tuple[NDArray, int, list[float], bool]:
         """Newton–KKT iteration of Eq. 8 from the current deformation (see :class:`_NewtonKKT`).
 
@@ -525,7 +618,8 @@ class ShapeModel:
         :class:`SolveError` with the residuals; nothing of the model is changed here.
         """
         newton = NewtonKKT(self._nonlinear_problem(sys), tol=tol, max_iter=max_iter,
-                           method=self.solver)
+                           method=self.solver, max_total_iter=max_total_iter,
+                           max_time=max_time)
         out = newton.run(self._D.reshape(-1).copy(), X)
         self._newton_state = newton  # its curvature cache serves gain() at this solution
         return out.D.reshape(self._D.shape), out.iterations, out.history, True
@@ -640,6 +734,7 @@ class ShapeModel:
         self._deformer = deformer
         self._embedding = embedding
         self._K = None
+        self._folds = None
         self._D = np.zeros((deformer.n_control, deformer.dim))
         self._points = np.array(geometry.points)
         self._targets = targets
@@ -647,13 +742,22 @@ class ShapeModel:
         self.result = None
 
     def save(self, path: Any, **options: Any) -> Any:
-        """Write this parameterization as a TOML case file (see :func:`shapeparam.case.save_case`).
+        """Deprecated: use :func:`shapeparam.case.save_case` ``(model, path)``.
 
-        ``shapeparam.case.load_case(path).model`` loads it back into an identical model.
+        Writing case files is the case layer's job; the core does not import it.  This thin
+        delegation is kept for one release and warns.
         """
-        from ..case import save_case
+        import importlib
+        import warnings
 
-        return save_case(self, path, **options)
+        warnings.warn(
+            "ShapeModel.save(path) is deprecated and will be removed in the next release; "
+            "use shapeparam.case.save_case(model, path)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        # resolved at call time by name: the core keeps no import of the case layer
+        return importlib.import_module("shapeparam.case").save_case(self, path, **options)
 
     def describe(self) -> dict[str, Any]:
         """A JSON-able summary (deformer, energy, parameters)."""

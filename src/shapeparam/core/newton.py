@@ -13,6 +13,7 @@ they keep their single cached solve.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -153,9 +154,13 @@ class _StageResult(NamedTuple):
 class _StageFailed(Exception):
     """A Newton stage stopped without converging (internal; turned into SolveError)."""
 
-    def __init__(self, reason: str, D: NDArray, iterations: int, history: list[float]) -> None:
+    def __init__(
+        self, reason: str, D: NDArray, iterations: int, history: list[float], *, final: bool = False
+    ) -> None:
         super().__init__(reason)
         self.reason, self.D, self.iterations, self.history = reason, D, iterations, history
+        #: the solve's budget is spent: no further continuation stage is tried
+        self.final = final
 
 
 @dataclass
@@ -217,7 +222,14 @@ class NewtonKKT:
     MIN_INCREMENT = 1.0 / 512
 
     def __init__(
-        self, problem: NonlinearProblem, *, tol: float, max_iter: int, method: str = "auto"
+        self,
+        problem: NonlinearProblem,
+        *,
+        tol: float,
+        max_iter: int,
+        method: str = "auto",
+        max_total_iter: int | None = None,
+        max_time: float | None = None,
     ) -> None:
         self.problem = problem
         self.stack = problem.stack
@@ -228,6 +240,11 @@ class NewtonKKT:
         #: first-order optimality a flat-minimum exit must reach (see :meth:`stationarity`)
         self.kkt_tol = max(float(tol), self.KKT_FLOOR)
         self.max_iter = int(max_iter)
+        #: hard caps per call of :meth:`run`, over all continuation stages
+        self.max_total_iter = 4 * self.max_iter if max_total_iter is None else int(max_total_iter)
+        self.max_time = None if max_time is None else float(max_time)
+        self._spent = 0
+        self._deadline = float("inf")
         self.method = method
         N = self.K.shape[0]
         self.sparse = method == "sparse" or (method == "auto" and N > DENSE_LIMIT)
@@ -413,6 +430,7 @@ class NewtonKKT:
         energies = [self.energy(D, self.gradient(D)[1])]
         for it in range(1, self.max_iter + 1):
             st = it_state
+            self._spend(st.D, it - 1, history)
             try:
                 st.J = self.jacobian(st.P)
                 st.g, st.b = self.gradient(st.D)
@@ -447,6 +465,26 @@ class NewtonKKT:
         raise _StageFailed(
             f"no convergence in {self.max_iter} iterations", it_state.D, self.max_iter, history
         )
+
+    def _spend(self, D: NDArray, iterations: int, history: list[float]) -> None:
+        """Count one iteration against the solve's caps; raises a final stage failure."""
+        if self._spent >= self.max_total_iter:
+            raise _StageFailed(
+                f"the cap of {self.max_total_iter} iterations per solve was reached",
+                D,
+                iterations,
+                history,
+                final=True,
+            )
+        if time.perf_counter() > self._deadline:
+            raise _StageFailed(
+                f"the time limit of {self.max_time:g} s per solve was reached",
+                D,
+                iterations,
+                history,
+                final=True,
+            )
+        self._spent += 1
 
     def _attempt(
         self, st: _Iterate, H, *, check: bool, full_only: bool = True, damping: float = 0.0
@@ -686,17 +724,26 @@ class NewtonKKT:
         """Converge to ``X`` ``(m,)`` from ``D0`` ``(N,)``, by continuation on the targets if
         needed.
 
+        At most :attr:`max_iter` iterations per stage, :attr:`max_total_iter` over all stages
+        and :attr:`max_time` seconds in all (checked before each iteration).
+
         Raises
         ------
         SolveError
             No convergence; the residuals per parameter and the history are attached.
         """
         history: list[float] = []
+        self._spent = 0
+        self._deadline = (
+            float("inf") if self.max_time is None else time.perf_counter() + self.max_time
+        )
         try:
             first = self.stage(D0, X, None, history)
             return NewtonOutcome(first.D, first.iterations, history)
         except _StageFailed as exc:
             iterations, last = exc.iterations, exc
+        if last.final:
+            self._fail(D0, X, 0.0, last, iterations, history)
         try:
             F0 = self.values(D0)[1]
         except SolveError as exc:
@@ -710,6 +757,8 @@ class NewtonKKT:
             except _StageFailed as exc:
                 iterations += exc.iterations
                 last = exc
+                if exc.final:
+                    break
                 dt *= 0.25
                 if dt < self.MIN_INCREMENT:
                     break

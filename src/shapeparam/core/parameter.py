@@ -19,7 +19,7 @@ the global vertex set and chains them with the deformer's basis (paper Eq. 4).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 import scipy.sparse as sps
@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..geometry import Geometry
 
-__all__ = ["ShapeParameter", "Constraint", "parse_components", "AXES"]
+__all__ = ["ShapeParameter", "Constraint", "TargetDomain", "parse_components", "AXES"]
 
 AXES = "xyz"
 
@@ -64,6 +64,51 @@ def parse_components(components: str | ArrayLike | None, dim: int, *, what: str)
     return np.array(sorted(out), dtype=np.int64)
 
 
+class TargetDomain(NamedTuple):
+    """The target values a parameter can reach: an interval, open or closed at each end.
+
+    Attributes
+    ----------
+    lower, upper : float
+        The bounds (``±inf`` for none).
+    open_lower, open_upper : bool
+        True when the bound itself is excluded (``lower < x`` rather than ``lower ≤ x``).
+    reason : str
+        Why, for the error message (e.g. "a volume of zero or less turns the surface inside
+        out").
+
+    Examples
+    --------
+    >>> TargetDomain(0.0, open_lower=True).describe()
+    '> 0'
+    """
+
+    lower: float = -np.inf
+    upper: float = np.inf
+    open_lower: bool = False
+    open_upper: bool = False
+    reason: str = ""
+
+    def contains(self, values: NDArray) -> NDArray:
+        """Boolean mask ``(size,)``: which values lie in the domain."""
+        v = np.asarray(values, dtype=np.float64)
+        lo = v > self.lower if self.open_lower else v >= self.lower
+        hi = v < self.upper if self.open_upper else v <= self.upper
+        return lo & hi
+
+    def describe(self) -> str:
+        """The domain in words: ``"> 0"``, ``"in [0, 3.14159]"``."""
+        lo, hi = np.isfinite(self.lower), np.isfinite(self.upper)
+        if lo and hi:
+            return (f"in {'(' if self.open_lower else '['}{self.lower:g}, {self.upper:g}"
+                    f"{')' if self.open_upper else ']'}")
+        if lo:
+            return f"{'>' if self.open_lower else '>='} {self.lower:g}"
+        if hi:
+            return f"{'<' if self.open_upper else '<='} {self.upper:g}"
+        return "any finite value"
+
+
 class ShapeParameter(ABC):
     """A shape parameter ``f(T)`` of a few vertices; a design variable or a constraint.
 
@@ -79,10 +124,16 @@ class ShapeParameter(ABC):
         True when ``f`` is linear in the vertex coordinates (constant jacobian).
     name : str or None
         User label; the model assigns ``"<kind>-<n>"`` when None.
+    target_domain : TargetDomain or None
+        The values a target may take (checked by :meth:`check_target`, so an impossible
+        target — a negative volume, a negative distance — is refused when it is set, not
+        discovered by a failing solve); None: any finite value.  A class attribute an
+        instance may override.
     """
 
     kind: ClassVar[str] = "parameter"
     linear: ClassVar[bool] = False
+    target_domain: TargetDomain | None = None
 
     def __init__(self, vertices: ArrayLike, *, name: str | None = None) -> None:
         idx = np.asarray(vertices)

@@ -32,6 +32,10 @@ class SolveResult:
         Max-norm of the residual after each iteration.
     timings : dict of str to float
         Seconds spent in ``"factorize"``, ``"solve"``, ``"apply"``.
+    flipped : (k,) ndarray of int
+        Elements (3D faces, 2D segments) the deformation turned over against their neighbours
+        (see :mod:`shapeparam.core.orientation`); empty for a sound shape.  A model with
+        ``flips="raise"`` never returns a result with flipped elements.
     """
 
     points: NDArray
@@ -44,6 +48,7 @@ class SolveResult:
     converged: bool = True
     history: list[float] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    flipped: NDArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def max_residual(self) -> float:

@@ -1,0 +1,121 @@
+r"""Folds: elements of a surface that a deformation turned over against their neighbours.
+
+A smooth deformation keeps every element (3D triangle, 2D polyline segment) facing the way its
+neighbours face.  When targets ask for the impossible — a volume pushed through zero, a pilot
+point dragged through the opposite surface — the solve can still "succeed" with a surface that
+folds onto itself.  :class:`FoldCheck` finds those elements after a solve.
+
+The test is local and rotation invariant, so large rigid motions of a part (a winglet bent up by
+90°) are not folds.  For each pair of neighbouring elements ``(e, f)`` — triangles sharing an
+edge, consecutive segments of a polyline — with directions ``a, b`` (unit normals of triangles,
+unit tangents of segments), the pair *folds* when
+
+.. math::  a_0 \cdot b_0 > \tfrac12 \quad\text{and}\quad a \cdot b < 0,
+
+i.e. neighbours within 60° of each other on the baseline end up more than 90° apart.  Sharp
+baseline creases (a trailing edge) are never pairs, and degenerate elements are skipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry import Geometry
+
+__all__ = ["FoldCheck"]
+
+#: neighbours closer than this (cosine) on the baseline are checked
+REST_COS = 0.5
+
+
+def _directions(points: NDArray, elements: NDArray) -> tuple[NDArray, NDArray]:
+    """Unit normal (triangles ``(m, 3)``) or tangent (segments ``(m, 2)``) and its length."""
+    p = points[elements]
+    if elements.shape[1] == 3:
+        v = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    else:
+        v = p[:, 1] - p[:, 0]
+    n = np.linalg.norm(v, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return v / n[:, None], n
+
+
+@dataclass(frozen=True, eq=False)
+class FoldCheck:
+    """Neighbouring element pairs of a baseline, to test deformed shapes for folds.
+
+    Attributes
+    ----------
+    elements : (m, 3) or (m, 2) ndarray of int
+        Triangles (3D surfaces) or segments (2D polylines).
+    pairs : (p, 2) ndarray of int
+        Neighbouring elements that face the same way on the baseline.
+    word : str
+        ``"face"`` or ``"segment"``, for messages.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from shapeparam.geometry import Geometry
+    >>> g = Geometry([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    >>> check = FoldCheck.of(g)
+    >>> check.folded(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.0]])).tolist()
+    [0, 1]
+    """
+
+    elements: NDArray
+    pairs: NDArray
+    word: str
+
+    @classmethod
+    def of(cls, geometry: Geometry) -> FoldCheck:
+        """The pairs to check on ``geometry`` (its points are the baseline)."""
+        if geometry.faces is not None:
+            faces = np.asarray(geometry.faces, dtype=np.int64)
+            m = faces.shape[0]
+            e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+            owner = np.tile(np.arange(m), 3)
+            key = np.sort(e, axis=1)
+            order = np.lexsort((key[:, 1], key[:, 0]))
+            key, owner = key[order], owner[order]
+            same = np.all(key[1:] == key[:-1], axis=1)
+            # an edge shared by exactly two faces (non-manifold edges are left out)
+            first = np.flatnonzero(same)
+            alone = np.ones(first.size, dtype=bool)
+            if first.size > 1:
+                run = np.diff(first) == 1
+                alone[1:] &= ~run
+                alone[:-1] &= ~run
+            first = first[alone]
+            pairs = np.stack([owner[first], owner[first + 1]], axis=1)
+            elements, word = faces, "face"
+        else:
+            n = geometry.n_points
+            i = np.arange(n - (0 if geometry.closed else 1))
+            elements = np.stack([i, (i + 1) % n], axis=1)
+            k = elements.shape[0]
+            j = np.arange(k if geometry.closed else k - 1)
+            pairs = np.stack([j, (j + 1) % k], axis=1) if k > 1 else np.zeros((0, 2), np.int64)
+            word = "segment"
+        u, size = _directions(np.asarray(geometry.points, dtype=np.float64), elements)
+        ok = (size[pairs[:, 0]] > 0) & (size[pairs[:, 1]] > 0)
+        pairs = pairs[ok]
+        cos0 = np.einsum("ij,ij->i", u[pairs[:, 0]], u[pairs[:, 1]])
+        return cls(elements, pairs[cos0 > REST_COS].astype(np.int64), word)
+
+    def folded(self, points: NDArray) -> NDArray:
+        """Sorted indices of the elements on a fold of the shape ``points`` ``(n, d)``.
+
+        An element that collapsed to zero size counts as folded when it had neighbours to check.
+        """
+        if not self.pairs.size:
+            return np.zeros(0, dtype=np.int64)
+        u, _ = _directions(np.asarray(points, dtype=np.float64), self.elements)
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        with np.errstate(invalid="ignore"):
+            cos = np.einsum("ij,ij->i", u[a], u[b])
+        bad = ~(cos >= 0.0)  # NaN (a collapsed element) counts as folded
+        return np.unique(self.pairs[bad].ravel())
