@@ -361,7 +361,7 @@ def test_around_rotated_box_contains_the_geometry():
 def test_for_geometry_records_options_and_rebuilds():
     g = Geometry(np.array([[0.0, 0.0], [1.0, 0.2], [0.5, -0.1]]))
     lat = Lattice.for_geometry(g, shape=(6, 3), padding=0.2, convention="blender")
-    assert lat._options["shape"] == (6, 3)
+    assert lat.recipe["shape"] == [6, 3] and lat.get_options() == lat.recipe
     assert lat.convention == "blender"
     bigger = g.with_points(g.points * 3.0)
     fresh = lat.rebuilt(bigger)

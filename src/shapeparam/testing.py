@@ -33,37 +33,39 @@ Deformer (``T = T0 + W D``):
    ``apply_transpose`` is the adjoint of ``displacement`` (``⟨W D, G⟩ = ⟨D, Wᵀ G⟩``);
 4. affine reproduction, *where promised*: if ``deformer.reproduces_affine`` is true, moving every
    control point by an affine map moves every embedded point by that map;
-5. ``rebuilt(geometry)`` returns a rest deformer of the same dimension for a new baseline.
+5. ``rebuilt(geometry)`` returns a rest deformer of the same dimension for a new baseline;
+6. it describes itself: ``type(d).for_geometry(geometry, **d.get_options())`` rebuilds it with
+   the same controls and the same basis, bit for bit (what case files rely on).
 
 Energy (on each deformer it applies to; :class:`~shapeparam.errors.EnergyNotApplicableError`
 means "not applicable" and skips):
 
-6. ``K`` is ``(n_dof, n_dof)``, finite, symmetric and positive semi-definite;
-7. a non-quadratic (local–global) energy has a finite linear term ``b(D)`` ``(n_dof,)``, a
+7. ``K`` is ``(n_dof, n_dof)``, finite, symmetric and positive semi-definite;
+8. a non-quadratic (local–global) energy has a finite linear term ``b(D)`` ``(n_dof,)``, a
    stationary rest shape (``K·0 − b(0) = 0``), and, if it overrides ``value``, the gradient of
    ``value`` is ``2 (K D − b(D))``.
 
 Shape parameter:
 
-8. the jacobian equals central finite differences of ``value``; a ``linear`` parameter is exactly
+9. the jacobian equals central finite differences of ``value``; a ``linear`` parameter is exactly
    affine; the weighted Hessian equals finite differences of the weighted jacobian;
-9. through the solver, on every deformer: a target reached by some deformation of that deformer
+10. through the solver, on every deformer: a target reached by some deformation of that deformer
    is met to ``1e-8`` of the geometry size.
 
-Promises a deformer class may declare
--------------------------------------
-``reproduces_affine`` : bool (class attribute or property, default False)
+Capabilities, declared on the interfaces
+----------------------------------------
+The kit reads only attributes the abstract classes declare and document, the same way for
+built-ins and plugins:
+
+``Deformer.reproduces_affine`` : bool (class attribute or property, default False)
     Checked by 4.  A clamped lattice, an RBF with affine polynomial part and the surface
     backend (``W = I``) promise it.
-``supported_dims`` : tuple of int (class attribute, default ``(2, 3)``)
+``Deformer.supported_dims`` : tuple of int (class attribute, default ``(2, 3)``)
     The suites only build the deformer on the kit's geometries of these dimensions.
-
-Examples a shape-parameter class may provide
---------------------------------------------
-``contract_examples(geometry) -> list[ShapeParameter]`` (classmethod)
-    Instances to test on the kit's geometry (:func:`contract_geometry`).  The built-in linear
-    parameters have examples in the kit itself; a class without examples is skipped with a
-    message saying so.
+``ShapeParameter.contract_examples(geometry)`` : classmethod, default ``[]``
+    Instances to test on the kit's geometry (:func:`contract_geometry`).  A class that does not
+    override it is skipped with a message saying so; one whose examples are empty in a
+    dimension "does not apply" there.
 
 Examples
 --------
@@ -89,29 +91,31 @@ from .errors import EnergyNotApplicableError
 from .geometry import Geometry
 
 __all__ = [
-    "contract_geometry",
-    "promises",
-    "check_basis",
-    "check_identity_at_zero",
-    "check_jacobian",
-    "check_affine_reproduction",
-    "check_rebuilt",
-    "check_deformer",
-    "check_energy_matrix",
-    "check_energy_linear_term",
-    "check_energy",
-    "check_parameter_jacobian",
-    "check_parameter_hessian",
-    "check_constraint_solve",
-    "check_parameter",
-    "parameter_examples",
     "Case",
-    "deformer_cases",
-    "energy_cases",
-    "constraint_cases",
+    "ConstraintContract",
     "DeformerContract",
     "EnergyContract",
-    "ConstraintContract",
+    "check_affine_reproduction",
+    "check_basis",
+    "check_constraint_solve",
+    "check_deformer",
+    "check_energy",
+    "check_energy_linear_term",
+    "check_energy_matrix",
+    "check_identity_at_zero",
+    "check_jacobian",
+    "check_options",
+    "check_parameter",
+    "check_parameter_hessian",
+    "check_parameter_jacobian",
+    "check_rebuilt",
+    "constraint_cases",
+    "contract_geometry",
+    "declares_examples",
+    "deformer_cases",
+    "energy_cases",
+    "parameter_examples",
+    "promises",
 ]
 
 #: Dense eigenvalue checks are done up to this many unknowns (random Rayleigh quotients above).
@@ -147,14 +151,18 @@ def _label(obj: Any) -> str:
     return repr(getattr(obj, "name", None) or type(obj).__name__)
 
 
-def promises(deformer: Deformer | type) -> dict[str, Any]:
-    """What a deformer (instance or class) promises: ``reproduces_affine``, ``supported_dims``."""
-    affine = getattr(deformer, "reproduces_affine", False)
+def promises(deformer: Deformer | type[Deformer]) -> dict[str, Any]:
+    """What a deformer (instance or class) promises: ``reproduces_affine``, ``supported_dims``.
+
+    ``reproduces_affine`` is None when asked of a class that makes it a property (it depends
+    on the instance's options).
+    """
+    affine = deformer.reproduces_affine
     if isinstance(affine, property):  # asked on the class: unknown until built
         affine = None
     return {
         "reproduces_affine": None if affine is None else bool(affine),
-        "supported_dims": tuple(getattr(deformer, "supported_dims", (2, 3))),
+        "supported_dims": tuple(deformer.supported_dims),
     }
 
 
@@ -260,18 +268,42 @@ def check_rebuilt(deformer: Deformer, geometry: Geometry, rng: np.random.Generat
     check_identity_at_zero(fresh, moved.points)
 
 
+def check_options(deformer: Deformer, geometry: Geometry) -> None:
+    """Contract 6: ``for_geometry(geometry, **get_options())`` rebuilds the deformer bit for bit.
+
+    ``geometry`` must be the one the deformer was built for.
+    """
+    options = deformer.get_options()
+    again = type(deformer).for_geometry(geometry, **options)
+    label = _label(deformer)
+    assert type(again) is type(deformer), (
+        f"deformer {label}: rebuilt from get_options() as {type(again).__qualname__}")
+    assert again.n_control == deformer.n_control and again.dim == deformer.dim, (
+        f"deformer {label}: rebuilt from get_options() with {again.n_control} controls in "
+        f"{again.dim}D instead of {deformer.n_control} in {deformer.dim}D")
+    assert np.array_equal(again.control_points, deformer.control_points), (
+        f"deformer {label}: control points rebuilt from get_options() differ by "
+        f"{float(np.abs(again.control_points - deformer.control_points).max()):.3g}")
+    pts = np.asarray(geometry.points)
+    W0, W1 = _dense(deformer.basis(pts)), _dense(again.basis(pts))
+    assert np.array_equal(W0, W1), (
+        f"deformer {label}: basis rebuilt from get_options() differs by "
+        f"{float(np.abs(W0 - W1).max()):.3g}")
+
+
 def check_deformer(
     deformer: Deformer, geometry: Geometry, rng: np.random.Generator | None = None
 ) -> None:
-    """Run every deformer check (1–5) on ``geometry``; affine only if promised."""
+    """Run every deformer check (1–6) on ``geometry``; affine only if promised."""
     rng = rng or np.random.default_rng(0)
     pts = np.asarray(geometry.points)
     check_basis(deformer, pts, rng)
     check_identity_at_zero(deformer, pts)
     check_jacobian(deformer, pts, rng)
-    if getattr(deformer, "reproduces_affine", False):
+    if deformer.reproduces_affine:
         check_affine_reproduction(deformer, pts, rng)
     check_rebuilt(deformer, geometry, rng)
+    check_options(deformer, geometry)
 
 
 # =============================================================================== energies
@@ -340,7 +372,7 @@ def check_energy_linear_term(
 
 
 def check_energy(energy: Energy, deformer: Deformer, rng: np.random.Generator | None = None) -> None:
-    """Run every energy check (6–7); :class:`EnergyNotApplicableError` passes through."""
+    """Run every energy check (7–8); :class:`EnergyNotApplicableError` passes through."""
     check_energy_matrix(energy, deformer, rng)
     check_energy_linear_term(energy, deformer, rng)
 
@@ -426,7 +458,9 @@ def check_constraint_solve(
     from .core.model import ShapeModel
 
     rng = rng or np.random.default_rng(8)
-    model = ShapeModel(geometry, deformer, energy, registry=registry)
+    # the random target may ask a backend with local controls (one per vertex) for a fold:
+    # this check is about meeting targets, so folds are reported, not refused
+    model = ShapeModel(geometry, deformer, energy, registry=registry, flips="report")
     handle = model.add(param)
     D = 0.01 * _scale(geometry) * rng.normal(size=(deformer.n_control, deformer.dim))
     target = model.values(model.embedding.apply(D))[handle.name]
@@ -438,40 +472,22 @@ def check_constraint_solve(
 
 def check_parameter(param_factory: Callable[[], ShapeParameter], geometry: Geometry,
                     deformer: Deformer | None = None) -> None:
-    """Run checks 8 (and 9 if a deformer is given) on fresh instances from ``param_factory``."""
+    """Run checks 9 (and 10 if a deformer is given) on fresh instances from ``param_factory``."""
     check_parameter_jacobian(param_factory(), geometry)
     check_parameter_hessian(param_factory(), geometry)
     if deformer is not None:
         check_constraint_solve(param_factory(), geometry, deformer)
 
 
-def _builtin_examples(cls: type, geometry: Geometry) -> list[ShapeParameter] | None:
-    from .constraints import linear
-
-    n, d = geometry.n_points, geometry.dim
-    a, b, c = 0, n // 3, (2 * n) // 3
-    if cls is linear.PilotPoint:
-        return [linear.PilotPoint(b), linear.PilotPoint(c, components="y")]
-    if cls is linear.RelativePosition:
-        return [linear.RelativePosition(b, c), linear.RelativePosition(a, b, components="x")]
-    if cls is linear.FixedRegion:
-        return [linear.FixedRegion([a, b, c])]
-    if cls is linear.LinearConstraint:
-        M = np.random.default_rng(9).normal(size=(2, 2 * d))
-        return [linear.LinearConstraint([b, c], M)]
-    return None
+def declares_examples(cls: type[ShapeParameter]) -> bool:
+    """Whether a shape-parameter class overrides ``contract_examples``."""
+    return cls.contract_examples.__func__ is not ShapeParameter.contract_examples.__func__
 
 
-def parameter_examples(cls: type, geometry: Geometry) -> list[ShapeParameter]:
-    """Instances of shape-parameter class ``cls`` for the kit's ``geometry``.
-
-    ``cls.contract_examples(geometry)`` if the class defines it, else the kit's own examples for
-    the built-in linear parameters, else ``[]``.
-    """
-    maker = getattr(cls, "contract_examples", None)
-    if maker is not None:
-        return list(maker(geometry))
-    return _builtin_examples(cls, geometry) or []
+def parameter_examples(cls: type[ShapeParameter], geometry: Geometry) -> list[ShapeParameter]:
+    """Instances of shape-parameter class ``cls`` for the kit's ``geometry``:
+    ``cls.contract_examples(geometry)`` (``[]`` for a class that declares none)."""
+    return list(cls.contract_examples(geometry))
 
 
 # =============================================================================== pytest layer
@@ -574,7 +590,7 @@ class _Contract:
 
 
 class DeformerContract(_Contract):
-    """Checks 1–5 for every selected deformer on the kit geometries (subclass as ``Test...``)."""
+    """Checks 1–6 for every selected deformer on the kit geometries (subclass as ``Test...``)."""
 
     def pytest_generate_tests(self, metafunc: Any) -> None:
         if "case" in metafunc.fixturenames:
@@ -601,7 +617,7 @@ class DeformerContract(_Contract):
         import pytest
 
         geometry, deformer = self._build(case)
-        if not getattr(deformer, "reproduces_affine", False):
+        if not deformer.reproduces_affine:
             pytest.skip(f"deformer {case.deformer!r} does not promise `reproduces_affine`")
         check_affine_reproduction(deformer, np.asarray(geometry.points))
 
@@ -609,9 +625,13 @@ class DeformerContract(_Contract):
         geometry, deformer = self._build(case)
         check_rebuilt(deformer, geometry)
 
+    def test_options_rebuild_it(self, case: Case) -> None:
+        geometry, deformer = self._build(case)
+        check_options(deformer, geometry)
+
 
 class EnergyContract(_Contract):
-    """Checks 6–7 for every (selected energy, deformer) pair where the energy applies."""
+    """Checks 7–8 for every (selected energy, deformer) pair where the energy applies."""
 
     #: energy names to test; ``None``: every available one
     energies: ClassVar[Sequence[str] | None] = None
@@ -640,9 +660,9 @@ class EnergyContract(_Contract):
 
 
 class ConstraintContract(_Contract):
-    """Check 8 for every selected shape-parameter kind, and 9 on every selected deformer.
+    """Check 9 for every selected shape-parameter kind, and 10 on every selected deformer.
 
-    The derivative checks (8) are parametrized over (kind, dimension) only; the solve (9) over
+    The derivative checks (9) are parametrized over (kind, dimension) only; the solve (10) over
     (kind, deformer, dimension).
     """
 
@@ -666,7 +686,7 @@ class ConstraintContract(_Contract):
         geometry = case.geometry()
         cls = _registry(self.registry).constraint(case.constraint)
         if not parameter_examples(cls, geometry):
-            if getattr(cls, "contract_examples", None) is not None:
+            if declares_examples(cls):
                 pytest.skip(f"{cls.__qualname__} does not apply to the kit's {case.dim}D geometry")
             pytest.skip(f"{cls.__qualname__} has no `contract_examples(geometry)` for the kit")
         return geometry, lambda: parameter_examples(cls, geometry)

@@ -13,7 +13,10 @@
     ``file``   a pyGeo Plot3D FFD file to reuse (relative to the case file), with ``block``
     ========== ============================================================================
 
-    Any other registered deformer gets its options passed to ``for_geometry``.  Several
+    Every backend is read the same way: the keys other than ``name`` are the options of its
+    ``for_geometry`` (checked against its declared ``option_names`` and ``option_choices``;
+    its ``path_options`` are relative to the case file), and a saved case writes back what the
+    deformer's :meth:`~shapeparam.core.deformer.Deformer.get_options` says.  Several
     ``[[deformer]]`` tables make a :class:`~shapeparam.core.deformer.CompositeDeformer` (a global
     lattice plus a local one, paper Fig. 1b).  ``deformer = "lattice"`` is short for a table with
     only a name.
@@ -32,8 +35,6 @@ import inspect
 from pathlib import Path as FilePath
 from typing import Any
 
-import numpy as np
-
 from ..core.deformer import CompositeDeformer, Deformer
 from ..core.energy import Energy
 from ..errors import FileFormatError, InputError, PluginError, ShapeParamError, UnknownNameError
@@ -42,19 +43,16 @@ from ._emit import plain
 from ._fields import Node, suggest
 
 __all__ = [
+    "SOLVER_METHODS",
     "build_deformer",
     "build_energy",
-    "read_solver",
     "encode_deformer",
     "encode_energy",
     "encode_solver",
-    "SOLVER_METHODS",
-    "LATTICE_KEYS",
+    "read_solver",
 ]
 
 SOLVER_METHODS = ("auto", "dense", "sparse")
-LATTICE_KEYS = ("name", "shape", "padding", "box", "rotation", "convention", "outside", "file",
-                "block")
 
 
 def _registry_names(registry: Any, kind: str) -> list[str]:
@@ -83,84 +81,34 @@ def _as_node(parent: Node, key: str, value: Any, index: int | None = None) -> No
 
 
 # ---------------------------------------------------------------------------------- deformer
-def _lattice_shape(node: Node, d: int) -> tuple[int, ...]:
-    value = node.raw("shape", 4)
-    if isinstance(value, str):
-        try:
-            value = [int(s) for s in value.lower().split("x")]
-        except ValueError:
-            raise node.error("shape", f"{value!r} is not a shape like \"18x7\"") from None
-    if isinstance(value, int) and not isinstance(value, bool):
-        value = [value] * d
-    if (not isinstance(value, list) or len(value) != d
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
-        raise node.error("shape", f"must be {d} integers (one per axis of the {d}D geometry), "
-                                  f"got {value!r}")
-    if min(value) < 2:
-        raise node.error("shape", f"needs at least 2 control points per axis, got {value}")
-    return tuple(value)
-
-
-def _lattice(node: Node, cls: type, geometry: Geometry, base: FilePath) -> tuple[Deformer, list]:
-    from ..lattice.bspline import CONVENTIONS
-
-    node.check_keys(LATTICE_KEYS)
-    d = geometry.dim
-    kw: dict[str, Any] = {}
-    kw["convention"] = node.string("convention", "clamped", choices=sorted(CONVENTIONS))
-    if "outside" in node:
-        kw["outside"] = node.string("outside", choices=("error", "ignore", "extrapolate"))
-    if "file" in node:
-        for key in ("shape", "padding", "box", "rotation"):
-            if key in node:
-                raise node.error(key, "comes from the Plot3D `file`; remove it")
-        from ..io.plot3d import read_lattice
-
-        path = base / node.string("file")
-        block = node.integer("block", None, low=0)
-        try:
-            lattice = read_lattice(path, block=block, **kw)
-        except ShapeParamError as exc:
-            raise node.error("file", str(exc)) from None
-        if lattice.dim != d:
-            raise node.error("file", f"{path} holds a {lattice.dim}D lattice for a {d}D geometry")
-        return lattice, [path]
-    if "block" in node:
-        raise node.error("block", "only applies with `file`")
-    shape = _lattice_shape(node, d)
-    if "rotation" in node:
-        kw["rotation"] = node.matrix("rotation", columns=d)
-    try:
-        if "box" in node:
-            if "padding" in node:
-                raise node.error("padding", "give either `padding` or an explicit `box`")
-            box = node.table("box")
-            box.check_keys(("origin", "lengths"))
-            return cls(box.numbers("origin", size=d), box.numbers("lengths", size=d), shape,
-                       **kw), []
-        padding = node.raw("padding", 0.1)
-        if isinstance(padding, list):
-            padding = node.numbers("padding", size=d)
-        else:
-            padding = node.number("padding", 0.1, low=0.0)
-        return cls.around(geometry, shape, padding, **kw), []
-    except FileFormatError:
-        raise
-    except InputError as exc:
-        raise node.blame(exc) from None
-
-
 def _one_deformer(node: Node, geometry: Geometry, registry: Any, base: FilePath
                   ) -> tuple[Deformer, list]:
+    """One ``[deformer]`` table: the same path for every backend.
+
+    The keys are checked against the backend's declared ``option_names`` and
+    ``option_choices`` (with suggestions), its ``path_options`` are resolved relative to the
+    case file, and the rest is handed to ``for_geometry``; a library error is reported at the
+    key it names.
+    """
     name = node.string("name", "lattice")
     cls = _lookup(node, registry, "deformer", name)
-    if hasattr(cls, "around") and name == "lattice":
-        return _lattice(node, cls, geometry, base)
+    if cls.option_names is not None:
+        node.check_keys(["name", *cls.option_names])
+    for key, choices in cls.option_choices.items():
+        node.string(key, None, choices=choices)
     options = {k: v for k, v in node.data.items() if k != "name"}
+    files = []
+    for key in cls.path_options:
+        if key in options:
+            options[key] = base / node.string(key)
+            files.append(options[key])
     try:
-        return cls.for_geometry(geometry, **options), []
+        return cls.for_geometry(geometry, **options), files
     except TypeError as exc:
         raise node.error(None, f"bad options for deformer {name!r}: {exc}") from None
+    except FileFormatError as exc:
+        key = next((k for k in cls.path_options if k in options), None)
+        raise node.error(key, str(exc)) from None
     except ShapeParamError as exc:
         raise node.blame(exc) from None
 
@@ -193,34 +141,10 @@ def build_deformer(root: Node, geometry: Geometry, registry: Any, base: FilePath
     return _one_deformer(_as_node(root, "deformer", value), geometry, registry, base)
 
 
-def _identity(R: np.ndarray) -> bool:
-    return bool(np.array_equal(R, np.eye(R.shape[0])))
-
-
 def _encode_one(deformer: Deformer) -> dict[str, Any]:
-    from ..lattice.lattice import Lattice
-
-    options = getattr(deformer, "_options", None)
-    if isinstance(deformer, Lattice):
-        if options is not None:
-            out = {"name": "lattice", **plain(dict(options))}
-            if "rotation" in out and _identity(np.asarray(out["rotation"])):
-                del out["rotation"]
-            out["shape"] = list(deformer.shape)
-            return out
-        desc = deformer.describe()
-        out = {"name": "lattice", "shape": desc["shape"],
-               "box": {"origin": desc["origin"], "lengths": desc["lengths"]},
-               "convention": desc["convention"], "outside": desc["outside"]}
-        if not _identity(np.asarray(desc["rotation"])):
-            out["rotation"] = desc["rotation"]
-        return out
-    if options is None:
-        raise InputError(
-            f"cannot save deformer {deformer.name!r}: it does not record the options it was "
-            "built with (`_options`, see Deformer.rebuilt), so a file cannot rebuild it"
-        )
+    """``name`` plus the deformer's own description of itself (:meth:`Deformer.get_options`)."""
     try:
+        options = deformer.get_options()
         return {"name": deformer.name, **plain(dict(options))}
     except TypeError as exc:
         raise InputError(f"cannot save deformer {deformer.name!r}: {exc}") from None

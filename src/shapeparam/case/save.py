@@ -1,4 +1,4 @@
-"""Writing a parameterization file from a model or a case (the ``model.save(path)`` round trip).
+"""Writing a parameterization file from a model or a case (the ``save_case(model, path)`` round trip).
 
 :func:`save_case` writes the deformer, the energy, the solver settings and every parameter in
 its *resolved* form — vertex indices, explicit targets — so that :func:`load_case` rebuilds the

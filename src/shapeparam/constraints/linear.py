@@ -81,6 +81,13 @@ class PilotPoint(_ComponentParameter):
 
     kind: ClassVar[str] = "pilot-point"
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[PilotPoint]:
+        """Instances for the plugin test kit (:mod:`shapeparam.testing`)."""
+        n = geometry.n_points
+        b, c = n // 3, (2 * n) // 3
+        return [cls(b), cls(c, components="y")]
+
     def __init__(
         self, vertex: int, components: str | ArrayLike | None = None, *, name: str | None = None
     ) -> None:
@@ -124,6 +131,13 @@ class RelativePosition(_ComponentParameter):
     """
 
     kind: ClassVar[str] = "relative-position"
+
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[RelativePosition]:
+        """Instances for the plugin test kit (:mod:`shapeparam.testing`)."""
+        n = geometry.n_points
+        a, b, c = 0, n // 3, (2 * n) // 3
+        return [cls(b, c), cls(a, b, components="x")]
 
     def __init__(
         self,
@@ -172,6 +186,13 @@ class FixedRegion(_ComponentParameter):
 
     kind: ClassVar[str] = "fixed-region"
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[FixedRegion]:
+        """Instances for the plugin test kit (:mod:`shapeparam.testing`)."""
+        n = geometry.n_points
+        a, b, c = 0, n // 3, (2 * n) // 3
+        return [cls([a, b, c])]
+
     def __init__(
         self,
         vertices: ArrayLike,
@@ -217,6 +238,14 @@ class LinearConstraint(ShapeParameter):
     """
 
     kind: ClassVar[str] = "linear"
+
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[LinearConstraint]:
+        """Instances for the plugin test kit (:mod:`shapeparam.testing`)."""
+        n = geometry.n_points
+        b, c = n // 3, (2 * n) // 3
+        M = np.random.default_rng(9).normal(size=(2, 2 * geometry.dim))
+        return [cls([b, c], M)]
     linear: ClassVar[bool] = True
 
     def __init__(self, vertices: ArrayLike, matrix: Any, *, name: str | None = None) -> None:

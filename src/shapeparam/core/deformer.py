@@ -18,8 +18,9 @@ that are cheap.
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -29,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..geometry import Geometry, as_points
 
-__all__ = ["Deformer", "Embedding", "CompositeDeformer", "expand_basis"]
+__all__ = ["CompositeDeformer", "Deformer", "Embedding", "expand_basis"]
 
 
 def expand_basis(basis: sps.sparray | sps.spmatrix, dim: int) -> sps.csr_array:
@@ -117,13 +118,44 @@ class Deformer(ABC):
     default.  A backend registers its class under a name (see :mod:`shapeparam.registry`) and
     builds instances around a geometry with :meth:`for_geometry`.
 
+    **Describing itself.**  Every deformer can say how it was made, so that case files, copies
+    and rebases rebuild it the same way for every backend (the pattern of scikit-learn's
+    ``get_params``): ``type(d).for_geometry(geometry, **d.get_options())`` is a deformer
+    identical to ``d`` (same controls, same basis, bit for bit) for the geometry ``d`` was
+    built for.  :meth:`get_options` returns the :attr:`recipe` a builder recorded, else one
+    entry per named parameter of ``__init__`` read from the public attribute of the same name.
+
     Attributes
     ----------
     name : str
         Registry name of the backend, e.g. ``"lattice"``.
+    recipe : dict or None
+        The :meth:`for_geometry` options this instance was built from, recorded by builders
+        that size the deformer from a geometry (a lattice ``around`` it, RBF centres on its
+        surface); :meth:`rebuilt` reapplies them to a new baseline.  None when the instance was
+        made directly from its constructor.
+    option_names : tuple of str or None
+        The options :meth:`for_geometry` accepts (case files check keys against them and
+        suggest the closest); None: not declared, anything is passed through.
+    option_choices : mapping of str to tuple of str
+        Options that take one of a few names (case files check them and suggest the closest).
+    path_options : tuple of str
+        Options that are file names: case files resolve them relative to the case file.
+    reproduces_affine : bool
+        Promise checked by the contract kit (:mod:`shapeparam.testing`): moving every control
+        point by an affine map moves every embedded point by that map.  A class attribute or
+        a property (when it depends on the instance's options).
+    supported_dims : tuple of int
+        Dimensions the backend works in; the contract kit builds it only on those.
     """
 
     name: ClassVar[str] = "deformer"
+    recipe: dict[str, Any] | None = None
+    option_names: ClassVar[tuple[str, ...] | None] = None
+    option_choices: ClassVar[Mapping[str, tuple[str, ...]]] = {}
+    path_options: ClassVar[tuple[str, ...]] = ()
+    reproduces_affine: ClassVar[bool] = False
+    supported_dims: ClassVar[tuple[int, ...]] = (2, 3)
 
     # ------------------------------------------------------------------ required
     @property
@@ -154,8 +186,51 @@ class Deformer(ABC):
     # ------------------------------------------------------------------ defaults
     @classmethod
     def for_geometry(cls, geometry: Geometry, **options: Any) -> Deformer:
-        """Build a deformer suited to ``geometry`` (used for selection by name)."""
-        raise InputError(f"deformer {cls.name!r} cannot be built from a geometry alone")
+        """Build a deformer suited to ``geometry`` (used for selection by name and case files).
+
+        The default passes ``options`` to the constructor, with ``geometry`` too when the
+        constructor has a parameter of that name; backends that size themselves from the
+        geometry override it (and record their :attr:`recipe`).
+        """
+        params = _init_parameters(cls)
+        if "geometry" in params:
+            return cls(geometry, **options)
+        if not options and any(p.default is p.empty for p in params.values()):
+            raise InputError(f"deformer {cls.name!r} cannot be built from a geometry alone")
+        return cls(**options)
+
+    def get_options(self) -> dict[str, Any]:
+        """The options that rebuild this deformer: ``for_geometry(geometry, **options)``.
+
+        The recorded :attr:`recipe` if there is one, else one entry per named parameter of
+        ``__init__`` (``geometry`` excepted: :meth:`for_geometry` receives it), read from the
+        attribute of the same name.  Backends whose attributes differ from their constructor
+        arguments override this.
+
+        Raises
+        ------
+        InputError
+            A constructor parameter has no attribute of the same name to read it back from.
+        """
+        if self.recipe is not None:
+            return dict(self.recipe)
+        out = {}
+        for name in _init_parameters(type(self)):
+            if name == "geometry":
+                continue
+            if not hasattr(self, name):
+                raise InputError(
+                    f"deformer {self.name!r} ({type(self).__qualname__}) cannot describe itself: "
+                    f"its constructor takes `{name}` but it has no attribute of that name; give "
+                    "it one, record a `recipe`, or override get_options()"
+                )
+            out[name] = getattr(self, name)
+        return out
+
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[Deformer]:
+        """Instances for the contract kit on the kit's ``geometry`` (default: ``for_geometry``)."""
+        return [cls.for_geometry(geometry)]
 
     @property
     def n_dof(self) -> int:
@@ -192,18 +267,24 @@ class Deformer(ABC):
     def rebuilt(self, geometry: Geometry) -> Deformer:
         """A fresh (rest) deformer for a new baseline geometry (design-time rebase).
 
-        The default rebuilds through :meth:`for_geometry` with the options this instance was
-        made with, when it recorded them (``self._options``), else returns ``self`` unchanged:
-        a deformer holds no deformation state, so ``self`` *is* a reset deformer.
+        The default rebuilds through :meth:`for_geometry` with the :attr:`recipe` this
+        instance was built from, when it has one, else returns ``self`` unchanged: a deformer
+        holds no deformation state, so ``self`` *is* a reset deformer.
         """
-        options = getattr(self, "_options", None)
-        if options is not None:
-            return type(self).for_geometry(geometry, **options)
+        if self.recipe is not None:
+            return type(self).for_geometry(geometry, **self.recipe)
         return self
 
     def describe(self) -> dict[str, Any]:
         """A small JSON-able description for reports."""
         return {"name": self.name, "dim": self.dim, "n_control": self.n_control}
+
+
+def _init_parameters(cls: type) -> dict[str, inspect.Parameter]:
+    """The named parameters of ``cls.__init__`` (no ``self``, ``*args``, ``**kwargs``)."""
+    params = inspect.signature(cls.__init__).parameters
+    return {n: p for n, p in params.items() if n != "self"
+            and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
 
 
 class CompositeDeformer(Deformer):
@@ -219,6 +300,12 @@ class CompositeDeformer(Deformer):
     """
 
     name: ClassVar[str] = "composite"
+
+    @property
+    def reproduces_affine(self) -> bool:  # type: ignore[override]
+        """False: the parts' maps add up, so an affine motion of all controls is counted once
+        per part."""
+        return False
 
     def __init__(self, parts: Sequence[Deformer]) -> None:
         parts = tuple(parts)

@@ -202,6 +202,16 @@ class ShapeParameter(ABC):
             H[:, c] = w @ (jp - jm) / (2 * h)
         return 0.5 * (H + H.T)
 
+    @classmethod
+    def contract_examples(cls, geometry: Geometry) -> list[ShapeParameter]:
+        """Instances for the contract kit (:mod:`shapeparam.testing`) on the kit's geometry.
+
+        Every built-in parameter provides some; the default, ``[]``, tells the kit this class
+        has none (its tests are skipped with a message saying so).  Return ``[]`` from an
+        override where the class does not apply to ``geometry`` (a volume on a 2D polyline).
+        """
+        return []
+
     def labels(self) -> list[str]:
         """One label per component, e.g. ``["y"]`` or ``["x", "y"]``."""
         return [str(i) for i in range(self.size)]
@@ -217,6 +227,14 @@ class ShapeParameter(ABC):
             raise InputError(f"{self.label}: target needs {self.size} values, got {arr.size}")
         if not np.isfinite(arr).all():
             raise InputError(f"{self.label}: target {arr.tolist()} is not finite")
+        domain = self.target_domain
+        if domain is not None and not domain.contains(arr).all():
+            bad = arr[~domain.contains(arr)]
+            why = f": {domain.reason}" if domain.reason else ""
+            raise InputError(
+                f"{self.label}: target {bad.tolist() if bad.size > 1 else float(bad[0])!r} "
+                f"is impossible, the value must be {domain.describe()}{why}"
+            )
         return arr
 
     def describe(self) -> dict[str, Any]:

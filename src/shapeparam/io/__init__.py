@@ -23,13 +23,22 @@ from .plot3d import (
     block_from_lattice,
     displacement_from_block,
     lattice_from_block,
-    read_lattice,
-    read_lattices,
     read_plot3d,
     write_lattice,
     write_plot3d,
 )
 from .vtk import read_vtk, write_vtk
+
+
+def __getattr__(name: str):  # PEP 562
+    """``read_lattice``/``read_lattices``: building lattices from Plot3D files is the lattice
+    backend's job; they are re-exported here on first use (the lattice imports this package's
+    format module, so an eager import would run in a circle)."""
+    if name in ("read_lattice", "read_lattices"):
+        from ..lattice import lattice
+
+        return getattr(lattice, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "SUFFIXES",

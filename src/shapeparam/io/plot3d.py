@@ -46,8 +46,6 @@ __all__ = [
     "block_from_lattice",
     "displacement_from_block",
     "lattice_from_block",
-    "read_lattice",
-    "read_lattices",
     "read_plot3d",
     "write_lattice",
     "write_plot3d",
@@ -397,75 +395,6 @@ def displacement_from_block(lattice: Lattice, block: ArrayLike) -> NDArray:
     return (nodes - lattice.control_grid).reshape(-1, d)
 
 
-def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
-    """Lattices from the boxes of a Plot3D FFD file, one per block.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A pyGeo-style Plot3D file.
-    convention : {"clamped", "blender"}
-        Boundary convention of the lattices.  ``"clamped"`` (default) is the spline space pyGeo
-        builds on an FFD block.
-    **options
-        ``outside``, passed to :class:`~shapeparam.lattice.lattice.Lattice`; ``rtol`` of the box
-        test.
-
-    Raises
-    ------
-    FileFormatError
-        Malformed file, or a block that is not a regular box (the message names the block).
-    """
-    from ..lattice.lattice import Lattice
-
-    rtol = options.pop("rtol", BOX_RTOL)
-    out = []
-    for b, block in enumerate(read_plot3d(path)):
-        try:
-            box = lattice_from_block(block, index=b, rtol=rtol)
-        except InputError as exc:
-            raise FileFormatError(path, str(exc)) from None
-        # a box always makes a valid lattice; errors here come from `convention`/`options`
-        out.append(
-            Lattice(
-                box["origin"],
-                box["lengths"],
-                box["shape"],
-                rotation=box["rotation"],
-                convention=convention,
-                **options,
-            )
-        )
-    return out
-
-
-def read_lattice(
-    path: PathLike, *, block: int | None = None, convention: str = "clamped", **options: Any
-) -> Lattice:
-    """The lattice of one block of a Plot3D FFD file.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A pyGeo-style Plot3D file.
-    block : int, optional
-        Which block; required when the file has several.
-    convention, **options
-        As for :func:`read_lattices`.
-    """
-    lattices = read_lattices(path, convention=convention, **options)
-    if block is None:
-        if len(lattices) != 1:
-            raise InputError(
-                f"{path} has {len(lattices)} blocks; choose one with `block` "
-                f"(0..{len(lattices) - 1})"
-            )
-        return lattices[0]
-    if not 0 <= block < len(lattices):
-        raise InputError(f"`block` {block} is out of range 0..{len(lattices) - 1} for {path}")
-    return lattices[block]
-
-
 def write_lattice(
     path: PathLike,
     lattices: Lattice | Sequence[Lattice],
@@ -486,9 +415,7 @@ def write_lattice(
     overwrite : bool
         Whether an existing file may be replaced.
     """
-    from ..lattice.lattice import Lattice
-
-    if isinstance(lattices, Lattice):
+    if hasattr(lattices, "control_grid"):  # one lattice (the format module imports no backend)
         lattices, D = [lattices], [D]
     lattices = list(lattices)
     disps = [None] * len(lattices) if D is None else list(D)  # type: ignore[arg-type]

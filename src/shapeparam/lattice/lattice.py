@@ -28,7 +28,8 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -36,12 +37,13 @@ import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.deformer import Deformer
-from ..errors import EmbeddingError, InputError
+from ..errors import EmbeddingError, FileFormatError, InputError
 from ..geometry import Geometry, as_points
+from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d
 from .bspline import CONVENTIONS
 from .embedding import LatticeEmbedding, tensor_basis
 
-__all__ = ["Lattice"]
+__all__ = ["Lattice", "read_lattice", "read_lattices"]
 
 #: relative tolerance for "inside the box" (in local parameters, scaled by the box position)
 INSIDE_RTOL = 1e-12
@@ -66,17 +68,24 @@ def _vector(value: ArrayLike, name: str, d: int) -> NDArray:
     return arr
 
 
-def _shape(shape: int | Sequence[int], d: int) -> tuple[int, ...]:
+def _shape(shape: int | str | Sequence[int], d: int) -> tuple[int, ...]:
+    if isinstance(shape, str):
+        try:
+            shape = [int(s) for s in shape.lower().split("x")]
+        except ValueError:
+            raise InputError(f"`shape` {shape!r} is not a shape like \"18x7\"") from None
     raw = (shape,) * d if np.isscalar(shape) else tuple(shape)  # type: ignore[arg-type]
     if len(raw) != d:
-        raise InputError(f"`shape` must have {d} entries (dimension {d}), got {len(raw)}: {raw}")
+        raise InputError(f"`shape` must have {d} entries ({d} integers, one per axis of the "
+                         f"{d}D geometry), got {len(raw)}: {list(raw)}")
     out = []
     for s in raw:
         if isinstance(s, bool) or not float(s).is_integer():
             raise InputError(f"`shape` entries must be integers, got {raw}")
         out.append(int(s))
     if min(out) < 2:
-        raise InputError(f"lattice shape must be >= 2 on every axis, got `shape`={tuple(out)}")
+        raise InputError(f"lattice shape must be >= 2 on every axis (at least 2 control points), "
+                         f"got `shape`={tuple(out)}")
     return tuple(out)
 
 
@@ -132,6 +141,13 @@ class Lattice(Deformer):
     """
 
     name: ClassVar[str] = "lattice"
+    option_names: ClassVar[tuple[str, ...]] = (
+        "shape", "padding", "box", "rotation", "convention", "outside", "file", "block",
+    )
+    option_choices: ClassVar[Mapping[str, tuple[str, ...]]] = {
+        "convention": tuple(sorted(CONVENTIONS)), "outside": _OUTSIDE,
+    }
+    path_options: ClassVar[tuple[str, ...]] = ("file",)
 
     def __init__(
         self,
@@ -226,23 +242,78 @@ class Lattice(Deformer):
                 "`padding`"
             )
         lattice = cls(R @ (lo - margin), lengths, shape, **kw)
-        options = {"shape": lattice.shape, "padding": padding, **kw}
-        lattice._options = options
+        lattice.recipe = {"shape": list(lattice.shape), "padding": padding, **kw}
         return lattice
 
     @classmethod
     def for_geometry(cls, geometry: Geometry, **options: Any) -> Lattice:
-        """Build a lattice around ``geometry`` (selection by name).
+        """Build a lattice for ``geometry`` from options (selection by name, case files).
 
-        Parameters
-        ----------
-        geometry : Geometry
-        **options
-            Those of :meth:`around`; ``shape`` defaults to 4 control points per axis.
+        Three forms, told apart by the options given:
+
+        * around the geometry — ``shape`` (default 4 per axis; an int, a list or ``"18x7"``),
+          ``padding``, ``rotation``, ``convention``, ``outside`` (see :meth:`around`);
+        * an explicit box — ``box = {"origin": (d,), "lengths": (d,)}`` and ``shape``,
+          ``rotation``, ``convention``, ``outside`` (see :class:`Lattice`);
+        * a pyGeo Plot3D FFD file — ``file`` (a path) and ``block``, ``convention``,
+          ``outside`` (see :func:`read_lattice`).
+
+        :meth:`get_options` gives the options of one of these forms back.
+
+        Raises
+        ------
+        InputError
+            Options of two forms mixed, or bad values (the message names the option).
         """
         options = dict(options)
-        shape = options.pop("shape", 4)
-        return cls.around(geometry, shape, **options)
+        d = geometry.dim
+        unknown = sorted(set(options) - set(cls.option_names))
+        if unknown:
+            raise InputError(f"unknown lattice option `{unknown[0]}`; options: "
+                             f"{', '.join(cls.option_names)}")
+        common = {k: options.pop(k) for k in ("convention", "outside") if k in options}
+        if "file" in options:
+            for key in ("shape", "padding", "box", "rotation"):
+                if key in options:
+                    raise InputError(f"`{key}` comes from the Plot3D `file`; remove it")
+            lattice = read_lattice(options["file"], block=options.get("block"), **common)
+            if lattice.dim != d:
+                raise InputError(f"`file` {options['file']} holds a {lattice.dim}D lattice for a "
+                                 f"{d}D geometry")
+            return lattice
+        if "block" in options:
+            raise InputError("`block` only applies with `file`")
+        shape = _shape(options.pop("shape", 4), d)
+        if "rotation" in options:
+            common["rotation"] = options.pop("rotation")
+        if "box" in options:
+            if "padding" in options:
+                raise InputError("give either `padding` or an explicit `box`")
+            box = options.pop("box")
+            if not isinstance(box, Mapping) or set(box) != {"origin", "lengths"}:
+                raise InputError(f"`box` must be a table of `origin` and `lengths`, got {box!r}")
+            return cls(box["origin"], box["lengths"], shape, **common)
+        return cls.around(geometry, shape, options.pop("padding", 0.1), **common)
+
+    def get_options(self) -> dict[str, Any]:
+        """The options of :meth:`for_geometry` that rebuild this lattice bit for bit.
+
+        The recorded :attr:`recipe` of a lattice built :meth:`around` a geometry (it rebuilds
+        around the same geometry identically, and around a new one in the same way), else the
+        explicit box: ``shape``, ``box`` (``origin``, ``lengths``), ``rotation`` (omitted when
+        it is the identity), ``convention`` and ``outside``.
+        """
+        if self.recipe is not None:
+            return dict(self.recipe)
+        out: dict[str, Any] = {
+            "shape": list(self.shape),
+            "box": {"origin": self.origin, "lengths": self.lengths},
+        }
+        if not self._axis_aligned:
+            out["rotation"] = self.rotation
+        out["convention"] = self.convention
+        out["outside"] = self.outside
+        return out
 
     # ------------------------------------------------------------------ properties
     @property
@@ -411,3 +482,76 @@ class Lattice(Deformer):
             f"Lattice({shape}, convention={self.convention!r}, origin={self._origin.tolist()}, "
             f"lengths={self._lengths.tolist()})"
         )
+
+
+# ---------------------------------------------------------------------- Plot3D FFD files
+# The format module (shapeparam.io.plot3d) reads blocks of nodes and tells whether a block is a
+# regular box; building lattices from them belongs here, so the format module imports no backend.
+PathLike = str | os.PathLike[str]
+
+
+def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
+    """Lattices from the boxes of a Plot3D FFD file, one per block.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A pyGeo-style Plot3D file.
+    convention : {"clamped", "blender"}
+        Boundary convention of the lattices.  ``"clamped"`` (default) is the spline space pyGeo
+        builds on an FFD block.
+    **options
+        ``outside``, passed to :class:`~shapeparam.lattice.lattice.Lattice`; ``rtol`` of the box
+        test.
+
+    Raises
+    ------
+    FileFormatError
+        Malformed file, or a block that is not a regular box (the message names the block).
+    """
+    rtol = options.pop("rtol", BOX_RTOL)
+    out = []
+    for b, block in enumerate(read_plot3d(path)):
+        try:
+            box = lattice_from_block(block, index=b, rtol=rtol)
+        except InputError as exc:
+            raise FileFormatError(path, str(exc)) from None
+        # a box always makes a valid lattice; errors here come from `convention`/`options`
+        out.append(
+            Lattice(
+                box["origin"],
+                box["lengths"],
+                box["shape"],
+                rotation=box["rotation"],
+                convention=convention,
+                **options,
+            )
+        )
+    return out
+
+
+def read_lattice(
+    path: PathLike, *, block: int | None = None, convention: str = "clamped", **options: Any
+) -> Lattice:
+    """The lattice of one block of a Plot3D FFD file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A pyGeo-style Plot3D file.
+    block : int, optional
+        Which block; required when the file has several.
+    convention, **options
+        As for :func:`read_lattices`.
+    """
+    lattices = read_lattices(path, convention=convention, **options)
+    if block is None:
+        if len(lattices) != 1:
+            raise InputError(
+                f"{path} has {len(lattices)} blocks; choose one with `block` "
+                f"(0..{len(lattices) - 1})"
+            )
+        return lattices[0]
+    if not 0 <= block < len(lattices):
+        raise InputError(f"`block` {block} is out of range 0..{len(lattices) - 1} for {path}")
+    return lattices[block]

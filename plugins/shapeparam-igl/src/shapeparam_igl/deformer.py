@@ -71,6 +71,7 @@ class SurfaceDeformer(Deformer):
     """
 
     name: ClassVar[str] = "surface"
+    option_names: ClassVar[tuple[str, ...]] = ("max_distance",)
     reproduces_affine: ClassVar[bool] = True
     supported_dims: ClassVar[tuple[int, ...]] = (2, 3)
 
@@ -97,8 +98,13 @@ class SurfaceDeformer(Deformer):
     def for_geometry(cls, geometry: Geometry, **options: Any) -> SurfaceDeformer:
         """The surface deformer of ``geometry`` (options: ``max_distance``)."""
         deformer = cls(geometry, **options)
-        deformer._options = dict(options)
+        deformer.recipe = dict(options)
         return deformer
+
+    @property
+    def max_distance(self) -> float:
+        """How far from the surface an embedded point may be."""
+        return self._max_distance
 
     # ------------------------------------------------------------------ properties
     @property

@@ -103,6 +103,9 @@ class RBFDeformer(Deformer):
 
     name: ClassVar[str] = "rbf"
     supported_dims: ClassVar[tuple[int, ...]] = (2, 3)
+    option_names: ClassVar[tuple[str, ...]] = (
+        "centres", "grid_shape", "padding", "n_centres", "kernel", "length_scale", "degree",
+    )
 
     def __init__(
         self,
@@ -151,7 +154,8 @@ class RBFDeformer(Deformer):
         pts = geometry.points if isinstance(geometry, Geometry) else as_points(geometry)
         rbf = cls(grid_centres(pts, grid_shape, padding), **kw)
         rbf._grid_shape = _grid_shape(grid_shape, pts.shape[1])
-        rbf._options = {"centres": "grid", "grid_shape": rbf._grid_shape, "padding": padding, **kw}
+        rbf.recipe = {"centres": "grid", "grid_shape": list(rbf._grid_shape), "padding": padding,
+                      **kw}
         return rbf
 
     @classmethod
@@ -169,7 +173,7 @@ class RBFDeformer(Deformer):
         idx = farthest_point_indices(pts, min(int(n_centres), pts.shape[0]))
         rbf = cls(pts[idx], **kw)
         rbf._surface_indices = idx
-        rbf._options = {"centres": "surface", "n_centres": n_centres, **kw}
+        rbf.recipe = {"centres": "surface", "n_centres": n_centres, **kw}
         return rbf
 
     @classmethod
@@ -192,9 +196,19 @@ class RBFDeformer(Deformer):
             if centres == "surface":
                 return cls.on_surface(geometry, **options)
             raise InputError(f"`centres` must be 'grid', 'surface' or an (m, d) array, got {centres!r}")
-        rbf = cls(centres, **options)
-        rbf._options = {"centres": np.array(rbf.control_points), **options}
-        return rbf
+        return cls(centres, **options)
+
+    def get_options(self) -> dict[str, Any]:
+        """The options of :meth:`for_geometry` that rebuild this deformer bit for bit: the
+        recorded recipe (grid or surface centres), else the centres themselves with ``kernel``
+        (its name), ``length_scale`` and ``degree``."""
+        if self.recipe is not None:
+            return dict(self.recipe)
+        out: dict[str, Any] = {"centres": np.array(self._centres), "kernel": self._kernel.name,
+                               "degree": self._degree}
+        if self._length_scale is not None:
+            out["length_scale"] = self._length_scale
+        return out
 
     # ------------------------------------------------------------------ properties
     @property
