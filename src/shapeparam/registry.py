@@ -82,7 +82,7 @@ def _base_class(kind: str) -> type:
 
         return click.Command
     if kind == "benchmark":
-        from .benchmark.harness import BenchmarkConfig
+        from .benchmark.config import BenchmarkConfig
 
         return BenchmarkConfig
     from .core.parameter import ShapeParameter
@@ -299,7 +299,7 @@ class Registry:
         description : str
             One line for listings (default: ``"<deformer> + <energy>"``).
         """
-        from .benchmark.harness import BenchmarkConfig
+        from .benchmark.config import BenchmarkConfig
 
         cfg = BenchmarkConfig(str(label), str(deformer), str(energy), dict(options or {}),
                               None if problems is None else tuple(problems),

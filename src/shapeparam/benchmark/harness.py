@@ -24,47 +24,17 @@ import platform
 import statistics
 import time
 import tracemalloc
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .config import BenchmarkConfig
 from .measures import roughness, spread
 from .problems import Problem
 
 __all__ = ["BenchmarkConfig", "CaseResult", "build_model", "configs_for", "machine", "run_case"]
-
-
-@dataclass(frozen=True)
-class BenchmarkConfig:
-    """One backend configuration: a deformer name, an energy and options per problem.
-
-    Backends register theirs with ``registry.add_benchmark(label, deformer=..., energy=...,
-    options=...)`` in the ``shapeparam_register_benchmarks`` hook.
-
-    Attributes
-    ----------
-    label : str
-        Row label, e.g. ``"lattice-elastic"``.
-    deformer : str
-        Registry name.
-    energy : str
-        Registry name.
-    options : mapping of problem name to dict
-        ``for_geometry`` options per problem (missing: the backend's defaults).
-    problems : tuple of str, optional
-        Restrict to these problems (e.g. an energy too slow for the largest surface).
-    model_options : dict
-        Extra :class:`~shapeparam.core.model.ShapeModel` keywords (``tol``, ``max_iter``).
-    """
-
-    label: str
-    deformer: str
-    energy: str
-    options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    problems: tuple[str, ...] | None = None
-    model_options: Mapping[str, Any] = field(default_factory=dict)
 
 
 def configs_for(
