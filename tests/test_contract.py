@@ -12,7 +12,7 @@ import pytest
 
 import shapeparam as sp
 from shapeparam import testing
-from shapeparam.testing import ConstraintContract, DeformerContract, EnergyContract
+from shapeparam.testing import ParameterContract, DeformerContract, EnergyContract
 
 
 class TestDeformers(DeformerContract):
@@ -23,7 +23,7 @@ class TestEnergies(EnergyContract):
     """Checks 6-7 on every (energy, deformer) pair where the energy applies."""
 
 
-class TestConstraints(ConstraintContract):
+class TestConstraints(ParameterContract):
     """Checks 8-9 on every available shape parameter, through every deformer."""
 
 

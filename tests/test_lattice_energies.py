@@ -22,7 +22,7 @@ from shapeparam.core.energy import Energy
 from shapeparam.errors import EnergyNotApplicableError, InputError
 from shapeparam.lattice.energies import (
     DEFAULT_STENCIL,
-    ENERGIES,
+    LATTICE_ENERGIES,
     STENCILS,
     ElasticEnergy,
     LaplacianEnergy,
@@ -495,8 +495,8 @@ def test_elastic_needs_the_rest_grid_not_just_the_shape():
 
 
 def test_energy_table_metadata_matches_the_classes():
-    assert set(ENERGIES) == {"laplacian", "elastic"}
-    for name, info in ENERGIES.items():
+    assert set(LATTICE_ENERGIES) == {"laplacian", "elastic"}
+    for name, info in LATTICE_ENERGIES.items():
         assert info.name == name == info.cls.name
         assert issubclass(info.cls, Energy) and not inspect.isabstract(info.cls)
         params = set(inspect.signature(info.cls).parameters)

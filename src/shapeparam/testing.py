@@ -5,12 +5,12 @@ Two layers:
 * **check functions** (``check_*``) on plain objects, raising :class:`AssertionError` with a
   message naming the object and the size of the violation — usable from any test runner;
 * **pytest suites** (:class:`DeformerContract`, :class:`EnergyContract`,
-  :class:`ConstraintContract`) parametrized over whatever the registry has installed
+  :class:`ParameterContract`) parametrized over whatever the registry has installed
   (:func:`shapeparam.registry.get_registry`), so a third-party backend runs the same suite by
   subclassing them in its own tests::
 
       # plugins/my-backend/tests/test_my_contract.py
-      from shapeparam.testing import ConstraintContract, DeformerContract, EnergyContract
+      from shapeparam.testing import ParameterContract, DeformerContract, EnergyContract
 
       class TestMyDeformer(DeformerContract):
           deformers = ("my-backend",)          # default None: every available deformer
@@ -18,7 +18,7 @@ Two layers:
       class TestMyEnergies(EnergyContract):
           deformers = ("my-backend",)
 
-      class TestConstraintsOnMyBackend(ConstraintContract):
+      class TestConstraintsOnMyBackend(ParameterContract):
           deformers = ("my-backend",)
 
 The contract
@@ -91,8 +91,8 @@ from .errors import EnergyNotApplicableError
 from .geometry import Geometry
 
 __all__ = [
-    "Case",
-    "ConstraintContract",
+    "ContractCase",
+    "ParameterContract",
     "DeformerContract",
     "EnergyContract",
     "check_affine_reproduction",
@@ -492,7 +492,7 @@ def parameter_examples(cls: type[ShapeParameter], geometry: Geometry) -> list[Sh
 
 # =============================================================================== pytest layer
 @dataclasses.dataclass(frozen=True)
-class Case:
+class ContractCase:
     """One parametrized contract case (names are resolved in the registry when run)."""
 
     dim: int
@@ -533,13 +533,13 @@ def deformer_cases(
     dims: Sequence[int] = (2, 3),
     options: Mapping[str, Mapping[str, Any]] | None = None,
     registry: Any = None,
-) -> list[Case]:
-    """One :class:`Case` per (available deformer, supported dimension)."""
+) -> list[ContractCase]:
+    """One :class:`ContractCase` per (available deformer, supported dimension)."""
     reg = _registry(registry)
     out = []
     for name in _names("deformer", deformers, reg):
         supported = promises(reg.deformer(name))["supported_dims"]
-        out += [Case(dim, deformer=name, options=dict((options or {}).get(name, {})))
+        out += [ContractCase(dim, deformer=name, options=dict((options or {}).get(name, {})))
                 for dim in dims if dim in supported]
     return out
 
@@ -550,8 +550,8 @@ def energy_cases(
     dims: Sequence[int] = (2, 3),
     options: Mapping[str, Mapping[str, Any]] | None = None,
     registry: Any = None,
-) -> list[Case]:
-    """One :class:`Case` per (energy, deformer case)."""
+) -> list[ContractCase]:
+    """One :class:`ContractCase` per (energy, deformer case)."""
     reg = _registry(registry)
     return [dataclasses.replace(c, energy=e)
             for e in _names("energy", energies, reg)
@@ -564,15 +564,15 @@ def constraint_cases(
     dims: Sequence[int] = (2, 3),
     options: Mapping[str, Mapping[str, Any]] | None = None,
     registry: Any = None,
-) -> list[Case]:
-    """One :class:`Case` per (shape-parameter kind, deformer case)."""
+) -> list[ContractCase]:
+    """One :class:`ContractCase` per (shape-parameter kind, deformer case)."""
     reg = _registry(registry)
     return [dataclasses.replace(c, constraint=k)
             for k in _names("constraint", constraints, reg)
             for c in deformer_cases(deformers, dims, options, reg)]
 
 
-def _parametrize(metafunc: Any, cases: list[Case]) -> None:
+def _parametrize(metafunc: Any, cases: list[ContractCase]) -> None:
     metafunc.parametrize("case", cases, ids=[c.id for c in cases])
 
 
@@ -597,23 +597,23 @@ class DeformerContract(_Contract):
             _parametrize(metafunc, deformer_cases(self.deformers, self.dims, self.options,
                                                   self.registry))
 
-    def _build(self, case: Case) -> tuple[Geometry, Deformer]:
+    def _build(self, case: ContractCase) -> tuple[Geometry, Deformer]:
         geometry = case.geometry()
         return geometry, case.build_deformer(geometry, self.registry)
 
-    def test_basis(self, case: Case) -> None:
+    def test_basis(self, case: ContractCase) -> None:
         geometry, deformer = self._build(case)
         check_basis(deformer, np.asarray(geometry.points))
 
-    def test_identity_at_zero(self, case: Case) -> None:
+    def test_identity_at_zero(self, case: ContractCase) -> None:
         geometry, deformer = self._build(case)
         check_identity_at_zero(deformer, np.asarray(geometry.points))
 
-    def test_jacobian(self, case: Case) -> None:
+    def test_jacobian(self, case: ContractCase) -> None:
         geometry, deformer = self._build(case)
         check_jacobian(deformer, np.asarray(geometry.points))
 
-    def test_affine_reproduction(self, case: Case) -> None:
+    def test_affine_reproduction(self, case: ContractCase) -> None:
         import pytest
 
         geometry, deformer = self._build(case)
@@ -621,11 +621,11 @@ class DeformerContract(_Contract):
             pytest.skip(f"deformer {case.deformer!r} does not promise `reproduces_affine`")
         check_affine_reproduction(deformer, np.asarray(geometry.points))
 
-    def test_rebuilt(self, case: Case) -> None:
+    def test_rebuilt(self, case: ContractCase) -> None:
         geometry, deformer = self._build(case)
         check_rebuilt(deformer, geometry)
 
-    def test_options_rebuild_it(self, case: Case) -> None:
+    def test_options_rebuild_it(self, case: ContractCase) -> None:
         geometry, deformer = self._build(case)
         check_options(deformer, geometry)
 
@@ -641,7 +641,7 @@ class EnergyContract(_Contract):
             _parametrize(metafunc, energy_cases(self.deformers, self.energies, self.dims,
                                                 self.options, self.registry))
 
-    def _run(self, case: Case, check: Callable[[Energy, Deformer], None]) -> None:
+    def _run(self, case: ContractCase, check: Callable[[Energy, Deformer], None]) -> None:
         import pytest
 
         geometry = case.geometry()
@@ -652,14 +652,14 @@ class EnergyContract(_Contract):
         except EnergyNotApplicableError as exc:
             pytest.skip(f"not applicable: {exc}")
 
-    def test_matrix_symmetric_psd(self, case: Case) -> None:
+    def test_matrix_symmetric_psd(self, case: ContractCase) -> None:
         self._run(case, check_energy_matrix)
 
-    def test_linear_term(self, case: Case) -> None:
+    def test_linear_term(self, case: ContractCase) -> None:
         self._run(case, check_energy_linear_term)
 
 
-class ConstraintContract(_Contract):
+class ParameterContract(_Contract):
     """Check 9 for every selected shape-parameter kind, and 10 on every selected deformer.
 
     The derivative checks (9) are parametrized over (kind, dimension) only; the solve (10) over
@@ -674,13 +674,14 @@ class ConstraintContract(_Contract):
             cases = constraint_cases(self.constraints, self.deformers, self.dims, self.options,
                                      self.registry)
             if metafunc.function.__name__ != "test_solve":
-                seen: dict[str, Case] = {}
+                seen: dict[str, ContractCase] = {}
                 for c in cases:
-                    seen.setdefault(f"{c.constraint}-{c.dim}", Case(c.dim, constraint=c.constraint))
+                    seen.setdefault(f"{c.constraint}-{c.dim}",
+                                    ContractCase(c.dim, constraint=c.constraint))
                 cases = list(seen.values())
             _parametrize(metafunc, cases)
 
-    def _examples(self, case: Case) -> tuple[Geometry, Callable[[], list[ShapeParameter]]]:
+    def _examples(self, case: ContractCase) -> tuple[Geometry, Callable[[], list[ShapeParameter]]]:
         import pytest
 
         geometry = case.geometry()
@@ -691,18 +692,40 @@ class ConstraintContract(_Contract):
             pytest.skip(f"{cls.__qualname__} has no `contract_examples(geometry)` for the kit")
         return geometry, lambda: parameter_examples(cls, geometry)
 
-    def test_jacobian(self, case: Case) -> None:
+    def test_jacobian(self, case: ContractCase) -> None:
         geometry, make = self._examples(case)
         for param in make():
             check_parameter_jacobian(param, geometry)
 
-    def test_hessian(self, case: Case) -> None:
+    def test_hessian(self, case: ContractCase) -> None:
         geometry, make = self._examples(case)
         for param in make():
             check_parameter_hessian(param, geometry)
 
-    def test_solve(self, case: Case) -> None:
+    def test_solve(self, case: ContractCase) -> None:
         geometry, make = self._examples(case)
         deformer = case.build_deformer(geometry, self.registry)
         for param in make():
             check_constraint_solve(param, geometry, deformer, registry=self.registry)
+
+
+#: old public names kept for one release: name -> (new name, where it is now)
+_DEPRECATED = {
+    "Case": ("ContractCase", "shapeparam.testing.ContractCase"),
+    "ConstraintContract": ("ParameterContract", "shapeparam.testing.ParameterContract"),
+}
+
+
+def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
+    if name in _DEPRECATED:
+        import warnings
+
+        new, where = _DEPRECATED[name]
+        warnings.warn(
+            f"{__name__}.{name} is deprecated and will be removed in the next release; "
+            f"use {where}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

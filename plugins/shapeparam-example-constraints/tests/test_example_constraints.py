@@ -19,7 +19,7 @@ from shapeparam_example_constraints import LeadingEdgeRadius
 import shapeparam as sp
 from shapeparam.errors import InputError
 from shapeparam.registry import build_registry
-from shapeparam.testing import ConstraintContract
+from shapeparam.testing import ParameterContract
 
 
 def test_discovered_through_its_entry_point(monkeypatch):
@@ -34,7 +34,7 @@ def test_discovered_through_its_entry_point(monkeypatch):
     assert "leading-edge-radius" not in build_registry().available("constraint")
 
 
-class TestLeadingEdgeRadiusContract(ConstraintContract):
+class TestLeadingEdgeRadiusContract(ParameterContract):
     """Jacobian and Hessian against finite differences, and solves on every installed backend."""
 
     constraints = ("leading-edge-radius",)

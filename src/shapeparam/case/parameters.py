@@ -60,7 +60,7 @@ from . import places
 from ._emit import plain
 from ._fields import Node, suggest
 
-__all__ = ["ROLES", "SPECIAL", "COMMON_KEYS", "Entry", "build_entry", "encode_parameter",
+__all__ = ["ROLES", "SPECIAL", "COMMON_KEYS", "ParameterEntry", "build_entry", "encode_parameter",
            "check_name"]
 
 ROLES = ("constraint", "design-variable")
@@ -74,7 +74,7 @@ _LIST_KEYS = ("section", "plane", "chord_axis", "near", "along")
 
 
 @dataclass
-class Entry:
+class ParameterEntry:
     """One parameter built from its table.
 
     Attributes
@@ -304,7 +304,7 @@ def _resolve_pair(node: Node, geometry: Geometry, name: str) -> tuple[int, int]:
     return out[0], out[1]
 
 
-def _generic(node: Node, kind: str, cls: type, geometry: Geometry, name: str) -> Entry:
+def _generic(node: Node, kind: str, cls: type, geometry: Geometry, name: str) -> ParameterEntry:
     params = _init_parameters(cls)
     node.check_keys(_accepted_keys(params))
     names = {p.name for p in params}
@@ -336,7 +336,7 @@ def _generic(node: Node, kind: str, cls: type, geometry: Geometry, name: str) ->
     except (ShapeParamError, TypeError, ValueError) as exc:
         raise node.blame(exc) from None
     spec = {"kind": kind, **_spec_args(kwargs, geometry)}
-    return Entry(parameter, spec)
+    return ParameterEntry(parameter, spec)
 
 
 def _spec_args(kwargs: dict[str, Any], geometry: Geometry) -> dict[str, Any]:
@@ -361,7 +361,7 @@ def _encode_matrix(matrix: Any) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------- special kinds
-def _thickness(node: Node, geometry: Geometry, name: str, registry: Any) -> Entry:
+def _thickness(node: Node, geometry: Geometry, name: str, registry: Any) -> ParameterEntry:
     node.check_keys({*COMMON_KEYS, "components", *_STATION_KEYS})
     if "station" not in node:
         raise node.error(None, "missing key `station` (chord fraction of the thickness)")
@@ -372,11 +372,11 @@ def _thickness(node: Node, geometry: Geometry, name: str, registry: Any) -> Entr
         parameter = cls(up, lo, comps, name=name)
     except ShapeParamError as exc:
         raise node.blame(exc) from None
-    return Entry(parameter, plain({"kind": "relative-position", "vertex_i": up, "vertex_j": lo,
+    return ParameterEntry(parameter, plain({"kind": "relative-position", "vertex_i": up, "vertex_j": lo,
                                    "components": comps}))
 
 
-def _straight_edge(node: Node, geometry: Geometry, name: str) -> Entry:
+def _straight_edge(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
     node.check_keys({*COMMON_KEYS, "vertices", *_LIST_KEYS})
     from ..wing.parameters import straight_edge
 
@@ -385,14 +385,14 @@ def _straight_edge(node: Node, geometry: Geometry, name: str) -> Entry:
         parameter = straight_edge(geometry, verts, name=name)
     except ShapeParamError as exc:
         raise node.blame(exc) from None
-    return Entry(parameter, {"kind": "straight-edge", "vertices": verts.tolist()})
+    return ParameterEntry(parameter, {"kind": "straight-edge", "vertices": verts.tolist()})
 
 
 _GROUP_KEYS = ("section", "plane", "chord_axis", "n", "pivot_fraction", "thickness", "vertices",
                "pivot", "thickness_axis")
 
 
-def _section_group(node: Node, geometry: Geometry, name: str) -> Entry:
+def _section_group(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
     node.check_keys({*COMMON_KEYS, *_GROUP_KEYS})
     from ..wing.section_group import SectionGroup
 
@@ -424,7 +424,7 @@ def _section_group(node: Node, geometry: Geometry, name: str) -> Entry:
         raise
     except ShapeParamError as exc:
         raise node.blame(exc) from None
-    return Entry(group.parameter(), encode_group(group), group=group)
+    return ParameterEntry(group.parameter(), encode_group(group), group=group)
 
 
 def encode_group(group: Any) -> dict[str, Any]:
@@ -441,7 +441,7 @@ def _kinds(registry: Any) -> list[str]:
     return sorted({e.name for e in registry.entries("constraint")} | set(SPECIAL))
 
 
-def build_entry(node: Node, geometry: Geometry, registry: Any, name: str) -> Entry:
+def build_entry(node: Node, geometry: Geometry, registry: Any, name: str) -> ParameterEntry:
     """Build the shape parameter of one ``[[parameter]]`` table (not yet added to a model).
 
     Raises
@@ -507,3 +507,24 @@ def encode_parameter(parameter: ShapeParameter, geometry: Geometry) -> dict[str,
         return {"kind": kind, **_spec_args(args, geometry)}
     except TypeError as exc:
         raise InputError(f"cannot save parameter {parameter.name!r}: {exc}") from None
+
+
+#: old public names kept for one release: name -> (new name, where it is now)
+_DEPRECATED = {
+    "Entry": ("ParameterEntry", "shapeparam.case.parameters.ParameterEntry"),
+}
+
+
+def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
+    if name in _DEPRECATED:
+        import warnings
+
+        new, where = _DEPRECATED[name]
+        warnings.warn(
+            f"{__name__}.{name} is deprecated and will be removed in the next release; "
+            f"use {where}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

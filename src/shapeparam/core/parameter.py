@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..geometry import Geometry
 
-__all__ = ["ShapeParameter", "Constraint", "TargetDomain", "parse_components", "AXES"]
+__all__ = ["AXES", "ShapeParameter", "TargetDomain", "parse_components"]
 
 AXES = "xyz"
 
@@ -249,5 +249,26 @@ def _dense(a: Any) -> NDArray:
     return a.toarray() if sps.issparse(a) else np.asarray(a, dtype=np.float64)
 
 
-#: The paper's word for a parameter used to restrict the design space; the same class.
-Constraint = ShapeParameter
+# "Constraint" was a second name of ShapeParameter: the paper's concept is the shape parameter
+# (a design variable or a constraint is only how an optimizer uses one).
+
+#: old public names kept for one release: name -> (new name, where it is now)
+_DEPRECATED = {
+    "Constraint": ("ShapeParameter", "shapeparam.ShapeParameter (the same class)"),
+}
+
+
+def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
+    if name in _DEPRECATED:
+        import warnings
+
+        new, where = _DEPRECATED[name]
+        warnings.warn(
+            f"{__name__}.{name} is deprecated and will be removed in the next release; "
+            f"use {where}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+

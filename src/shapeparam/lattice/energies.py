@@ -101,7 +101,7 @@ __all__ = [
     "STENCILS",
     "DEFAULT_STENCIL",
     "EnergyInfo",
-    "ENERGIES",
+    "LATTICE_ENERGIES",
     "lattice_laplacian",
     "elastic_stiffness",
     "lame_parameters",
@@ -565,7 +565,7 @@ class EnergyInfo:
 
 
 #: The energies of the lattice backend, by name (cf. scipy's RBF kernel table).
-ENERGIES: dict[str, EnergyInfo] = {
+LATTICE_ENERGIES: dict[str, EnergyInfo] = {
     info.name: info
     for info in (
         EnergyInfo(
@@ -589,3 +589,24 @@ ENERGIES: dict[str, EnergyInfo] = {
         ),
     )
 }
+
+
+#: old public names kept for one release: name -> (new name, where it is now)
+_DEPRECATED = {
+    "ENERGIES": ("LATTICE_ENERGIES", "shapeparam.lattice.energies.LATTICE_ENERGIES"),
+}
+
+
+def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
+    if name in _DEPRECATED:
+        import warnings
+
+        new, where = _DEPRECATED[name]
+        warnings.warn(
+            f"{__name__}.{name} is deprecated and will be removed in the next release; "
+            f"use {where}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
