@@ -37,7 +37,7 @@ from ..errors import InputError, ShapeParamError, SolveError
 from ..geometry import Geometry
 from .deformer import Deformer, Embedding, expand_basis
 from .energy import Energy
-from .newton import NewtonKKT, NonlinearProblem
+from .newton import NewtonKKT, NewtonOutcome, NonlinearProblem
 from .orientation import FoldCheck
 from .parameter import ShapeParameter
 from .result import SolveResult
@@ -556,12 +556,11 @@ class ShapeModel:
         if sys.linear:
             flat = sys.fac.solve(X - sys.F0)
             D = flat.reshape(self._D.shape)
-            iterations, history, converged = 1, [], True
+            iterations, history = 1, []
         else:
-            D, iterations, history, converged = self._newton(
-                sys, X, tol=tol, max_iter=max_iter, max_total_iter=max_total_iter,
-                max_time=max_time,
-            )
+            out = self._newton(sys, X, tol=tol, max_iter=max_iter,
+                               max_total_iter=max_total_iter, max_time=max_time)
+            D, iterations, history = out.D.reshape(self._D.shape), out.iterations, out.history
         t2 = time.perf_counter()
         points = self._embedding.apply(D)
         t3 = time.perf_counter()
@@ -596,7 +595,7 @@ class ShapeModel:
             residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
             energy=energy,
             iterations=iterations,
-            converged=converged,
+            converged=True,  # a solve that does not converge raises
             history=history,
             timings={"factorize": t1 - t0, "solve": t2 - t1, "apply": t3 - t2},
             flipped=flipped,
@@ -609,11 +608,12 @@ class ShapeModel:
     def _newton(
         self, sys: _System, X: NDArray, *, tol: float, max_iter: int, max_total_iter: int,
         max_time: float | None,
-    ) -> tuple[NDArray, int, list[float], bool]:
-        """Newton–KKT iteration of Eq. 8 from the current deformation (see :class:`_NewtonKKT`).
+    ) -> NewtonOutcome:
+        """Newton–KKT iteration of Eq. 8 from the current deformation (see
+        :class:`~shapeparam.core.newton.NewtonKKT`).
 
         The full target change is tried first; if that stage fails, the targets are reached by
-        continuation (:meth:`_NewtonKKT.run`).  ``history`` holds the max residual after each
+        continuation (:meth:`NewtonKKT.run <shapeparam.core.newton.NewtonKKT.run>`).  ``history`` holds the max residual after each
         iteration (against the targets of the stage it belongs to).  Raises
         :class:`SolveError` with the residuals; nothing of the model is changed here.
         """
@@ -622,7 +622,7 @@ class ShapeModel:
                            max_time=max_time)
         out = newton.run(self._D.reshape(-1).copy(), X)
         self._newton_state = newton  # its curvature cache serves gain() at this solution
-        return out.D.reshape(self._D.shape), out.iterations, out.history, True
+        return out
 
     # ------------------------------------------------------------------ sensitivities
     def gain(self) -> NDArray:
