@@ -211,8 +211,8 @@ def test_capabilities_are_declared_on_the_interfaces():
         assert set(promises(cls)["supported_dims"]) <= {2, 3}
     assert Lattice.around(foil(), (5, 4)).reproduces_affine  # clamped, every point inside
     assert not Lattice([0, 0], [1, 1], 5, convention="blender").reproduces_affine
-    for kind in reg.available("constraint"):
-        cls = reg.constraint(kind)
+    for kind in reg.available("parameter"):
+        cls = reg.parameter(kind)
         assert issubclass(cls, ShapeParameter)
         assert declares_examples(cls), f"{kind}: no contract_examples"
     assert ShapeParameter.contract_examples(foil()) == []

@@ -45,3 +45,16 @@ def test_the_case_class_is_the_case_layers_only():
     assert not hasattr(importlib.import_module("shapeparam.testing"), "__all__") or (
         "Case" not in importlib.import_module("shapeparam.testing").__all__
     )
+
+
+def test_the_registry_kind_of_shape_parameters_is_parameter(fresh_registry):
+    reg = fresh_registry
+    assert "pilot-point" in reg.available("parameter")
+    assert reg.parameter("pilot-point") is sp.PilotPoint
+    with pytest.warns(DeprecationWarning, match="kind 'constraint' is deprecated.*'parameter'"):
+        assert reg.available("constraint") == reg.available("parameter")
+    with pytest.warns(DeprecationWarning, match="Registry.constraint is deprecated"):
+        assert reg.constraint("pilot-point") is sp.PilotPoint
+    with pytest.warns(DeprecationWarning, match="Registry.add_constraint is deprecated"):
+        reg.add_constraint("pilot-point-again", sp.PilotPoint)
+    assert reg.get("parameter", "pilot-point-again").kind == "parameter"

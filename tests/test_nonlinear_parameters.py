@@ -349,7 +349,7 @@ def test_registered_by_name(fresh_registry):
                       ("surface-area", SurfaceArea), ("volume", EnclosedVolume),
                       ("angle", Angle), ("collinearity", Collinearity),
                       ("planarity", Planarity)]:
-        assert fresh_registry.constraint(name) is cls
+        assert fresh_registry.parameter(name) is cls
         assert cls.kind == name
 
 

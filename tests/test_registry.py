@@ -22,7 +22,7 @@ def test_builtins_are_registered_through_the_hooks(fresh_registry):
                  "relative-position", "fixed-region", "linear"):
         assert name in names
         assert names[name].distribution == "shapeparam"
-    assert fresh_registry.constraint("pilot-point") is sp.PilotPoint
+    assert fresh_registry.parameter("pilot-point") is sp.PilotPoint
 
 
 class Quartic(Energy):

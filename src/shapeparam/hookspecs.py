@@ -18,7 +18,7 @@ Examples
 >>> class MyPlugin:
 ...     @hookimpl
 ...     def shapeparam_register_constraints(self, registry):
-...         registry.add_constraint("my-thing", object)  # doctest: +SKIP
+...         registry.add_parameter("my-thing", object)  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ class ShapeparamHookSpecs:
 
     @hookspec
     def shapeparam_register_constraints(self, registry: Registry) -> None:
-        """Register shape parameters (``registry.add_constraint(name, cls, ...)``).
+        """Register shape parameters (``registry.add_parameter(name, cls, ...)``).
 
         ``cls`` must be a concrete subclass of
         :class:`shapeparam.core.parameter.ShapeParameter`.

@@ -48,7 +48,25 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "shapeparam.cli.plugin",
 )
 
-_KINDS = ("deformer", "energy", "constraint", "flow_solver", "command", "benchmark")
+_KINDS = ("deformer", "energy", "parameter", "flow_solver", "command", "benchmark")
+
+#: kinds renamed for one name per concept: old name -> new name (the old one warns)
+_OLD_KINDS = {"constraint": "parameter"}
+
+
+def _kind(kind: str) -> str:
+    """``kind``, with a deprecated old name mapped to the current one (and a warning)."""
+    if kind in _OLD_KINDS:
+        import warnings
+
+        warnings.warn(
+            f"registry kind {kind!r} is deprecated and will be removed in the next release; "
+            f"use {_OLD_KINDS[kind]!r} (shape parameters)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        return _OLD_KINDS[kind]
+    return kind
 
 #: Groups a command may be registered in (``None``: top level; ``"demo"``: ``shapeparam demo``).
 COMMAND_GROUPS: tuple[str | None, ...] = (None, "demo")
@@ -96,7 +114,7 @@ class Entry:
 
     Attributes
     ----------
-    kind : {"deformer", "energy", "constraint", "flow_solver", "command", "benchmark"}
+    kind : {"deformer", "energy", "parameter", "flow_solver", "command", "benchmark"}
     name : str
         The name users select it by (for a command in a group: ``"demo airfoil-opt"``).
     target : type or str
@@ -205,9 +223,9 @@ class Registry:
     """Names of deformers, energies, shape parameters, flow solvers, commands and benchmark
     configurations, filled by plugin hooks.
 
-    Plugins call :meth:`add_deformer`, :meth:`add_energy`, :meth:`add_constraint`,
+    Plugins call :meth:`add_deformer`, :meth:`add_energy`, :meth:`add_parameter`,
     :meth:`add_flow_solver`, :meth:`add_command` and :meth:`add_benchmark`; users call
-    :meth:`deformer`, :meth:`energy`, :meth:`constraint`, :meth:`flow_solver` (the class),
+    :meth:`deformer`, :meth:`energy`, :meth:`parameter`, :meth:`flow_solver` (the class),
     :meth:`commands`, :meth:`benchmarks`, :meth:`entries` and :meth:`available`.
     """
 
@@ -225,9 +243,14 @@ class Registry:
         """Register an energy class (or ``"module:Class"``) under ``name``."""
         self._add("energy", name, cls, description)
 
-    def add_constraint(self, name: str, cls: type | str, *, description: str = "") -> None:
+    def add_parameter(self, name: str, cls: type | str, *, description: str = "") -> None:
         """Register a shape-parameter class (or ``"module:Class"``) under ``name``."""
-        self._add("constraint", name, cls, description)
+        self._add("parameter", name, cls, description)
+
+    def add_constraint(self, name: str, cls: type | str, *, description: str = "") -> None:
+        """Deprecated name of :meth:`add_parameter`."""
+        _warn_renamed("add_constraint", "add_parameter")
+        self._add("parameter", name, cls, description)
 
     def add_flow_solver(self, name: str, cls: type | str, *, description: str = "") -> None:
         """Register a flow solver class (or ``"module:Class"``) under ``name``.
@@ -341,7 +364,7 @@ class Registry:
     # ------------------------------------------------------------------ user side
     def entries(self, kind: str | None = None) -> list[Entry]:
         """All entries (available or not), sorted by kind then name."""
-        kinds = _KINDS if kind is None else (kind,)
+        kinds = _KINDS if kind is None else (_kind(kind),)
         return [self._entries[k][n] for k in kinds for n in sorted(self._entries[k])]
 
     def available(self, kind: str | None = None) -> list[str]:
@@ -350,6 +373,7 @@ class Registry:
 
     def get(self, kind: str, name: str) -> Entry:
         """The entry registered as ``name``; :class:`UnknownNameError` lists the choices."""
+        kind = _kind(kind)
         if kind not in _KINDS:
             raise UnknownNameError(f"unknown registry kind {kind!r}; choose from {_KINDS}")
         try:
@@ -368,13 +392,29 @@ class Registry:
         """The energy class registered as ``name``."""
         return self.get("energy", name).load()
 
-    def constraint(self, name: str) -> type:
+    def parameter(self, name: str) -> type:
         """The shape-parameter class registered as ``name``."""
-        return self.get("constraint", name).load()
+        return self.get("parameter", name).load()
+
+    def constraint(self, name: str) -> type:
+        """Deprecated name of :meth:`parameter`."""
+        _warn_renamed("constraint", "parameter")
+        return self.get("parameter", name).load()
 
     def flow_solver(self, name: str) -> type:
         """The flow-solver class registered as ``name``."""
         return self.get("flow_solver", name).load()
+
+
+def _warn_renamed(old: str, new: str) -> None:
+    import warnings
+
+    warnings.warn(
+        f"Registry.{old} is deprecated and will be removed in the next release; use "
+        f"Registry.{new}",
+        DeprecationWarning,
+        stacklevel=3,
+    )
 
 
 def _disabled() -> set[str]:

@@ -568,7 +568,7 @@ def constraint_cases(
     """One :class:`ContractCase` per (shape-parameter kind, deformer case)."""
     reg = _registry(registry)
     return [dataclasses.replace(c, constraint=k)
-            for k in _names("constraint", constraints, reg)
+            for k in _names("parameter", constraints, reg)
             for c in deformer_cases(deformers, dims, options, reg)]
 
 
@@ -685,7 +685,7 @@ class ParameterContract(_Contract):
         import pytest
 
         geometry = case.geometry()
-        cls = _registry(self.registry).constraint(case.constraint)
+        cls = _registry(self.registry).parameter(case.constraint)
         if not parameter_examples(cls, geometry):
             if declares_examples(cls):
                 pytest.skip(f"{cls.__qualname__} does not apply to the kit's {case.dim}D geometry")

@@ -27,11 +27,11 @@ def test_discovered_through_its_entry_point(monkeypatch):
     assert eps.get("example-constraints") == "shapeparam_example_constraints.plugin"
     monkeypatch.delenv("SHAPEPARAM_DISABLE_PLUGINS", raising=False)
     reg = build_registry()
-    entry = reg.get("constraint", "leading-edge-radius")
+    entry = reg.get("parameter", "leading-edge-radius")
     assert entry.distribution == "shapeparam-example-constraints"
-    assert reg.constraint("leading-edge-radius") is LeadingEdgeRadius
+    assert reg.parameter("leading-edge-radius") is LeadingEdgeRadius
     monkeypatch.setenv("SHAPEPARAM_DISABLE_PLUGINS", "example-constraints")
-    assert "leading-edge-radius" not in build_registry().available("constraint")
+    assert "leading-edge-radius" not in build_registry().available("parameter")
 
 
 class TestLeadingEdgeRadiusContract(ParameterContract):

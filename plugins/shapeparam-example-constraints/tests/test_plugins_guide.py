@@ -21,4 +21,4 @@ def test_the_guide_runs():
             exec(compile(code, f"{GUIDE.name}[block {i}]", "exec"), namespace)  # noqa: S102
         except Exception as exc:  # pragma: no cover - the message is the point
             raise AssertionError(f"block {i} of {GUIDE.name} fails:\n{code}") from exc
-    assert namespace["registry"].constraint("camber") is namespace["Camber"]
+    assert namespace["registry"].parameter("camber") is namespace["Camber"]

@@ -367,7 +367,7 @@ def _thickness(node: Node, geometry: Geometry, name: str, registry: Any) -> Para
         raise node.error(None, "missing key `station` (chord fraction of the thickness)")
     up, lo = _station(node, geometry, name)
     comps = _components(node) if "components" in node else ("y" if geometry.dim == 2 else "z")
-    cls = registry.constraint("relative-position")
+    cls = registry.parameter("relative-position")
     try:
         parameter = cls(up, lo, comps, name=name)
     except ShapeParamError as exc:
@@ -438,7 +438,7 @@ def encode_group(group: Any) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------------- entry point
 def _kinds(registry: Any) -> list[str]:
-    return sorted({e.name for e in registry.entries("constraint")} | set(SPECIAL))
+    return sorted({e.name for e in registry.entries("parameter")} | set(SPECIAL))
 
 
 def build_entry(node: Node, geometry: Geometry, registry: Any, name: str) -> ParameterEntry:
@@ -465,7 +465,7 @@ def build_entry(node: Node, geometry: Geometry, registry: Any, name: str) -> Par
         raise node.error("kind", f"kind {kind!r} needs shapeparam.wing, which failed to "
                                  f"import: {exc}") from None
     try:
-        cls = registry.constraint(kind)
+        cls = registry.parameter(kind)
     except (UnknownNameError, PluginError) as exc:
         raise node.error("kind", str(exc)) from None
     return _generic(node, kind, cls, geometry, name)

@@ -35,6 +35,6 @@ def shapeparam_register_constraints(registry: Registry) -> None:
 
     for cls in (linear.PilotPoint, linear.RelativePosition, linear.FixedRegion,
                 linear.LinearConstraint):
-        registry.add_constraint(cls.kind, cls)
+        registry.add_parameter(cls.kind, cls)
     for name, path in NONLINEAR.items():
-        registry.add_constraint(name, path, description=_DESCRIPTIONS[name])
+        registry.add_parameter(name, path, description=_DESCRIPTIONS[name])

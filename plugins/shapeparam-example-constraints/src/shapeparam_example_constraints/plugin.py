@@ -14,7 +14,7 @@ from shapeparam.hookspecs import hookimpl
 @hookimpl
 def shapeparam_register_constraints(registry) -> None:
     """Register :class:`~shapeparam_example_constraints.radius.LeadingEdgeRadius`."""
-    registry.add_constraint(
+    registry.add_parameter(
         "leading-edge-radius",
         "shapeparam_example_constraints.radius:LeadingEdgeRadius",
         description="radius of the circle through the leading-edge vertex and its neighbours",
