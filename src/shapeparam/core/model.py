@@ -39,6 +39,7 @@ from .energy import Energy
 from .parameter import ShapeParameter
 from .result import SolveResult
 from .newton import _NewtonKKT
+from .sanity import DISPLACEMENT_LIMIT, check_solution
 from .solver import KKTFactorization, factorize
 
 __all__ = ["ShapeModel"]
@@ -98,6 +99,10 @@ class ShapeModel:
     >>> round(float(res.values["top"][0]), 12), res.max_residual < 1e-12
     (0.08, True)
     """
+
+    #: A solve whose largest control displacement exceeds this many times the geometry's size
+    #: raises :class:`SolveError` instead of returning (``float("inf")`` lifts the check).
+    displacement_limit: float = DISPLACEMENT_LIMIT
 
     def __init__(
         self,
@@ -483,8 +488,9 @@ class ShapeModel:
         saved = dict(self._targets)
         self._targets.update(new_targets)
         try:
-            result = self._solve(tol=self.tol if tol is None else tol,
-                                 max_iter=self.max_iter if max_iter is None else max_iter)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                result = self._solve(tol=self.tol if tol is None else tol,
+                                     max_iter=self.max_iter if max_iter is None else max_iter)
         except BaseException:
             self._targets = saved
             raise
@@ -514,6 +520,8 @@ class ShapeModel:
             history = [float(np.abs(X - vals).max()) if X.size else 0.0]
         flat = D.reshape(-1)
         energy = float(flat @ (self.K @ flat))
+        check_solution(D, points, energy, size=self._scale(), limit=self.displacement_limit,
+                       condition=getattr(sys.fac, "condition", None))
         names = self.names
         sl = [slice(a, b) for a, b in zip(sys.offsets[:-1], sys.offsets[1:])]
         return SolveResult(

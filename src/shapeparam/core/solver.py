@@ -51,6 +51,10 @@ class KKTFactorization(ABC):
 
     n_dof: int
     n_rows: int
+    #: rank of ``J`` (independent parameter rows)
+    rank: int
+    #: ``σ_max / σ_min`` of ``J`` over its rank: how much a target change can be amplified
+    condition: float
 
     @abstractmethod
     def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
@@ -102,6 +106,7 @@ class DenseNullSpace(KKTFactorization):
             Vt = np.eye(N)
             k = 0
         self.rank = k
+        self.condition = float(s[0] / s[k - 1]) if k else 1.0
         self._rcond = rcond
         Vk = Vt[:k].T  # (N, k) row space of J
         self._Z = Vt[k:].T  # (N, N-k) null space of J
@@ -127,6 +132,7 @@ class DenseNullSpace(KKTFactorization):
         """
         new = object.__new__(DenseNullSpace)
         new.n_rows, new.n_dof, new.rank = self.n_rows, self.n_dof, self.rank
+        new.condition = self.condition
         new._rcond, new._Z, new._Jpinv = self._rcond, self._Z, self._Jpinv
         new._set_energy(sps.csr_array(K) if sps.issparse(K) else np.asarray(K, dtype=np.float64))
         return new
@@ -187,14 +193,22 @@ class SparseKKT(KKTFactorization):
         m, N = J.shape
         self.n_rows, self.n_dof = m, N
         keep, inverse = _unique_rows(J)
-        self._merge = sps.csr_array(
-            (np.ones(m), (inverse, np.arange(m))), shape=(keep.size, m)
-        )
-        counts = np.asarray(self._merge.sum(axis=1)).ravel()
-        self._merge = sps.csr_array(sps.diags(1.0 / counts) @ self._merge)
-        Ju = sps.csr_array(J[keep])
-        self._J = Ju
-        A = sps.bmat([[K, Ju.T], [Ju, None]], format="csc")
+        reduction = _row_space(J, rcond) if m else None
+        #: ``σ_max / σ_min`` of ``J`` over its rank (``nan`` when too large to check)
+        self.condition = 1.0 if not m else (np.nan if reduction is None else reduction[2])
+        if reduction is not None and reduction[0].shape[0] < keep.size:
+            # rank-deficient rows that are not exact repeats (over-constrained or contradictory
+            # targets): constrain the orthonormal row space instead, C = V_kᵀ, with the right-hand
+            # side Σ_k⁻¹ U_kᵀ r — the projection of r on the range of J, as the dense solver does
+            C, self._merge = reduction[:2]
+        else:
+            merge = sps.csr_array((np.ones(m), (inverse, np.arange(m))), shape=(keep.size, m))
+            counts = np.asarray(merge.sum(axis=1)).ravel()
+            self._merge = sps.csr_array(sps.diags(1.0 / counts) @ merge)
+            C = sps.csr_array(J[keep])
+        self.rank = C.shape[0]
+        self._J = C
+        A = sps.bmat([[K, C.T], [C, None]], format="csc")
         try:
             self._lu = spla.splu(A)
         except RuntimeError as exc:
@@ -205,8 +219,30 @@ class SparseKKT(KKTFactorization):
             ) from exc
         self._A = A
         self._N = N
-        self._mu = keep.size
+        self._mu = C.shape[0]
         self._gain: NDArray | None = None
+        self._check_factorization()
+
+    def _check_factorization(self) -> None:
+        """Refuse a numerically singular factorization before it is used for any solve.
+
+        SuperLU factorizes a singular saddle-point matrix without complaint when round-off
+        hides the zero pivots; its solves are then meaningless.  A random right-hand side
+        solved and multiplied back tells: the relative residual of a sound factorization is
+        round-off sized.
+        """
+        rng = np.random.default_rng(12345)
+        rhs = rng.standard_normal(self._N + self._mu)
+        sol = self._lu.solve(rhs)
+        scale = float(np.abs(self._A).max()) * float(np.abs(sol).max()) + float(np.abs(rhs).max())
+        err = float(np.abs(self._A @ sol - rhs).max()) if np.isfinite(sol).all() else np.inf
+        if not err <= 1e-8 * scale:
+            raise SolveError(
+                "the KKT matrix is numerically singular (relative residual "
+                f"{err / scale if np.isfinite(err) else float('inf'):.1e} of a test solve): the "
+                "energy does not fix the deformation on the parameters' null space; add "
+                "parameters, choose another energy, or use solver='dense'"
+            )
 
     def _refined(self, rhs: NDArray) -> NDArray:
         """LU solve plus one step of iterative refinement (recovers digits the pivoting lost
@@ -236,6 +272,34 @@ class SparseKKT(KKTFactorization):
         sol = self._refined(np.concatenate([-np.asarray(grad, dtype=np.float64),
                                             np.zeros(self._mu)]))
         return self._merge.T @ sol[self._N :]
+
+
+#: Largest dense block ``m × (columns J touches)`` the sparse solver's rank check decomposes.
+ROW_SPACE_LIMIT = 25_000_000
+
+
+def _row_space(
+    J: sps.csr_array, rcond: float
+) -> tuple[sps.csr_array, sps.csr_array, float] | None:
+    """The orthonormal row space of ``J`` ``(m, N)``: ``V_kᵀ (k, N)``, ``Σ_k⁻¹ U_kᵀ (k, m)`` and
+    the condition number ``σ_1 / σ_k``.
+
+    A thin SVD of the columns ``J`` touches (few, for pilot points on a lattice or a surface).
+    Singular values below ``rcond·σ_max`` count as zero, as in :class:`DenseNullSpace`, so
+    both solvers fit the same targets.  ``None`` when that dense block would exceed
+    :data:`ROW_SPACE_LIMIT` entries (then only exact repeats are merged).
+    """
+    m, N = J.shape
+    cols = np.unique(J.indices)
+    if m * max(cols.size, 1) > ROW_SPACE_LIMIT:
+        return None
+    block = J[:, cols].toarray()
+    U, s, Vt = sla.svd(block, full_matrices=False, lapack_driver="gesdd")
+    k = int(np.sum(s > rcond * s[0])) if s.size and s[0] > 0 else 0
+    C = sps.coo_array(Vt[:k])
+    C = sps.csr_array((C.data, (C.row, cols[C.col])), shape=(k, N))
+    cond = float(s[0] / s[k - 1]) if k else 1.0
+    return C, sps.csr_array(U[:, :k].T / s[:k, None]), cond
 
 
 def _unique_rows(J: sps.csr_array) -> tuple[NDArray, NDArray]:
