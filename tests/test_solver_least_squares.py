@@ -74,8 +74,9 @@ def test_sparse_merges_repeats_with_least_squares_weights():
     r = np.array([1.0, 1.0, 0.0])
     ref = reference_step(K, J, r)
     for cls in (DenseNullSpace, SparseKKT):
-        np.testing.assert_allclose(cls(sps.csr_array(K), sps.csr_array(J)).solve(r), ref,
-                                   atol=1e-14)
+        np.testing.assert_allclose(
+            cls(sps.csr_array(K), sps.csr_array(J)).solve(r), ref, atol=1e-14
+        )
 
 
 def pulled_onto_circle(solver: str) -> sp.SolveResult:
