@@ -108,7 +108,18 @@ def test_unknown_names_give_file_line_key_and_suggestion(folder, old, new, marke
     assert err.line == _line_of(text, marker)
     assert f"`{key}`" in str(err)
     assert f"did you mean {suggestion!r}" in str(err)
-    assert "(valid:" in str(err)
+
+
+def test_suggestions_list_every_name_only_when_there_are_few():
+    from shapeparam.case._fields import suggest
+
+    few = ["upper", "lower"]
+    assert suggest("uper", few) == "; did you mean 'upper'? (valid: lower, upper)"
+    many = [f"name{i:02d}" for i in range(40)]
+    assert suggest("name37", many).startswith("; did you mean 'name37'")
+    assert "valid" not in suggest("name37", many)
+    assert suggest("zzz", many) == " (40 valid names, e.g. name00, name01, name02, name03, " \
+        "name04, name05, ...)"
 
 
 def test_an_energy_option_is_checked_against_its_constructor(folder):

@@ -165,7 +165,7 @@ def test_a_bad_case_file_names_file_and_line(capsys, foil):
     assert code == 1
     assert f"naca0012.toml:{line}:" in err and "did you mean 'lower'" in err
     assert json.loads(out) == {"ok": False, "error": json.loads(out)["error"],
-                               "type": "FileFormatError"}
+                               "type": "FileFormatError", "exit_code": 1}
     assert not foil.with_name("x.dat").exists()
 
 
@@ -191,7 +191,7 @@ def test_sensitivity_fields_equal_finite_differences_of_deform_runs(capsys, foil
         for sign in (1, -1):
             out = foil.with_name(f"fd{sign}.dat")
             code, _, _ = run(capsys, "deform", foil, "--set", f"{name}={base[name] + sign * h}",
-                             "-o", out)
+                             "-o", out, "--ignore-bounds")  # t30 - h is below its bound
             assert code == 0
             pts.append(read_geometry(out).points)
         fd = (pts[0] - pts[1]) / (2 * h)

@@ -62,7 +62,7 @@ def test_the_error_the_guide_shows_is_the_real_one(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     toml = next(body for lang, body in _blocks() if lang == "toml")
     shown = next(body for lang, body in _blocks() if lang == "text" and "error:" in body).strip()
-    m = re.match(r"error: (\S+?):(\d+): (.*?)\(valid: \.\.\.\)$", shown)
+    m = re.match(r"error: (\S+?):(\d+): (.*?)$", shown)
     assert m, shown
     name, line, message = m.group(1), int(m.group(2)), m.group(3)
     wrong = re.search(r"key `(\w+)`", message).group(1)
@@ -74,4 +74,4 @@ def test_the_error_the_guide_shows_is_the_real_one(tmp_path, monkeypatch):
     with pytest.raises(FileFormatError) as info:
         load_case(name)
     assert info.value.line == line
-    assert str(info.value).startswith(f"{name}:{line}: {message}")
+    assert str(info.value) == f"{name}:{line}: {message}"

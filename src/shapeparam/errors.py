@@ -20,6 +20,8 @@ __all__ = [
     "EnergyNotApplicableError",
     "SolveError",
     "FileFormatError",
+    "TargetsNotMetError",
+    "SizeLimitError",
 ]
 
 
@@ -85,3 +87,26 @@ class FileFormatError(InputError):
         super().__init__(f"{where}: {message}")
         self.path = path
         self.line = line
+
+
+class TargetsNotMetError(SolveError):
+    """The solve returned a least-squares best fit, and the caller asked for the targets met.
+
+    Attributes
+    ----------
+    missed : list of dict
+        One row per missed parameter: ``name``, ``target``, ``value``, ``residual``.
+    exit_code : int
+        The command-line exit code for this outcome (3).
+    """
+
+    exit_code = 3
+
+    def __init__(self, message: str, *, missed: list[dict[str, Any]] | None = None) -> None:
+        super().__init__(message)
+        self.missed = missed or []
+
+
+class SizeLimitError(InputError):
+    """A problem would need more memory (or time) than allowed; the message names the limit
+    and how to lift it."""

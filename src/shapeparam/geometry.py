@@ -62,7 +62,19 @@ def as_points(points: ArrayLike, *, name: str = "points", dim: int | None = None
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise InputError(f"`{name}` has a non-finite coordinate at vertex {i}: {arr[i].tolist()}")
+    huge = (np.abs(arr) > COORDINATE_LIMIT).any(axis=1)
+    if huge.any():
+        i = int(np.flatnonzero(huge)[0])
+        raise InputError(
+            f"`{name}` has a coordinate beyond ±{COORDINATE_LIMIT:g} at vertex {i}: "
+            f"{arr[i].tolist()} (areas and volumes would overflow; rescale the geometry)"
+        )
     return arr
+
+
+#: Largest coordinate magnitude accepted: areas (``x²``) and volumes (``x³``) of the geometry,
+#: and the squares inside their derivatives, must stay finite in double precision.
+COORDINATE_LIMIT = 1e50
 
 
 @dataclass(frozen=True, eq=False)

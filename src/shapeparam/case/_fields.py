@@ -29,7 +29,8 @@ _TOML_LINE = re.compile(r"\(at line (\d+), column (\d+)\)")
 
 
 def suggest(word: str, choices: Iterable[str]) -> str:
-    """``"; did you mean 'x'? choose from: a, b, c"`` (empty when there are no choices)."""
+    """``"; did you mean 'x'?"``, else the valid names (a few of them when there are many;
+    empty when there are no choices)."""
     options = sorted({str(c) for c in choices})
     if not options:
         return ""
@@ -38,7 +39,11 @@ def suggest(word: str, choices: Iterable[str]) -> str:
     close += [c for c in options if w and c.lower().startswith(w) and c not in close]
     close = close[:3] or (options if len(options) == 1 else [])
     hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-    return f"{hint} (valid: {', '.join(options)})"
+    if len(options) <= 12:
+        return f"{hint} (valid: {', '.join(options)})"
+    if close:  # the closest names only, not a long list of every name
+        return hint
+    return f" ({len(options)} valid names, e.g. {', '.join(options[:6])}, ...)"
 
 
 def _type_name(value: Any) -> str:

@@ -119,20 +119,22 @@ def demo() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``shapeparam`` console script; returns the exit code."""
-    from ..errors import ShapeParamError
+    """Entry point of the ``shapeparam`` console script; returns the exit code.
 
-    try:
-        rc = cli.main(args=argv, prog_name="shapeparam", standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
-        return 130
-    except click.ClickException as exc:
-        exc.show()
-        return exc.exit_code
-    except ShapeParamError as exc:
-        click.echo(f"error: {exc}", err=True)
-        return 1
+    Exit codes: 0 success, 1 a shapeparam error (bad input, failed solve, refused overwrite),
+    2 a usage error, 3 targets not met (see ``--best-fit``), 70 an internal error, 130
+    interrupted.  With ``--json`` every outcome, errors included, is one JSON document on
+    stdout (see :mod:`shapeparam.cli._guard`).
+    """
+    from . import _guard
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    as_json = _guard.wants_json(args)
+    with _guard.quiet_numerics(), _guard.json_stdout(as_json):
+        try:
+            rc = cli.main(args=args, prog_name="shapeparam", standalone_mode=False)
+        except BaseException as exc:  # noqa: BLE001 - every failure gets a clear answer
+            return _guard.report(exc, as_json)
     return rc if isinstance(rc, int) else 0
 
 

@@ -78,3 +78,17 @@ def set_option() -> Any:
         callback=_parse_assignments,
         help="Target of a parameter (top=0.08, le=0,0), one component (top.y=0.08) or a "
              "section-group input (tip.ry=0.05). Repeatable.")
+
+
+def best_fit_option() -> Any:
+    """``--best-fit``: accept a least-squares best fit when targets cannot all be met."""
+    return click.option(
+        "--best-fit", is_flag=True,
+        help="Accept the least-squares best fit when the targets cannot all be met (otherwise "
+             "nothing is written and the exit code is 3).")
+
+
+def ignore_bounds_option() -> Any:
+    """``--ignore-bounds``: allow a target outside a design variable's bounds."""
+    return click.option("--ignore-bounds", is_flag=True,
+                        help="Allow targets outside their bounds (otherwise a usage error).")

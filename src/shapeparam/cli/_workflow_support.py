@@ -20,7 +20,8 @@ import numpy as np
 
 __all__ = ["stderr_console", "stdout_console", "json_errors", "load", "apply_assignments",
            "check_outputs", "solve", "parameter_rows", "residual_table", "emit_json",
-           "finite_or_none", "warn_out_of_bounds", "status"]
+           "finite_or_none", "warn_out_of_bounds", "status", "check_targets_met",
+           "check_bounds", "met_tolerance"]
 
 
 def stderr_console() -> Any:
@@ -41,22 +42,62 @@ def finite_or_none(x: float) -> float | None:
 
 
 def emit_json(document: dict[str, Any]) -> None:
-    """Print one JSON document on stdout."""
-    click.echo(json.dumps({"ok": True, **document}, indent=2, allow_nan=False))
+    """Print one JSON document on stdout (non-finite numbers are an error, never written)."""
+    from ._guard import json_stream
+
+    text = json.dumps({"ok": True, **document}, indent=2, allow_nan=False)
+    stream = json_stream()
+    stream.write(text + "\n")
+    stream.flush()
 
 
 @contextlib.contextmanager
 def json_errors(as_json: bool) -> Iterator[None]:
-    """In ``--json`` mode, report a shapeparam error as JSON on stdout, then re-raise it."""
-    from ..errors import ShapeParamError
+    """Kept for the commands' structure: errors are reported by :func:`shapeparam.cli.main`
+    (as JSON on stdout in ``--json`` mode, see :mod:`shapeparam.cli._guard`)."""
+    yield
 
-    try:
-        yield
-    except ShapeParamError as exc:
-        if as_json:
-            click.echo(json.dumps({"ok": False, "error": str(exc),
-                                   "type": type(exc).__name__}, indent=2))
-        raise
+
+def met_tolerance(case: Any) -> float:
+    """Largest residual that counts as met: ``1e-8`` times the geometry's size."""
+    b = case.model.geometry.bounds
+    return 1e-8 * max(float(np.max(b[1] - b[0])), 1.0)
+
+
+def check_targets_met(case: Any, rows: list[dict[str, Any]], best_fit: bool) -> list[dict]:
+    """The parameters whose targets are missed; an error unless ``best_fit``.
+
+    Raises
+    ------
+    TargetsNotMetError
+        Some target is missed by more than :func:`met_tolerance` and ``best_fit`` is false;
+        the message says which and by how much.
+    """
+    from ..errors import TargetsNotMetError
+
+    tol = met_tolerance(case)
+    missed = [{"name": r["name"], "max_residual": r["max_residual"],
+               **{k: r[k] for k in ("target", "value", "residual") if k in r}}
+              for r in rows if not r["max_residual"] <= tol]
+    if missed and not best_fit:
+        worst = ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed[:8])
+        more = f" and {len(missed) - 8} more" if len(missed) > 8 else ""
+        raise TargetsNotMetError(
+            f"{len(missed)} of {len(rows)} targets not met (best least-squares fit): missed "
+            f"{worst}{more}; nothing written. Pass --best-fit to accept the best fit",
+            missed=missed)
+    return missed
+
+
+def check_bounds(case: Any, ignore_bounds: bool) -> None:
+    """A usage error for a target outside its bounds, unless ``ignore_bounds``."""
+    if ignore_bounds:
+        return
+    for q in case.quantities():
+        if not q.in_bounds:
+            raise click.BadParameter(
+                f"{q.label} = {q.value:.6g} is outside its bounds [{q.lower:g}, {q.upper:g}]; "
+                "pass --ignore-bounds to go ahead", param_hint="'--set'")
 
 
 def load(path: Path) -> Any:

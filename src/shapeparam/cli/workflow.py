@@ -2,9 +2,11 @@
 
 They take a geometry file (``inspect``) or a parameterization file (the others, see
 :mod:`shapeparam.case`), show progress on stderr while the case is set up, and print a table —
-or, with ``--json``, one JSON document — on stdout.  Exit codes: 0 success, 1 a shapeparam error
-(bad file, failed solve, refused overwrite), 2 a usage error (bad option, unknown ``--set``
-name).  Outputs are written atomically and never replace an input file unless ``--force``.
+or, with ``--json``, one JSON document — on stdout, errors included.  Exit codes: 0 success, 1 a
+shapeparam error (bad file, failed solve, refused overwrite), 2 a usage error (bad option,
+unknown ``--set`` name, a target outside its bounds without ``--ignore-bounds``), 3 targets not
+met (nothing written; ``--best-fit`` accepts the least-squares fit).  Outputs are written
+atomically, only after the solve succeeded, and never replace an input file unless ``--force``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,14 @@ import click
 import numpy as np
 
 from . import _workflow_support as support
-from ._options import force_option, json_option, output_option, set_option
+from ._options import (
+    best_fit_option,
+    force_option,
+    ignore_bounds_option,
+    json_option,
+    output_option,
+    set_option,
+)
 
 __all__ = ["inspect", "deform", "sensitivities", "plot"]
 
@@ -105,10 +114,12 @@ def _print_survey(info: dict) -> None:
 @set_option()
 @click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the deformed lattice as a Plot3D FFD file.")
+@best_fit_option()
+@ignore_bounds_option()
 @force_option()
 @json_option()
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
-           force: bool, as_json: bool) -> None:
+           best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
     """Solve a parameterization file and write the deformed geometry.
 
     Targets come from the file; --set changes some of them for this run.  Prints the residual
@@ -119,8 +130,13 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
+        support.check_bounds(case, ignore_bounds)
         support.check_outputs([output, lattice_out], case, force)
+        if lattice_out is not None:
+            _lattices(case.model, case.model.D)  # refuse before solving or writing anything
         result = support.solve(case)
+        rows = support.parameter_rows(case, result)
+        missed = support.check_targets_met(case, rows, best_fit)
         deformed = case.model.deformed_geometry()
         write_geometry(output, deformed)
         written = [str(output)]
@@ -128,7 +144,6 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
             lattices, disps = _lattices(case.model, result.D)
             write_lattice(lattice_out, lattices, disps)
             written.append(str(lattice_out))
-        rows = support.parameter_rows(case, result)
     support.warn_out_of_bounds(rows)
     summary = {
         "case": str(case_file), "written": written, "max_residual": result.max_residual,
@@ -136,6 +151,7 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         "max_displacement": float(np.linalg.norm(result.points - case.model.geometry.points,
                                                  axis=1).max(initial=0.0)),
         "timings": result.timings, "parameters": rows,
+        "targets_met": not missed, "missed": [m["name"] for m in missed],
     }
     if as_json:
         support.emit_json(summary)
@@ -145,6 +161,10 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     console.print(f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
                   f"{result.iterations} iteration(s), max displacement "
                   f"{summary['max_displacement']:.4g}")
+    if missed:
+        support.stderr_console().print(
+            f"[yellow]best fit[/yellow]: {len(missed)} target(s) not met: "
+            + ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed))
     console.print(f"wrote {', '.join(written)}")
 
 
@@ -171,10 +191,12 @@ def _lattices(model, D):
               help="A parameter (all its components), one component (top.y) or a group input "
                    "(tip.ry). Repeatable; default the design variables.")
 @set_option()
+@best_fit_option()
+@ignore_bounds_option()
 @force_option()
 @json_option()
 def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assignments: list,
-                  force: bool, as_json: bool) -> None:
+                  best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
     """Write the exact sensitivity fields dT/dX of the surface as VTK point data.
 
     The case is solved first (with --set values); the fields are at that solution.  Each field
@@ -191,8 +213,10 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
+        support.check_bounds(case, ignore_bounds)
         support.check_outputs([output], case, force)
         result = support.solve(case)
+        support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
         try:
             with support.status("sensitivities"):
                 labels, S = case.sensitivities(list(params) or None)
@@ -237,10 +261,13 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
               help="Write parameter names next to their vertices.")
 @click.option("--sensitivity", "sensitivity", metavar="NAME",
               help="Colour the surface by |dT/dX| for one parameter value (top.y, tip.tz).")
+@best_fit_option()
+@ignore_bounds_option()
 @force_option()
 @json_option()
 def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels: bool,
-         sensitivity: str | None, force: bool, as_json: bool) -> None:
+         sensitivity: str | None, best_fit: bool, ignore_bounds: bool, force: bool,
+         as_json: bool) -> None:
     """Draw a parameterization: geometry, lattice, pilot points, parameters labelled.
 
     The baseline is dashed, the solved shape (with --set values) solid; design variables are
@@ -255,8 +282,10 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
+        support.check_bounds(case, ignore_bounds)
         support.check_outputs([output], case, force)
         result = support.solve(case)
+        support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
         field, field_label = None, ""
         if sensitivity is not None:
             field, field_label = _sensitivity_field(case, sensitivity)

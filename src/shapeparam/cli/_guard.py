@@ -1,0 +1,149 @@
+"""What the ``shapeparam`` command guarantees about its output, whatever goes wrong.
+
+* With ``--json``, stdout holds exactly one JSON document: the command's result, or
+  ``{"ok": false, "error": ..., "type": ..., "exit_code": ...}`` for a usage error, a
+  shapeparam error or an internal error.  While the command runs, file descriptor 1 points at
+  stderr, so messages printed by compiled libraries (OpenBLAS, SuperLU) cannot reach stdout;
+  the JSON document goes to the saved original stdout.
+* Numerical warnings (overflow, invalid value) never reach the user: every result is checked
+  for finiteness where it is made, and a problem is an error naming the culprit.
+* An unexpected exception is reported in one line as an internal error (exit code 70) without
+  a traceback or the package's file paths; ``SHAPEPARAM_DEBUG=1`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import traceback
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+import click
+
+__all__ = [
+    "EXIT_INTERNAL",
+    "EXIT_TARGETS_NOT_MET",
+    "json_stdout",
+    "json_stream",
+    "quiet_numerics",
+    "report",
+    "wants_json",
+]
+
+#: Exit code when targets are not met and ``--best-fit`` was not given.
+EXIT_TARGETS_NOT_MET = 3
+#: Exit code of an internal error (a bug: please report it).
+EXIT_INTERNAL = 70
+
+_stream: IO[str] | None = None
+
+
+def wants_json(args: list[str]) -> bool:
+    """Whether ``--json`` is among the options (before a ``--`` separator)."""
+    head = args[: args.index("--")] if "--" in args else args
+    return "--json" in head
+
+
+def json_stream() -> IO[str]:
+    """Where the JSON document goes: the original stdout while :func:`json_stdout` is active."""
+    return _stream if _stream is not None else sys.stdout
+
+
+@contextlib.contextmanager
+def quiet_numerics() -> Iterator[None]:
+    """No numpy floating-point warnings for the duration of a command."""
+    import numpy as np
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+@contextlib.contextmanager
+def json_stdout(active: bool) -> Iterator[None]:
+    """Point file descriptor 1 at stderr and keep the real stdout for the JSON document.
+
+    Only when stdout is the process's file descriptor 1 (not under a test runner's capture).
+    """
+    global _stream
+    try:
+        real = active and sys.stdout.fileno() == 1
+    except (AttributeError, OSError, ValueError):
+        real = False
+    if not real:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    _stream = os.fdopen(os.dup(saved), "w", encoding="utf-8")
+    try:
+        yield
+    finally:
+        try:
+            _stream.flush()
+            _stream.close()
+        finally:
+            _stream = None
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def _scrub(message: str) -> str:
+    """Remove the package's own file paths from a message."""
+    root = str(Path(__file__).resolve().parents[1])
+    return message.replace(root + os.sep, "shapeparam/").replace(root, "shapeparam")
+
+
+def _classify(exc: BaseException) -> tuple[int, str, str, dict[str, Any]]:
+    """``(exit code, type name, message, extra JSON fields)`` of a failure."""
+    from ..errors import ShapeParamError
+
+    if isinstance(exc, (click.exceptions.Abort, KeyboardInterrupt)):
+        return 130, "Interrupted", "interrupted", {}
+    if isinstance(exc, click.UsageError):
+        return exc.exit_code, "UsageError", exc.format_message(), {}
+    if isinstance(exc, click.ClickException):
+        return exc.exit_code, type(exc).__name__, exc.format_message(), {}
+    if isinstance(exc, ShapeParamError):
+        extra: dict[str, Any] = {}
+        code = int(getattr(exc, "exit_code", 1))
+        missed = getattr(exc, "missed", None)
+        if missed:
+            extra["missed"] = missed
+        return code, type(exc).__name__, _scrub(str(exc)), extra
+    if isinstance(exc, MemoryError):
+        return 1, "MemoryError", "out of memory: the problem is too large for this machine", {}
+    return (
+        EXIT_INTERNAL,
+        "InternalError",
+        _scrub(f"internal error ({type(exc).__name__}: {exc}); please report it"),
+        {},
+    )
+
+
+def report(exc: BaseException, as_json: bool) -> int:
+    """Tell the user what went wrong (stderr; and stdout as JSON with ``--json``)."""
+    if isinstance(exc, click.exceptions.Exit):  # --help, --version
+        return exc.exit_code
+    if isinstance(exc, SystemExit):
+        return exc.code if isinstance(exc.code, int) else 1
+    code, kind, message, extra = _classify(exc)
+    if os.environ.get("SHAPEPARAM_DEBUG") and code == EXIT_INTERNAL:
+        traceback.print_exception(exc, file=sys.stderr)
+    if isinstance(exc, click.UsageError) and not as_json:
+        exc.show()
+    else:
+        click.echo(f"error: {message}", err=True)
+    if as_json:
+        doc = {"ok": False, "error": message, "type": kind, "exit_code": code, **extra}
+        stream = json_stream()
+        stream.write(json.dumps(doc, indent=2, allow_nan=False, default=str) + "\n")
+        stream.flush()
+    return code

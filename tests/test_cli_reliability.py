@@ -1,0 +1,175 @@
+"""What the command line promises when things go wrong (issue 11, items 3-5 and 7).
+
+No non-finite or absurd result is written; targets that are not met give exit code 3 and a
+per-target report unless ``--best-fit``; with ``--json`` stdout holds one JSON document, errors
+included, also when run as a real process; no traceback and no package paths in messages.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shapeparam.cli import main
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "cases"
+
+CONFLICT = """
+[[parameter]]
+name = "le2"
+kind = "pilot-point"
+at = [0.0, 0.0]               # the same vertex as "le": a second, conflicting target
+"""
+
+
+@pytest.fixture
+def foil(tmp_path):
+    for name in ("naca0012.toml", "naca0012.dat"):
+        shutil.copy(EXAMPLES / name, tmp_path / name)
+    return tmp_path / "naca0012.toml"
+
+
+@pytest.fixture
+def conflict(foil):
+    foil.write_text(foil.read_text() + CONFLICT)
+    return foil
+
+
+def run(capsys, *args) -> tuple[int, str, str]:
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def only_json(text: str) -> dict:
+    """The whole of ``text`` is one JSON document."""
+    return json.loads(text)
+
+
+def test_absurd_target_is_an_error_and_nothing_is_written(capsys, foil):
+    out = foil.with_name("o.dat")
+    code, text, err = run(
+        capsys, "deform", foil, "--set", "top-fwd.y=1e300", "--ignore-bounds", "-o", out, "--json"
+    )
+    assert code == 1
+    doc = only_json(text)
+    assert doc["ok"] is False and doc["type"] == "SolveError"
+    assert "not finite" in doc["error"] or "geometry's size" in doc["error"]
+    assert "Traceback" not in err
+    assert not out.exists()
+
+
+def test_targets_not_met_exit_3_with_a_per_target_report(capsys, conflict):
+    out = conflict.with_name("o.dat")
+    code, text, err = run(capsys, "deform", conflict, "--set", "le2.y=0.01", "-o", out, "--json")
+    assert code == 3
+    doc = only_json(text)
+    assert doc["type"] == "TargetsNotMetError" and doc["exit_code"] == 3
+    missed = {m["name"]: m for m in doc["missed"]}
+    assert set(missed) == {"le", "le2"}
+    # the least-squares fit of two targets on one vertex is their mean: each missed by 0.005
+    assert missed["le2"]["max_residual"] == pytest.approx(0.005, rel=1e-9)
+    assert missed["le"]["max_residual"] == pytest.approx(0.005, rel=1e-9)
+    assert "--best-fit" in err and not out.exists()
+
+
+def test_best_fit_accepts_and_reports(capsys, conflict):
+    out = conflict.with_name("o.dat")
+    code, text, _ = run(
+        capsys, "deform", conflict, "--set", "le2.y=0.01", "-o", out, "--best-fit", "--json"
+    )
+    assert code == 0
+    doc = only_json(text)
+    assert doc["targets_met"] is False and sorted(doc["missed"]) == ["le", "le2"]
+    assert out.exists()
+
+
+def test_met_targets_are_not_reported(capsys, foil):
+    code, text, _ = run(
+        capsys, "deform", foil, "--set", "top-fwd.y=0.07", "-o", foil.with_name("o.dat"), "--json"
+    )
+    assert code == 0 and only_json(text)["targets_met"] is True
+
+
+def test_out_of_bounds_set_is_a_usage_error(capsys, foil):
+    out = foil.with_name("o.dat")
+    code, _, err = run(capsys, "deform", foil, "--set", "t30=0.1", "-o", out)
+    assert code == 2 and "t30" in err and "outside its bounds [0.12, inf]" in err
+    assert not out.exists()
+    code, _, _ = run(capsys, "deform", foil, "--set", "t30=0.1", "-o", out, "--ignore-bounds")
+    assert code == 0 and out.exists()
+
+
+def test_usage_error_with_json_is_json(capsys, foil):
+    code, text, _ = run(capsys, "deform", foil, "--bogus", "--json")
+    assert code == 2
+    doc = only_json(text)
+    assert doc == {"ok": False, "type": "UsageError", "exit_code": 2, "error": doc["error"]}
+    assert "--bogus" in doc["error"]
+
+
+def test_misspelt_set_name_suggests_the_closest_only(capsys, foil):
+    code, _, err = run(
+        capsys, "deform", foil, "--set", "top-fwd.z=0.1", "-o", foil.with_name("o.dat")
+    )
+    assert code == 2 and "did you mean 'top-fwd.y' or 'top-fwd.x'" in err
+    assert "bottom-aft" not in err  # not the list of every name
+
+
+def test_internal_error_is_one_line_without_paths(capsys, foil, monkeypatch):
+    import shapeparam.cli._workflow_support as support
+
+    def broken(case, what="solving"):
+        raise RuntimeError(f"boom in {Path(support.__file__).resolve()}")
+
+    monkeypatch.setattr(support, "solve", broken)
+    code, text, err = run(capsys, "deform", foil, "-o", foil.with_name("o.dat"), "--json")
+    assert code == 70
+    doc = only_json(text)
+    assert doc["type"] == "InternalError" and "boom" in doc["error"]
+    assert str(Path(support.__file__).resolve().parents[1]) not in doc["error"] + err
+    assert "Traceback" not in err
+
+
+def test_inspect_of_huge_coordinates_is_a_clear_error(capsys, tmp_path):
+    bad = tmp_path / "huge.dat"
+    x = np.linspace(0, 1, 20)
+    pts = np.vstack([np.c_[x[::-1], 0.05 * x[::-1]], np.c_[x[1:], -0.05 * x[1:]]]) * 1e300
+    bad.write_text("huge\n" + "\n".join(f"{a:.6e} {b:.6e}" for a, b in pts) + "\n")
+    code, text, err = run(capsys, "inspect", bad, "--json")
+    assert code == 1
+    doc = only_json(text)
+    assert "beyond" in doc["error"] and "rescale" in doc["error"]
+    assert "Warning" not in err and "nan" not in err.lower()
+
+
+def shapeparam(*args, cwd) -> subprocess.CompletedProcess:
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    return subprocess.run(
+        [sys.executable, "-m", "shapeparam.cli", *map(str, args)],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
+
+
+def test_json_stdout_is_json_only_in_a_real_process(foil):
+    """File descriptor 1 is stderr while the command runs: only the document reaches stdout."""
+    ok = shapeparam("deform", foil, "-o", "o.dat", "--json", cwd=foil.parent)
+    assert ok.returncode == 0, ok.stderr
+    assert only_json(ok.stdout)["ok"] is True
+    bad = shapeparam("deform", foil, "--set", "nope=1", "-o", "p.dat", "--json", cwd=foil.parent)
+    assert bad.returncode == 2
+    assert only_json(bad.stdout)["ok"] is False
+    assert not (foil.parent / "p.dat").exists()
