@@ -28,10 +28,12 @@ import click
 __all__ = [
     "EXIT_INTERNAL",
     "EXIT_TARGETS_NOT_MET",
+    "Terminated",
     "json_stdout",
     "json_stream",
     "quiet_numerics",
     "report",
+    "terminate_cleanly",
     "wants_json",
 ]
 
@@ -95,6 +97,38 @@ def json_stdout(active: bool) -> Iterator[None]:
             os.close(saved)
 
 
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: unwinds like ``KeyboardInterrupt`` so that every
+    ``finally`` runs (temporary output files are removed, no partial output is left)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def terminate_cleanly() -> Iterator[None]:
+    """Turn SIGTERM and SIGHUP (what ``timeout`` and batch schedulers send) into
+    :class:`Terminated` for the duration of a command (main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated(signum)
+
+    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    old = {n: signal.signal(getattr(signal, n), handler) for n in names}
+    try:
+        yield
+    finally:
+        for n, h in old.items():
+            signal.signal(getattr(signal, n), h)
+
+
 def _scrub(message: str) -> str:
     """Remove the package's own file paths from a message."""
     root = str(Path(__file__).resolve().parents[1])
@@ -105,6 +139,11 @@ def _classify(exc: BaseException) -> tuple[int, str, str, dict[str, Any]]:
     """``(exit code, type name, message, extra JSON fields)`` of a failure."""
     from ..errors import ShapeParamError
 
+    if isinstance(exc, Terminated):
+        import signal
+
+        name = signal.Signals(exc.signum).name
+        return 128 + exc.signum, "Terminated", f"terminated by {name}; no partial output left", {}
     if isinstance(exc, (click.exceptions.Abort, KeyboardInterrupt)):
         return 130, "Interrupted", "interrupted", {}
     if isinstance(exc, click.UsageError):

@@ -135,9 +135,15 @@ def check_outputs(outputs: Sequence[Path | None], case: Any, force: bool) -> Non
     from ..errors import InputError
     from ..io import refuse_overwrite
 
+    import os
+
     given = [Path(o) for o in outputs if o is not None]
     for out in given:
         refuse_overwrite(out, case.sources, force)
+        if not force and out.is_file() and not (out.stat().st_mode & 0o222 and
+                                                os.access(out, os.W_OK)):
+            raise InputError(f"refusing to replace the read-only file `{out}`; choose another "
+                             "output path or force it (--force)")
     resolved = [o.resolve() for o in given]
     if len(set(resolved)) != len(resolved):
         raise InputError("two outputs name the same file")

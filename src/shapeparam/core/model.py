@@ -24,6 +24,7 @@ at a converged nonlinear solution the implicit-function theorem on the KKT condi
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -39,8 +40,9 @@ from .energy import Energy
 from .parameter import ShapeParameter
 from .result import SolveResult
 from .newton import _NewtonKKT
+from .limits import check_factorization_size
 from .sanity import DISPLACEMENT_LIMIT, check_solution
-from .solver import KKTFactorization, factorize
+from .solver import DENSE_LIMIT, KKTFactorization, factorize
 
 __all__ = ["ShapeModel"]
 
@@ -61,6 +63,24 @@ class _System:
     F0: NDArray | None = None  # (m,) values at rest (linear case)
     J: sps.csr_array | None = None  # (m, N) dF/dD (linear case)
     fac: KKTFactorization | None = None  # cached factorization (linear case)
+
+
+def _checked_tol(tol: Any) -> float:
+    """``tol`` as a float: finite and positive, else :class:`InputError`."""
+    try:
+        value = float(tol)
+    except (TypeError, ValueError):
+        raise InputError(f"`tol` must be a positive number, got {tol!r}") from None
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(f"`tol` must be a positive finite number, got {tol!r}")
+    return value
+
+
+def _checked_max_iter(max_iter: Any) -> int:
+    """``max_iter`` as an int of at least 1, else :class:`InputError`."""
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise InputError(f"`max_iter` must be an integer of at least 1, got {max_iter!r}")
+    return int(max_iter)
 
 
 class ShapeModel:
@@ -127,9 +147,11 @@ class ShapeModel:
             raise InputError(
                 f"deformer is {self._deformer.dim}D but the geometry is {geometry.dim}D"
             )
+        if solver not in ("auto", "dense", "sparse"):
+            raise InputError(f"`solver` must be 'auto', 'dense' or 'sparse', got {solver!r}")
         self.solver = solver
-        self.tol = float(tol)
-        self.max_iter = int(max_iter)
+        self.tol = _checked_tol(tol)
+        self.max_iter = _checked_max_iter(max_iter)
         self._embedding = self._deformer.embed(geometry.points)
         self._K: sps.csr_array | None = None
         self._params: list[ShapeParameter] = []
@@ -276,6 +298,12 @@ class ShapeModel:
             raise InputError(f"expected a ShapeParameter, got {type(parameter)!r}")
         if any(p is parameter for p in self._params):
             raise InputError(f"{parameter.label} is already in the model")
+        owner = getattr(parameter, "_shapeparam_owner", None)
+        if owner is not None and owner() is not None and owner() is not self:
+            raise InputError(
+                f"{parameter.label} already belongs to another model; create a new parameter "
+                "(or remove it from the other model first)"
+            )
         final = name or parameter.name
         if final is None:
             self._counter += 1
@@ -296,6 +324,7 @@ class ShapeModel:
             raise
         self._params.append(parameter)
         self._targets[id(parameter)] = tgt
+        parameter._shapeparam_owner = weakref.ref(self)
         self._invalidate()
         return parameter
 
@@ -304,6 +333,7 @@ class ShapeModel:
         p = self[handle]
         self._params = [q for q in self._params if q is not p]
         del self._targets[id(p)]
+        p._shapeparam_owner = None
         self._invalidate()
         return p
 
@@ -377,6 +407,9 @@ class ShapeModel:
         if self._system is not None:
             return self._system
         d = self._deformer.dim
+        N = self._deformer.n_dof
+        method = self.solver if self.solver != "auto" else ("dense" if N <= DENSE_LIMIT else "sparse")
+        check_factorization_size(N, self.n_values, d, method)  # before any assembly
         if self._params:
             verts, inverse = np.unique(
                 np.concatenate([p.vertices for p in self._params]), return_inverse=True
@@ -489,8 +522,9 @@ class ShapeModel:
         self._targets.update(new_targets)
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-                result = self._solve(tol=self.tol if tol is None else tol,
-                                     max_iter=self.max_iter if max_iter is None else max_iter)
+                result = self._solve(
+                    tol=self.tol if tol is None else _checked_tol(tol),
+                    max_iter=self.max_iter if max_iter is None else _checked_max_iter(max_iter))
         except BaseException:
             self._targets = saved
             raise
@@ -567,6 +601,9 @@ class ShapeModel:
         """
         if self._gain is not None:
             return self._gain
+        if not self._params:
+            raise InputError("the model has no shape parameters: add one before asking for "
+                             "sensitivities")
         sys = self._build_system()
         if sys.linear:
             self._gain = sys.fac.gain()
@@ -645,6 +682,10 @@ class ShapeModel:
         G = np.asarray(dJ_dT, dtype=np.float64)
         if G.shape != self._points.shape:
             raise InputError(f"`dJ_dT` must have shape {self._points.shape}, got {G.shape}")
+        bad = ~np.isfinite(G).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(f"`dJ_dT` is not finite at vertex {i}: {G[i].tolist()}")
         gD = self._embedding.apply_transpose(G).reshape(-1)
         return self.gain()[:, self._columns(params)].T @ gD
 

@@ -72,6 +72,8 @@ def read_bytes(path: str | os.PathLike[str]) -> bytes:
     """Read a whole file, turning I/O failures and an empty file into :class:`FileFormatError`."""
     p = Path(path)
     try:
+        if p.exists() and not p.is_dir() and not p.is_file():  # would block (FIFO) or never end
+            raise FileFormatError(p, "cannot read: not a regular file (a FIFO, device or socket)")
         data = p.read_bytes()
     except FileNotFoundError:
         raise FileFormatError(p, "cannot read: no such file") from None

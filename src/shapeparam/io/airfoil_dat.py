@@ -104,6 +104,15 @@ def read_airfoil(path: PathLike) -> Geometry:
                 line=body[0][0],
             )
     points = parse_rows(p, body, 2, what="point", columns="x y")
+    pair = _two_numbers(body[0][1])
+    rest = np.abs(points[1:]).max() if len(points) > 1 else 0.0
+    if pair is not None and min(pair) >= 2 and min(pair) > 2 * rest:
+        raise FileFormatError(
+            p,
+            f"{body[0][1].strip()!r} looks like a Lednicer counts line (far larger than every "
+            "coordinate), but the counts must be whole numbers whose sum is the number of rows",
+            line=body[0][0],
+        )
     return _geometry(p, points, name, "selig", body[0][0])
 
 
@@ -119,7 +128,47 @@ def _geometry(p: Path, points: NDArray, name: str, layout: str, line: int) -> Ge
         raise FileFormatError(
             p, f"an airfoil needs at least 3 points, the file has {len(points)}", line=line
         )
-    return Geometry(points, closed=True, name=name, metadata={"format": layout})
+    geometry = Geometry(points, closed=True, name=name, metadata={"format": layout})
+    crossing = _first_crossing(geometry.points)  # after the coordinate checks: no overflow
+    if crossing is not None:
+        i, j = crossing
+        raise FileFormatError(
+            p,
+            f"the outline crosses itself (segment {i}-{i + 1} crosses segment {j}-"
+            f"{(j + 1) % len(points)}, counting points from 0): the points are out of order",
+        )
+    return geometry
+
+
+def _first_crossing(points: NDArray, chunk: int = 512) -> tuple[int, int] | None:
+    """The first pair ``(i, j)`` of non-adjacent segments of the closed polyline that cross
+    properly, or ``None``.  ``O(n²)`` in blocks of ``chunk`` segments."""
+    a = points
+    b = np.roll(points, -1, axis=0)
+    n = len(a)
+    if n < 4:
+        return None
+
+    def orient(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (
+            q[..., 1] - p[..., 1]
+        ) * (r[..., 0] - p[..., 0])
+
+    idx = np.arange(n)
+    for start in range(0, n, chunk):
+        sl = slice(start, min(start + chunk, n))
+        A, B = a[sl, None], b[sl, None]
+        d1, d2 = orient(A, B, a[None]), orient(A, B, b[None])
+        d3, d4 = orient(a[None], b[None], A), orient(a[None], b[None], B)
+        cross = (d1 * d2 < 0) & (d3 * d4 < 0)
+        i = idx[sl, None]
+        gap = np.abs(i - idx[None])
+        cross &= (gap > 1) & (gap < n - 1)
+        hits = np.argwhere(cross)
+        if hits.size:
+            k, j = hits[0]
+            return int(start + k), int(j)
+    return None
 
 
 # ---------------------------------------------------------------------------------------- writing

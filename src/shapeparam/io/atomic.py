@@ -30,8 +30,9 @@ def _open_temporary(directory: Path, name: str) -> tuple[int, Path]:
 
     The file is created with mode 0o666 filtered by the umask, like an ordinary ``open(.., "w")``.
     """
+    stem = name if len(name) <= 200 else name[:200]  # the temporary name must fit too
     for _ in range(100):
-        tmp = directory / f".{name}.{secrets.token_hex(6)}.tmp"
+        tmp = directory / f".{stem}.{secrets.token_hex(6)}.tmp"
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:

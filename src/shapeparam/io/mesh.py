@@ -109,6 +109,24 @@ def _glb_extras(p: Path, mesh: Any, n_points: int) -> tuple[NDArray | None, dict
     return comps, sections, str(name)
 
 
+def _check_stl_size(p: Path, data: bytes) -> None:
+    """A binary STL holds exactly ``84 + 50 n`` bytes for the ``n`` triangles its header declares;
+    anything else that is not ASCII text is a truncated or damaged binary file."""
+    if len(data) >= 84:
+        n = int.from_bytes(data[80:84], "little")
+        if len(data) == 84 + 50 * n:
+            return
+    else:
+        n = None
+    head = data[:1024].lstrip()
+    ascii_like = head[:5].lower() == b"solid" and b"\x00" not in data[:4096]
+    if ascii_like:
+        return
+    declared = f"its header declares {n} triangles ({84 + 50 * n} bytes)" if n is not None \
+        else "shorter than the 84-byte header"
+    raise FileFormatError(p, f"truncated or damaged binary STL: {len(data)} bytes, {declared}")
+
+
 def read_trimesh(path: PathLike) -> Geometry:
     """Read an STL, OBJ, OFF, PLY or GLB surface through trimesh.
 
@@ -136,6 +154,8 @@ def read_trimesh(path: PathLike) -> Geometry:
     if file_type is None:
         raise InputError(f"`path` {str(p)!r} is not one of {sorted(_TRIMESH)}")
     data = read_bytes(p)
+    if file_type == "stl":
+        _check_stl_size(p, data)
     try:
         with _quiet():
             mesh = trimesh.load(
