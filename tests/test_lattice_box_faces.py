@@ -17,8 +17,8 @@ from shapeparam.errors import EmbeddingError
 from shapeparam.lattice.lattice import Lattice
 
 BOXES = {
-    2: dict(origin=[-0.3, 0.2], lengths=[1.7, 0.4], shape=(5, 4)),
-    3: dict(origin=[-0.3, 0.2, 1.1], lengths=[1.7, 0.4, 0.9], shape=(4, 3, 5)),
+    2: {"origin": [-0.3, 0.2], "lengths": [1.7, 0.4], "shape": (5, 4)},
+    3: {"origin": [-0.3, 0.2, 1.1], "lengths": [1.7, 0.4, 0.9], "shape": (4, 3, 5)},
 }
 POLICIES = [
     ("clamped", "error"),
