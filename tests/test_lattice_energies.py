@@ -509,8 +509,8 @@ def test_energy_table_metadata_matches_the_classes():
 @pytest.mark.parametrize("convention", ["clamped", "blender"])
 @pytest.mark.parametrize("shape", [(6, 3), (5, 4, 3)])
 def test_on_the_real_lattice(shape, convention):
-    lattice_mod = pytest.importorskip("shapeparam.lattice.lattice")
     from shapeparam.geometry import Geometry
+    from shapeparam.lattice import lattice as lattice_mod
 
     dim = len(shape)
     rng = np.random.default_rng(5)

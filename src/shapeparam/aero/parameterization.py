@@ -175,10 +175,11 @@ class AirfoilParameterization:
     >>> len(space.variables)
     15
     >>> theta = space.vector()
+    >>> t30 = float(theta[space.index("t30")])
     >>> theta[space.index("t30")] += 0.01        # thicken the 30 % station by 1 % chord
     >>> P = space.shape(theta)
     >>> up, lo = space.station_vertices("thickness30")
-    >>> round(float(P[up, 1] - P[lo, 1] - space.vector()[space.index("t30")]), 12)
+    >>> round(float(P[up, 1] - P[lo, 1]) - t30, 12)
     0.01
     """
 
