@@ -37,3 +37,49 @@ class DenseRandomDeformer(Deformer):
 
     def basis(self, points):
         return sps.csr_array(np.cos(points @ self._freq.T + self._phase))
+
+
+# ---------------------------------------------------------------------------------- figures
+def assert_png_picture(path, *, min_width: int = 200, min_height: int = 150) -> None:
+    """``path`` is a PNG of a reasonable size with something drawn on it (not blank)."""
+    import matplotlib.image as mpimg
+
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    img = mpimg.imread(path)
+    h, w = img.shape[:2]
+    assert w >= min_width and h >= min_height, f"{path} is only {w}x{h} pixels"
+    rgb = img[..., :3]
+    background = np.median(rgb.reshape(-1, 3), axis=0)
+    ink = (np.abs(rgb - background).max(axis=2) > 0.1).mean()
+    assert ink > 0.01, f"{path} is blank ({100 * ink:.2f} % of the pixels differ from the background)"
+
+
+class FigureCapture:
+    """Records every figure passed to :func:`shapeparam.plotting.save_figure`, by file name,
+    so a test can read back the data drawn (``fig.axes[i].lines[j].get_xydata()``)."""
+
+    def __init__(self, monkeypatch) -> None:
+        import shapeparam.plotting as plotting
+
+        self.figures: dict = {}
+        original = plotting.save_figure
+
+        def save(fig, path, **kw):
+            from pathlib import Path
+
+            self.figures[Path(path).name] = fig
+            return original(fig, path, **kw)
+
+        monkeypatch.setattr(plotting, "save_figure", save)
+
+    def lines(self, name: str, axis: int = 0) -> list:
+        """The ``(k, 2)`` data of every line of one axes of a captured figure."""
+        return [np.asarray(line.get_xydata()) for line in self.figures[name].axes[axis].lines]
+
+
+def drawn(lines: list, points) -> bool:
+    """Whether one of ``lines`` is exactly the closed polyline ``points`` ``(n, 2)``."""
+    target = np.vstack([points, points[:1]])
+    return any(line.shape == target.shape and np.allclose(line, target, atol=1e-12)
+               for line in lines)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from shapeparam.cli import main
+from _support import assert_png_picture
 
 
 def test_bench_smoke(tmp_path):
@@ -13,7 +14,7 @@ def test_bench_smoke(tmp_path):
     code = main(["bench", "--scale", "0.02", "--repeat", "2", "-p", "airfoil", "--plot", str(png),
                  "--json", str(report)])
     assert code == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_png_picture(png)
     results = json.loads(report.read_text())["results"]
     assert {r["config"] for r in results} >= {"lattice-elastic"}
     for r in results:

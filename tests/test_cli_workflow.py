@@ -19,6 +19,7 @@ import pytest
 from shapeparam.cli import main
 from shapeparam.io import read_geometry, read_plot3d, write_trimesh
 from shapeparam.wing.baseline import straight_wing
+from _support import assert_png_picture
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "cases"
 
@@ -225,7 +226,8 @@ def test_sensitivities_usage_errors(capsys, wing):
 
 # ---------------------------------------------------------------------------------- plot
 def _is_png(path: Path) -> bool:
-    return path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_png_picture(path)
+    return True
 
 
 def test_plot_2d_and_3d(capsys, foil, wing):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from shapeparam.cli import main
+from _support import assert_png_picture
 
 
 def test_demo_airfoil_writes_every_promised_file(tmp_path):
@@ -17,7 +18,7 @@ def test_demo_airfoil_writes_every_promised_file(tmp_path):
     assert expected <= {p.name for p in out.iterdir()}
     for name in expected:
         if name.endswith(".png"):
-            assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert_png_picture(out / name)
     report = json.loads((out / "report.json").read_text())
     assert len(report["cases"]) == 6
     assert all(c["max_residual"] < 1e-12 for c in report["cases"])

@@ -10,6 +10,7 @@ import pytest
 import trimesh
 
 from shapeparam.cli import main
+from _support import assert_png_picture
 
 
 @pytest.mark.parametrize("kind", ["cwing", "winglet"])
@@ -30,7 +31,7 @@ def test_demo_writes_every_file(tmp_path, kind, capsys):
         assert (out / name).stat().st_size > 0, name
     for name in promised:
         if name.endswith(".png"):
-            assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert_png_picture(out / name)
     # the surface files are the deformed wing, vertex for vertex
     obj = trimesh.load(out / f"{stem}.obj", process=False)
     assert obj.vertices.shape == (24 * 16, 3)
