@@ -259,3 +259,21 @@ def test_the_shipped_wing_example_runs(capsys, tmp_path):
     assert report["max_residual"] < 1e-9
     rows = {r["name"]: r for r in report["parameters"]}
     assert abs(rows["volume"]["value"][0] - rows["volume"]["target"][0]) < 1e-9
+
+
+def test_plot_3d_draws_the_baseline_dashed(capsys, wing, monkeypatch):
+    from _support import FigureCapture
+
+    from shapeparam.io import read_geometry
+
+    capture = FigureCapture(monkeypatch)
+    png = wing.with_name("wing.png")
+    code, _, _ = run(capsys, "plot", wing, "--set", "tip.tz=0.3", "-o", png)
+    assert code == 0
+    base = read_geometry(wing.with_name("wing.stl")).points
+    fig = capture.figures["wing.png"]
+    dashed = [ln for ax in fig.axes for ln in ax.lines if ln.get_linestyle() == "--"]
+    assert dashed, "no dashed baseline"
+    for ln in dashed:  # every dashed line runs through baseline vertices
+        xyz = np.column_stack(ln.get_data_3d())
+        assert np.abs(base[None] - xyz[:, None]).sum(axis=2).min(axis=1).max() < 1e-12

@@ -109,6 +109,27 @@ def _shade(tri: NDArray, rgb: tuple[float, float, float]) -> NDArray:
     return np.clip(np.asarray(rgb)[None, :] * k[:, None], 0.0, 1.0)
 
 
+def _baseline_lines(geo: Any, limit: int = 12) -> list[NDArray]:
+    """Dashed outlines of the baseline surface: up to ``limit`` of its section loops (evenly
+    spread), else its boundary edges, else the edges of up to 600 of its faces."""
+    P = geo.points
+    loops = [np.asarray(v, dtype=np.int64) for v in geo.sections.values() if len(v) > 2]
+    if loops:
+        pick = np.unique(np.linspace(0, len(loops) - 1, min(limit, len(loops))).round().astype(int))
+        return [P[np.append(loops[i], loops[i][0])] for i in pick]
+    if geo.faces is None:
+        return []
+    edges = np.sort(np.concatenate([geo.faces[:, [0, 1]], geo.faces[:, [1, 2]],
+                                    geo.faces[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    boundary = uniq[counts == 1]
+    if len(boundary) == 0:
+        step = max(1, len(geo.faces) // 600)
+        boundary = np.unique(np.sort(np.concatenate(
+            [geo.faces[::step, [0, 1]], geo.faces[::step, [1, 2]]]), axis=1), axis=0)
+    return [P[e] for e in boundary]
+
+
 def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
              labels: bool, elev: float, azim: float, field: NDArray | None, norm: Any) -> Any:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -130,6 +151,9 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     else:
         mappable = ax.scatter(*points.T, s=2, c=field if field is not None else "tab:blue",
                               norm=norm if field is not None else None)
+    for k, line in enumerate(_baseline_lines(geo)):
+        ax.plot(*line.T, color="0.25", lw=0.7, ls="--", label="baseline" if k == 0 else None,
+                zorder=5)
     if lattice:
         for grid in _lattice_nodes(case.model.deformer, D):
             for line in _grid_lines(grid):
