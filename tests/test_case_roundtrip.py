@@ -148,7 +148,7 @@ def test_a_case_with_groups_roles_and_bounds_round_trips(tmp_path, wing_stl):
 
 def test_volume_and_all_faces_round_trip(tmp_path, wing_stl):
     case = _wing_case(tmp_path, wing_stl, extra='[[parameter]]\nname = "vol"\nkind = "volume"\n')
-    text = save_case(case, tmp_path / "saved.toml").read_text()
+    text = save_case(case, tmp_path / "saved.toml", selectors=False).read_text()
     assert 'faces = "all"' in text
     again = load_case(tmp_path / "saved.toml")
     _same_model(case.model, again.model)
@@ -255,3 +255,30 @@ def test_a_case_is_a_model_wrapper_with_defaults():
     assert case.role("top") == "constraint"
     assert case.design_variables() == []
     assert [q.label for q in case.quantities()][:3] == ["le.x", "le.y", "top.y"]
+
+
+def test_selectors_are_written_back_and_survive_a_remeshing(tmp_path):
+    """A case loaded with place selectors is saved with them: it then applies to a finer mesh."""
+    import shutil
+    from pathlib import Path
+
+    from shapeparam.io import write_airfoil
+
+    examples = Path(__file__).resolve().parents[1] / "examples" / "cases"
+    for name in ("naca0012.toml", "naca0012.dat"):
+        shutil.copy(examples / name, tmp_path / name)
+    case = load_case(tmp_path / "naca0012.toml")
+    text = save_case(case, tmp_path / "saved.toml").read_text()
+    assert "station = 0.3" in text and "at = [0.0, 0.0]" in text
+    assert "vertex_i" not in text and "vertex = " not in text
+    again = load_case(tmp_path / "saved.toml")
+    assert np.array_equal(case.solve().points, again.solve().points)
+    # the same file on a remeshed airfoil: the selectors find the new vertices
+    write_airfoil(tmp_path / "naca0012.dat", sp.airfoil.naca4("0012", n=161))
+    fine = load_case(tmp_path / "saved.toml")
+    assert fine.model.geometry.n_points == 161
+    t30 = fine.model["t30"]
+    P = fine.model.geometry.points
+    assert abs(P[t30.vertices[0], 0] - 0.3) < 0.01  # still the 30 % station
+    indices = save_case(case, tmp_path / "indices.toml", selectors=False).read_text()
+    assert "station = 0.3" not in indices

@@ -87,6 +87,10 @@ class Case:
     specs : dict of str to (int, dict)
         Parameter name → ``(id(parameter), resolved table)``: what :func:`save_case` writes for
         parameters built from a file.
+    selectors : dict of str to (int, dict)
+        Parameter name → ``(id(parameter), table as written)``: the place selectors (``at``,
+        ``station``, ``plane``, ...) a parameter was loaded with, which :func:`save_case` writes
+        back so that the file still applies to a remeshed geometry.
     name, description : str
     """
 
@@ -99,6 +103,7 @@ class Case:
     geometry_path: Path | None = None
     files: list[Path] = field(default_factory=list)
     specs: dict[str, tuple[int, dict[str, Any]]] = field(default_factory=dict)
+    selectors: dict[str, tuple[int, dict[str, Any]]] = field(default_factory=dict)
     name: str = ""
     description: str = ""
     baseline: Any = field(default=None, repr=False)

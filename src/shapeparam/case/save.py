@@ -1,8 +1,10 @@
 """Writing a parameterization file from a model or a case (the ``model.save(path)`` round trip).
 
-:func:`save_case` writes the deformer, the energy, the solver settings and every parameter in
-its *resolved* form — vertex indices, explicit targets — so that :func:`load_case` rebuilds the
-very same model: same parameters and targets, same deformer and energy, bit-identical solves.
+:func:`save_case` writes the deformer, the energy, the solver settings and every parameter —
+with the place selectors it was loaded with (``at``, ``station``, ``plane``, ...), else in its
+*resolved* form (vertex indices), with explicit targets — so that :func:`load_case` rebuilds the
+very same model: same parameters and targets, same deformer and energy, bit-identical solves;
+and a file loaded with selectors, saved again, still applies to a remeshed geometry.
 Roles, bounds and section groups of a :class:`~shapeparam.case.case.Case` are written too.
 
 The geometry must read back exactly.  An existing geometry file is referenced (and checked); a
@@ -94,8 +96,13 @@ def _bounds_entry(case: Case, name: str, components: list[str], prefix: str) -> 
     return {c: list(b) for c, b in given}
 
 
-def case_document(case: Case, geometry_ref: str) -> dict[str, Any]:
-    """The TOML data of a case (the geometry given by its reference)."""
+def case_document(case: Case, geometry_ref: str, *, selectors: bool = True) -> dict[str, Any]:
+    """The TOML data of a case (the geometry given by its reference).
+
+    With ``selectors`` a parameter loaded from a file is written with the place selectors it
+    was loaded with (when the geometry is still the one they were resolved on); otherwise, and
+    for parameters made in code, with vertex indices.
+    """
     model = case.model
     doc: dict[str, Any] = {"version": FORMAT_VERSION}
     if case.name:
@@ -120,6 +127,10 @@ def case_document(case: Case, geometry_ref: str) -> dict[str, Any]:
             stored = case.specs.get(p.name)
             spec = stored[1] if stored is not None and stored[0] == id(p) else encode_parameter(
                 p, model.geometry)
+            written = case.selectors.get(p.name)
+            if (selectors and written is not None and written[0] == id(p)
+                    and case.baseline is model.geometry):
+                spec = written[1]  # the selectors as loaded: still valid after a remeshing
             target = _target_value(targets[p.name])
             components = p.labels()
         entry.update(spec)
@@ -144,6 +155,7 @@ def save_case(
     name: str | None = None,
     description: str | None = None,
     overwrite: bool = False,
+    selectors: bool = True,
 ) -> Path:
     """Write a parameterization file that :func:`load_case` reads back into the same model.
 
@@ -164,6 +176,10 @@ def save_case(
     name, description : str, optional
     overwrite : bool
         Whether an existing ``path`` (and default geometry file) may be replaced.
+    selectors : bool
+        Write parameters loaded from a file with the place selectors they were loaded with
+        (``at``, ``station``, ``plane``, ...: the file then still applies to a remeshed
+        geometry); ``False`` writes vertex indices for every parameter.
 
     Returns
     -------
@@ -210,7 +226,7 @@ def save_case(
                              f"got {role!r}")
     geo = _geometry_file(case, p, geometry, overwrite)
     ref = os.path.relpath(geo.resolve(), p.resolve().parent)
-    doc = case_document(case, Path(ref).as_posix())
+    doc = case_document(case, Path(ref).as_posix(), selectors=selectors)
     text = dumps(doc, header="shapeparam parameterization (see docs/your-own-geometry.md)")
     with atomic_write(p, overwrite=overwrite) as fh:
         fh.write(text)
