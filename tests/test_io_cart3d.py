@@ -14,7 +14,8 @@ from shapeparam.errors import FileFormatError, InputError
 from shapeparam.geometry import Geometry
 from shapeparam.io import read_tri, write_tri
 
-finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+# every coordinate a geometry accepts (shapeparam.geometry.COORDINATE_LIMIT)
+finite = st.floats(-1e50, 1e50, allow_nan=False, allow_infinity=False, width=64)
 
 
 @st.composite
@@ -237,7 +238,7 @@ def test_missing_file_is_a_file_format_error(tmp_path):
 def test_writer_refuses_what_tri_cannot_hold(tmp_path):
     with pytest.raises(InputError, match="3D triangulation"):
         write_tri(tmp_path / "a.tri", Geometry([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
-    g = Geometry(np.eye(3) * 1e300, faces=[[0, 1, 2]])
+    g = Geometry(np.eye(3) * 1e40, faces=[[0, 1, 2]])  # beyond float32
     with pytest.raises(InputError, match="single precision"):
         write_tri(tmp_path / "a.tri", g, binary=True, precision="single")
     with pytest.raises(InputError, match="precision"):
