@@ -27,7 +27,8 @@ def python_blocks(page: Path) -> list[str]:
 def test_python_blocks_run(name, tmp_path, monkeypatch):
     if PAGES[name] is not None:
         pytest.importorskip("pytsfoil", reason="the aero extra is not installed")
-        from shapeparam.aero import tsfoil_available
+        pytest.importorskip("shapeparam_aero", reason="the shapeparam-aero plugin is not installed")
+        from shapeparam_aero import tsfoil_available
 
         ok, why = tsfoil_available()
         if not ok:

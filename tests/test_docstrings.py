@@ -12,14 +12,23 @@ import pkgutil
 
 import pytest
 
-import shapeparam
+
+#: the package and the plugin packages of ``plugins/`` (those installed)
+PACKAGES = ("shapeparam", "shapeparam_aero", "shapeparam_rbf", "shapeparam_igl",
+            "shapeparam_example_constraints")
 
 
 def _modules() -> list[str]:
-    names = [shapeparam.__name__]
-    for info in pkgutil.walk_packages(shapeparam.__path__, prefix="shapeparam."):
-        if not info.name.endswith("__main__"):  # running it is the command itself
-            names.append(info.name)
+    names = []
+    for top in PACKAGES:
+        try:
+            package = importlib.import_module(top)
+        except ImportError:
+            continue
+        names.append(top)
+        for info in pkgutil.walk_packages(package.__path__, prefix=f"{top}."):
+            if not info.name.endswith("__main__"):  # running it is the command itself
+                names.append(info.name)
     return sorted(names)
 
 

@@ -1,4 +1,4 @@
-"""``shapeparam demo nonlinear``: the demonstrations hold what they claim, and the CLI writes them."""
+"""``shapeparam demo nonlinear``: the demonstrations hold what they claim; the CLI writes them."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 import trimesh
 from _support import FigureCapture, assert_png_picture, drawn
 
-from shapeparam.cli.demo_nonlinear import airfoil_case, lofted_wing, volume_case, wing_case
+from shapeparam.demos.nonlinear_cases import airfoil_case, lofted_wing, volume_case, wing_case
 
 
 def test_volume_case_holds_the_volume_the_free_solve_changes():
@@ -86,7 +86,7 @@ def test_wing_case_keeps_the_leading_edge_straight():
 def test_cli_writes_figures_and_reports(tmp_path, monkeypatch):
     from click.testing import CliRunner
 
-    import shapeparam.cli.demo_nonlinear as demo
+    import shapeparam.demos.nonlinear as demo
     from shapeparam.cli import cli
 
     capture = FigureCapture(monkeypatch)

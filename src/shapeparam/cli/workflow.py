@@ -17,7 +17,7 @@ import click
 import numpy as np
 
 from . import _workflow_support as support
-from ._options import (
+from .options import (
     best_fit_option,
     force_option,
     ignore_bounds_option,
