@@ -110,8 +110,8 @@ MUTANTS = [
     Mutant(
         "full-multiplier-update",
         "core/newton.py",
-        "lam = lam + alpha * (lam_qp - lam)",
-        "lam = lam_qp",
+        "lam = lam + step.alpha * (choice.lam - lam)",
+        "lam = choice.lam",
         ("tests/test_nonlinear_solve.py",),
     ),
 ]
