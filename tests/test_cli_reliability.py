@@ -173,3 +173,9 @@ def test_json_stdout_is_json_only_in_a_real_process(foil):
     assert bad.returncode == 2
     assert only_json(bad.stdout)["ok"] is False
     assert not (foil.parent / "p.dat").exists()
+
+
+def test_other_json_commands_still_print_json_in_a_real_process(tmp_path):
+    out = shapeparam("backends", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "entries" in only_json(out.stdout)

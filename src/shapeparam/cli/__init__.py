@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = list(sys.argv[1:] if argv is None else argv)
     as_json = _guard.wants_json(args)
-    with _guard.quiet_numerics(), _guard.json_stdout(as_json), _guard.terminate_cleanly():
+    with _guard.quiet_numerics(), _guard.session(), _guard.terminate_cleanly():
         try:
             rc = cli.main(args=args, prog_name="shapeparam", standalone_mode=False)
         except BaseException as exc:  # noqa: BLE001 - every failure gets a clear answer

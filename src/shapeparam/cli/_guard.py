@@ -2,9 +2,10 @@
 
 * With ``--json``, stdout holds exactly one JSON document: the command's result, or
   ``{"ok": false, "error": ..., "type": ..., "exit_code": ...}`` for a usage error, a
-  shapeparam error or an internal error.  While the command runs, file descriptor 1 points at
-  stderr, so messages printed by compiled libraries (OpenBLAS, SuperLU) cannot reach stdout;
-  the JSON document goes to the saved original stdout.
+  shapeparam error or an internal error.  From the moment the ``--json`` flag of a workflow
+  command is parsed until the command ends, file descriptor 1 points at stderr, so messages
+  printed by compiled libraries (OpenBLAS, SuperLU) cannot reach stdout; the JSON document
+  goes to the saved original stdout.
 * Numerical warnings (overflow, invalid value) never reach the user: every result is checked
   for finiteness where it is made, and a problem is an error naming the culprit.
 * An unexpected exception is reported in one line as an internal error (exit code 70) without
@@ -29,10 +30,12 @@ __all__ = [
     "EXIT_INTERNAL",
     "EXIT_TARGETS_NOT_MET",
     "Terminated",
+    "activate_json_stdout",
     "json_stdout",
     "json_stream",
     "quiet_numerics",
     "report",
+    "session",
     "terminate_cleanly",
     "wants_json",
 ]
@@ -95,6 +98,27 @@ def json_stdout(active: bool) -> Iterator[None]:
             sys.stdout.flush()
             os.dup2(saved, 1)
             os.close(saved)
+
+
+_session: contextlib.ExitStack | None = None
+
+
+@contextlib.contextmanager
+def session() -> Iterator[None]:
+    """The span of one command: what :func:`activate_json_stdout` starts ends with it."""
+    global _session
+    outer, _session = _session, contextlib.ExitStack()
+    try:
+        with _session:
+            yield
+    finally:
+        _session = outer
+
+
+def activate_json_stdout() -> None:
+    """Called by ``--json`` flags when parsed: fd 1 to stderr until the command ends."""
+    if _session is not None and _stream is None:
+        _session.enter_context(json_stdout(True))
 
 
 class Terminated(BaseException):

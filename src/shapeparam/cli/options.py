@@ -37,10 +37,18 @@ def out_dir_option(default: str) -> Any:
                         default=default, show_default=True, help="Output folder.")
 
 
+def _json_flag(ctx: Any, param: Any, value: bool) -> bool:
+    if value:
+        from ._guard import activate_json_stdout
+
+        activate_json_stdout()  # from here on nothing else reaches stdout
+    return value
+
+
 def json_option() -> Any:
-    """``--json``: machine-readable output on stdout (progress and errors stay on stderr)."""
-    return click.option("--json", "as_json", is_flag=True,
-                        help="Print one JSON document on stdout instead of tables.")
+    """``--json``: one JSON document on stdout, errors included (progress stays on stderr)."""
+    return click.option("--json", "as_json", is_flag=True, callback=_json_flag,
+                        help="Print one JSON document on stdout instead of tables (errors too).")
 
 
 def force_option() -> Any:
