@@ -334,3 +334,42 @@ def test_sparse_equals_dense_on_overconstrained_lattices(seed, n_pins):
         return
     assert math.isclose(dense.max_residual, sparse.max_residual, rel_tol=1e-8, abs_tol=1e-12)
     np.testing.assert_allclose(sparse.points, dense.points, atol=1e-10)
+
+
+@pytest.mark.parametrize("existed", [False, True])
+def test_deform_writes_every_output_or_none(capsys, tmp_path, monkeypatch, existed):
+    """The lattice file fails after the geometry was written: the geometry is taken back."""
+    import shutil
+
+    import shapeparam.io as sio
+    from shapeparam.cli import main
+
+    cases = Path(__file__).resolve().parents[1] / "examples" / "cases"
+    for name in ("naca0012.toml", "naca0012.dat"):
+        shutil.copy(cases / name, tmp_path / name)
+    out = tmp_path / "o.dat"
+    if existed:
+        out.write_text("before")
+
+    def broken(*args, **kw):
+        raise FileFormatError(tmp_path / "l.xyz", "cannot write: disk full")
+
+    monkeypatch.setattr(sio, "write_lattice", broken)
+    code = main(
+        [
+            "deform",
+            str(tmp_path / "naca0012.toml"),
+            "-o",
+            str(out),
+            "--lattice-out",
+            str(tmp_path / "l.xyz"),
+        ]
+    )
+    assert code == 1 and "disk full" in capsys.readouterr().err
+    if existed:
+        assert out.read_text() == "before"
+    else:
+        assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["naca0012.toml", "naca0012.dat"] + (["o.dat"] if existed else [])
+    )

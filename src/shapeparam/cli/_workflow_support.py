@@ -21,7 +21,7 @@ import numpy as np
 __all__ = ["stderr_console", "stdout_console", "json_errors", "load", "apply_assignments",
            "check_outputs", "solve", "parameter_rows", "residual_table", "emit_json",
            "finite_or_none", "warn_out_of_bounds", "status", "check_targets_met",
-           "check_bounds", "met_tolerance"]
+           "check_bounds", "met_tolerance", "write_all"]
 
 
 def stderr_console() -> Any:
@@ -56,6 +56,41 @@ def json_errors(as_json: bool) -> Iterator[None]:
     """Kept for the commands' structure: errors are reported by :func:`shapeparam.cli.main`
     (as JSON on stdout in ``--json`` mode, see :mod:`shapeparam.cli._guard`)."""
     yield
+
+
+def write_all(writers: Sequence[tuple[Path, Any]]) -> None:
+    """Run ``(path, write)`` pairs so that either every output is written or none changes.
+
+    Each write is atomic on its own; when a later one fails, the files written before it are
+    removed again, or restored from a hard-link (or copy) backup when they existed before.
+    """
+    import os
+    import secrets
+    import shutil
+
+    done: list[tuple[Path, Path | None]] = []
+    try:
+        for path, write in writers:
+            path = Path(path)
+            backup = None
+            if path.is_file():
+                backup = path.with_name(f".{path.name[:200]}.{secrets.token_hex(6)}.bak")
+                try:
+                    os.link(path, backup)
+                except OSError:
+                    shutil.copy2(path, backup)
+            done.append((path, backup))
+            write()
+    except BaseException:
+        for path, backup in reversed(done):
+            if backup is not None:
+                os.replace(backup, path)
+            else:
+                path.unlink(missing_ok=True)
+        raise
+    for _, backup in done:
+        if backup is not None:
+            backup.unlink(missing_ok=True)
 
 
 def met_tolerance(case: Any) -> float:

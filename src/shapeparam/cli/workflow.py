@@ -138,12 +138,12 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         rows = support.parameter_rows(case, result)
         missed = support.check_targets_met(case, rows, best_fit)
         deformed = case.model.deformed_geometry()
-        write_geometry(output, deformed)
-        written = [str(output)]
+        writers = [(output, lambda: write_geometry(output, deformed))]
         if lattice_out is not None:
             lattices, disps = _lattices(case.model, result.D)
-            write_lattice(lattice_out, lattices, disps)
-            written.append(str(lattice_out))
+            writers.append((lattice_out, lambda: write_lattice(lattice_out, lattices, disps)))
+        support.write_all(writers)  # every output, or none of them
+        written = [str(path) for path, _ in writers]
     support.warn_out_of_bounds(rows)
     summary = {
         "case": str(case_file), "written": written, "max_residual": result.max_residual,
