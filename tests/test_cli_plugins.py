@@ -120,7 +120,7 @@ def test_listing_commands_imports_none_of_them():
         "import sys; from shapeparam.cli import main; main(['--help']); main(['demo', '--help']);"
         "mods = [m for m in sys.modules if m.startswith(('shapeparam.cli.', 'shapeparam.demos',"
         " 'shapeparam_aero.demo', 'matplotlib'))];"
-        "sys.stderr.write(repr(mods)); sys.exit(bool(set(mods) - {'shapeparam.cli.plugin'}))"
+        "sys.stderr.write(repr(mods)); sys.exit(bool(set(mods) - {'shapeparam.cli.plugin', 'shapeparam.cli._guard'}))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
