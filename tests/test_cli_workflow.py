@@ -277,3 +277,27 @@ def test_plot_3d_draws_the_baseline_dashed(capsys, wing, monkeypatch):
     for ln in dashed:  # every dashed line runs through baseline vertices
         xyz = np.column_stack(ln.get_data_3d())
         assert np.abs(base[None] - xyz[:, None]).sum(axis=2).min(axis=1).max() < 1e-12
+
+
+def test_plot_signed_normal_sensitivity(capsys, foil, monkeypatch):
+    """--normal colours by n·dT/dX: positive where a thickness increase pushes outwards."""
+    from _support import FigureCapture
+
+    capture = FigureCapture(monkeypatch)
+    png = foil.with_name("normal.png")
+    code, text, _ = run(capsys, "plot", foil, "--sensitivity", "t30.dy", "--normal", "-o", png,
+                        "--json")
+    assert code == 0, text
+    fig = capture.figures["normal.png"]
+    colors = [c for c in fig.axes[0].collections if c.get_array() is not None]
+    field = np.asarray(colors[0].get_array())
+    # thickening at 30 % chord moves the upper vertex up and the lower down: both outward
+    from shapeparam.case import load_case
+
+    upper, lower = load_case(foil).model["t30"].vertices
+    assert field[upper] > 0.45 and field[lower] > 0.45
+    vmin, vmax = colors[0].norm.vmin, colors[0].norm.vmax
+    assert vmin == -vmax and vmax == pytest.approx(np.abs(field).max())  # symmetric colours
+    assert fig.axes[-1].get_ylabel().startswith("n · dT/d t30.dy")
+    code, _, err = run(capsys, "plot", foil, "--normal", "-o", png)
+    assert code == 2 and "--normal needs --sensitivity" in err

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import InputError
 from .case import Case
 
 __all__ = ["plot_case", "MARK_LIMIT"]
@@ -75,7 +76,7 @@ def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     ax.plot(*loop(points).T, color="tab:blue", lw=1.6, label="deformed", zorder=3)
     mappable = None
     if field is not None:
-        mappable = ax.scatter(points[:, 0], points[:, 1], c=field, cmap="viridis", norm=norm,
+        mappable = ax.scatter(points[:, 0], points[:, 1], c=field, cmap=_cmap(norm), norm=norm,
                               s=10, zorder=3.5)
     seen: set[str] = set()
     many = []
@@ -107,6 +108,36 @@ def _shade(tri: NDArray, rgb: tuple[float, float, float]) -> NDArray:
     n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
     k = 0.4 + 0.6 * np.abs(n @ _LIGHT)
     return np.clip(np.asarray(rgb)[None, :] * k[:, None], 0.0, 1.0)
+
+
+def _cmap(norm: Any) -> str:
+    """A diverging colour map for a signed field (symmetric norm), else a sequential one."""
+    return "coolwarm" if norm is not None and norm.vmin < 0 else "viridis"
+
+
+def vertex_normals(geometry: Any, points: NDArray) -> NDArray:
+    """Unit outward normals ``(n, d)`` of a surface (area-weighted face normals) or of a 2D
+    polyline (perpendicular to the central-difference tangent, outward for a closed loop)."""
+    P = np.asarray(points, dtype=float)
+    if geometry.dim == 3:
+        if geometry.faces is None:
+            raise InputError("normals of a 3D point set need faces")
+        tri = P[geometry.faces]
+        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 × area
+        n = np.zeros_like(P)
+        for k in range(3):
+            np.add.at(n, geometry.faces[:, k], fn)
+    else:
+        if geometry.closed:
+            t = np.roll(P, -1, axis=0) - np.roll(P, 1, axis=0)
+            x, y = P[:, 0], P[:, 1]
+            ccw = float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) > 0
+        else:
+            t = np.gradient(P, axis=0)
+            ccw = True
+        n = np.column_stack([t[:, 1], -t[:, 0]]) * (1.0 if ccw else -1.0)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
 
 
 def _baseline_lines(geo: Any, limit: int = 12) -> list[NDArray]:
@@ -143,7 +174,7 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
         else:
             from matplotlib import cm
 
-            mappable = cm.ScalarMappable(norm=norm, cmap="viridis")
+            mappable = cm.ScalarMappable(norm=norm, cmap=_cmap(norm))
             rgb = mappable.to_rgba(field[geo.faces].mean(axis=1))[:, :3]
             colors = np.clip(rgb * (0.75 + 0.25 * _shade(tri, (1.0, 1.0, 1.0))), 0.0, 1.0)
         ax.add_collection3d(Poly3DCollection(tri, facecolors=colors, edgecolors="none",
@@ -237,7 +268,11 @@ def plot_case(
             from ..errors import InputError
 
             raise InputError(f"`field` needs {model.geometry.n_points} values, got {field.size}")
-        norm = mcolors.Normalize(vmin=float(field.min()), vmax=float(field.max()) or 1.0)
+        if field.min() < 0:  # signed (a normal component): symmetric about zero
+            a = float(np.abs(field).max()) or 1.0
+            norm = mcolors.Normalize(vmin=-a, vmax=a)
+        else:
+            norm = mcolors.Normalize(vmin=float(field.min()), vmax=float(field.max()) or 1.0)
     if model.geometry.dim == 2:
         fig, axes = new_figure(1, 1, width=9.0, height=4.0)
         mappable = _draw_2d(axes[0, 0], case, P, Dm, lattice=lattice, labels=labels,

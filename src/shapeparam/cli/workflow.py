@@ -261,13 +261,16 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
               help="Write parameter names next to their vertices.")
 @click.option("--sensitivity", "sensitivity", metavar="NAME",
               help="Colour the surface by |dT/dX| for one parameter value (top.y, tip.tz).")
+@click.option("--normal", is_flag=True,
+              help="With --sensitivity: colour by the signed normal component n·dT/dX "
+                   "(outward positive), the part that changes the shape.")
 @best_fit_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
 def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels: bool,
-         sensitivity: str | None, best_fit: bool, ignore_bounds: bool, force: bool,
-         as_json: bool) -> None:
+         sensitivity: str | None, normal: bool, best_fit: bool, ignore_bounds: bool,
+         force: bool, as_json: bool) -> None:
     """Draw a parameterization: geometry, lattice, pilot points, parameters labelled.
 
     The baseline is dashed, the solved shape (with --set values) solid; design variables are
@@ -287,8 +290,10 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
         result = support.solve(case)
         support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
         field, field_label = None, ""
+        if normal and sensitivity is None:
+            raise click.BadParameter("--normal needs --sensitivity NAME", param_hint="'--normal'")
         if sensitivity is not None:
-            field, field_label = _sensitivity_field(case, sensitivity)
+            field, field_label = _sensitivity_field(case, sensitivity, normal=normal)
         with support.status("drawing"):
             plot_case(case, output, points=result.points, D=result.D, lattice=lattice,
                       labels=labels, field=field, field_label=field_label)
@@ -303,8 +308,9 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
     support.stdout_console().print(f"wrote {output}")
 
 
-def _sensitivity_field(case, name: str) -> tuple[np.ndarray, str]:
-    """``|dT/dX|`` per vertex for one quantity (a usage error unless exactly one)."""
+def _sensitivity_field(case, name: str, *, normal: bool = False) -> tuple[np.ndarray, str]:
+    """``|dT/dX|`` (or, with ``normal``, the signed ``n·dT/dX``) per vertex for one quantity
+    (a usage error unless exactly one)."""
     from ..errors import InputError
 
     try:
@@ -316,4 +322,10 @@ def _sensitivity_field(case, name: str) -> tuple[np.ndarray, str]:
                                  f"{', '.join(labels)}", param_hint="'--sensitivity'")
     _, S = case.sensitivities(labels)
     n, d = case.model.points.shape
-    return np.linalg.norm(S[:, 0].reshape(n, d), axis=1), f"|dT/d {labels[0]}|"
+    field = S[:, 0].reshape(n, d)
+    if normal:
+        from ..case.picture import vertex_normals
+
+        nrm = vertex_normals(case.model.geometry, case.model.points)
+        return np.einsum("ij,ij->i", field, nrm), f"n · dT/d {labels[0]}"
+    return np.linalg.norm(field, axis=1), f"|dT/d {labels[0]}|"
