@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import InputError
 from .case import Case
 
 __all__ = ["plot_case", "MARK_LIMIT"]
@@ -75,7 +76,7 @@ def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     ax.plot(*loop(points).T, color="tab:blue", lw=1.6, label="deformed", zorder=3)
     mappable = None
     if field is not None:
-        mappable = ax.scatter(points[:, 0], points[:, 1], c=field, cmap="viridis", norm=norm,
+        mappable = ax.scatter(points[:, 0], points[:, 1], c=field, cmap=_cmap(norm), norm=norm,
                               s=10, zorder=3.5)
     seen: set[str] = set()
     many = []
@@ -109,6 +110,57 @@ def _shade(tri: NDArray, rgb: tuple[float, float, float]) -> NDArray:
     return np.clip(np.asarray(rgb)[None, :] * k[:, None], 0.0, 1.0)
 
 
+def _cmap(norm: Any) -> str:
+    """A diverging colour map for a signed field (symmetric norm), else a sequential one."""
+    return "coolwarm" if norm is not None and norm.vmin < 0 else "viridis"
+
+
+def vertex_normals(geometry: Any, points: NDArray) -> NDArray:
+    """Unit outward normals ``(n, d)`` of a surface (area-weighted face normals) or of a 2D
+    polyline (perpendicular to the central-difference tangent, outward for a closed loop)."""
+    P = np.asarray(points, dtype=float)
+    if geometry.dim == 3:
+        if geometry.faces is None:
+            raise InputError("normals of a 3D point set need faces")
+        tri = P[geometry.faces]
+        fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 × area
+        n = np.zeros_like(P)
+        for k in range(3):
+            np.add.at(n, geometry.faces[:, k], fn)
+    else:
+        if geometry.closed:
+            t = np.roll(P, -1, axis=0) - np.roll(P, 1, axis=0)
+            x, y = P[:, 0], P[:, 1]
+            ccw = float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) > 0
+        else:
+            t = np.gradient(P, axis=0)
+            ccw = True
+        n = np.column_stack([t[:, 1], -t[:, 0]]) * (1.0 if ccw else -1.0)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
+
+
+def _baseline_lines(geo: Any, limit: int = 12) -> list[NDArray]:
+    """Dashed outlines of the baseline surface: up to ``limit`` of its section loops (evenly
+    spread), else its boundary edges, else the edges of up to 600 of its faces."""
+    P = geo.points
+    loops = [np.asarray(v, dtype=np.int64) for v in geo.sections.values() if len(v) > 2]
+    if loops:
+        pick = np.unique(np.linspace(0, len(loops) - 1, min(limit, len(loops))).round().astype(int))
+        return [P[np.append(loops[i], loops[i][0])] for i in pick]
+    if geo.faces is None:
+        return []
+    edges = np.sort(np.concatenate([geo.faces[:, [0, 1]], geo.faces[:, [1, 2]],
+                                    geo.faces[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    boundary = uniq[counts == 1]
+    if len(boundary) == 0:
+        step = max(1, len(geo.faces) // 600)
+        boundary = np.unique(np.sort(np.concatenate(
+            [geo.faces[::step, [0, 1]], geo.faces[::step, [1, 2]]]), axis=1), axis=0)
+    return [P[e] for e in boundary]
+
+
 def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
              labels: bool, elev: float, azim: float, field: NDArray | None, norm: Any) -> Any:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -122,7 +174,7 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
         else:
             from matplotlib import cm
 
-            mappable = cm.ScalarMappable(norm=norm, cmap="viridis")
+            mappable = cm.ScalarMappable(norm=norm, cmap=_cmap(norm))
             rgb = mappable.to_rgba(field[geo.faces].mean(axis=1))[:, :3]
             colors = np.clip(rgb * (0.75 + 0.25 * _shade(tri, (1.0, 1.0, 1.0))), 0.0, 1.0)
         ax.add_collection3d(Poly3DCollection(tri, facecolors=colors, edgecolors="none",
@@ -130,6 +182,9 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     else:
         mappable = ax.scatter(*points.T, s=2, c=field if field is not None else "tab:blue",
                               norm=norm if field is not None else None)
+    for k, line in enumerate(_baseline_lines(geo)):
+        ax.plot(*line.T, color="0.25", lw=0.7, ls="--", label="baseline" if k == 0 else None,
+                zorder=5)
     if lattice:
         for grid in _lattice_nodes(case.model.deformer, D):
             for line in _grid_lines(grid):
@@ -213,7 +268,11 @@ def plot_case(
             from ..errors import InputError
 
             raise InputError(f"`field` needs {model.geometry.n_points} values, got {field.size}")
-        norm = mcolors.Normalize(vmin=float(field.min()), vmax=float(field.max()) or 1.0)
+        if field.min() < 0:  # signed (a normal component): symmetric about zero
+            a = float(np.abs(field).max()) or 1.0
+            norm = mcolors.Normalize(vmin=-a, vmax=a)
+        else:
+            norm = mcolors.Normalize(vmin=float(field.min()), vmax=float(field.max()) or 1.0)
     if model.geometry.dim == 2:
         fig, axes = new_figure(1, 1, width=9.0, height=4.0)
         mappable = _draw_2d(axes[0, 0], case, P, Dm, lattice=lattice, labels=labels,

@@ -25,6 +25,7 @@ at a converged nonlinear solution the implicit-function theorem on the KKT condi
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -41,7 +42,9 @@ from .newton import NewtonKKT, NewtonOutcome, NonlinearProblem
 from .orientation import FoldCheck
 from .parameter import ShapeParameter
 from .result import SolveResult
-from .solver import KKTFactorization, factorize
+from .limits import check_factorization_size
+from .sanity import DISPLACEMENT_LIMIT, check_solution
+from .solver import DENSE_LIMIT, KKTFactorization, factorize
 from .stacked import ParameterStack, StackedParameters
 
 __all__ = ["ShapeModel", "check_solve_controls"]
@@ -161,6 +164,10 @@ class ShapeModel:
     (0.08, True)
     """
 
+    #: A solve whose largest control displacement exceeds this many times the geometry's size
+    #: raises :class:`SolveError` instead of returning (``float("inf")`` lifts the check).
+    displacement_limit: float = DISPLACEMENT_LIMIT
+
     def __init__(
         self,
         geometry: Geometry,
@@ -187,6 +194,8 @@ class ShapeModel:
             raise InputError(
                 f"deformer is {self._deformer.dim}D but the geometry is {geometry.dim}D"
             )
+        if solver not in ("auto", "dense", "sparse"):
+            raise InputError(f"`solver` must be 'auto', 'dense' or 'sparse', got {solver!r}")
         self.solver = solver
         self.tol, self.max_iter, self.max_total_iter, self.max_time = check_solve_controls(
             tol=tol, max_iter=max_iter, max_total_iter=max_total_iter, max_time=max_time
@@ -341,6 +350,12 @@ class ShapeModel:
             raise InputError(f"expected a ShapeParameter, got {type(parameter)!r}")
         if any(p is parameter for p in self._params):
             raise InputError(f"{parameter.label} is already in the model")
+        owner = getattr(parameter, "_shapeparam_owner", None)
+        if owner is not None and owner() is not None and owner() is not self:
+            raise InputError(
+                f"{parameter.label} already belongs to another model; create a new parameter "
+                "(or remove it from the other model first)"
+            )
         final = name or parameter.name
         if final is None:
             self._counter += 1
@@ -361,6 +376,7 @@ class ShapeModel:
             raise
         self._params.append(parameter)
         self._targets[id(parameter)] = tgt
+        parameter._shapeparam_owner = weakref.ref(self)
         self._invalidate()
         return parameter
 
@@ -369,6 +385,7 @@ class ShapeModel:
         p = self[handle]
         self._params = [q for q in self._params if q is not p]
         del self._targets[id(p)]
+        p._shapeparam_owner = None
         self._invalidate()
         return p
 
@@ -442,6 +459,9 @@ class ShapeModel:
         if self._system is not None:
             return self._system
         d = self._deformer.dim
+        N = self._deformer.n_dof
+        method = self.solver if self.solver != "auto" else ("dense" if N <= DENSE_LIMIT else "sparse")
+        check_factorization_size(N, self.n_values, d, method)  # before any assembly
         stack = ParameterStack.of(self._params, d)
         verts = stack.vertices
         W = self._embedding.rows(verts) if verts.size else sps.csr_array((0, self._deformer.n_control))
@@ -537,7 +557,8 @@ class ShapeModel:
         saved = dict(self._targets)
         self._targets.update(new_targets)
         try:
-            result = self._solve(*controls)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                result = self._solve(*controls)
         except BaseException:
             self._targets = saved
             raise
@@ -570,6 +591,8 @@ class ShapeModel:
             history = [float(np.abs(X - vals).max()) if X.size else 0.0]
         flat = D.reshape(-1)
         energy = float(flat @ (self.K @ flat))
+        check_solution(D, points, energy, size=self._scale(), limit=self.displacement_limit,
+                       condition=getattr(sys.fac, "condition", None))
         names = self.names
         sl = [slice(a, b) for a, b in zip(sys.offsets[:-1], sys.offsets[1:])]
         if self._folds is None:
@@ -635,6 +658,9 @@ class ShapeModel:
         """
         if self._gain is not None:
             return self._gain
+        if not self._params:
+            raise InputError("the model has no shape parameters: add one before asking for "
+                             "sensitivities")
         sys = self._build_system()
         if sys.linear:
             self._gain = sys.fac.gain()
@@ -714,6 +740,10 @@ class ShapeModel:
         G = np.asarray(dJ_dT, dtype=np.float64)
         if G.shape != self._points.shape:
             raise InputError(f"`dJ_dT` must have shape {self._points.shape}, got {G.shape}")
+        bad = ~np.isfinite(G).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(f"`dJ_dT` is not finite at vertex {i}: {G[i].tolist()}")
         gD = self._embedding.apply_transpose(G).reshape(-1)
         return self.gain()[:, self._columns(params)].T @ gD
 
