@@ -236,7 +236,7 @@ def test_blender_convention_matches_the_blender_loop(shape):
         ((2, 2, 2), "clamped", "error"),
     ],
 )
-@pytest.mark.parametrize("strategy", ["auto", "blocked", "sparse"])
+@pytest.mark.parametrize("strategy", ["auto", "blocked", "compiled", "sparse"])
 def test_fast_embedding_equals_the_sparse_basis(shape, convention, outside, strategy):
     rng = np.random.default_rng(7)
     lat = random_lattice(rng, shape, convention, outside=outside)
@@ -267,10 +267,31 @@ def test_embedding_blocks_and_strategy():
     rng = np.random.default_rng(8)
     one_block = Lattice(np.zeros(3), np.ones(3), (4, 4, 4)).embed(rng.random((5000, 3)))
     assert (one_block.n_blocks, one_block.strategy) == (1, "blocked")
-    many = Lattice(np.zeros(3), np.ones(3), (6, 6, 6)).embed(rng.random((5000, 3)))
+    many = Lattice(np.zeros(3), np.ones(3), (6, 6, 6)).embed(rng.random((20000, 3)))
     assert many.n_blocks == 27 and many.strategy == "blocked"
     tiny = Lattice(np.zeros(3), np.ones(3), (20, 20, 20)).embed(rng.random((500, 3)))
-    assert tiny.strategy == "sparse"
+    assert tiny.strategy == "compiled"
+    # stored: the per-axis weights (12 floats) and a 4-byte index per point, nothing per entry
+    assert one_block.nbytes <= 104 * 5000 + 1024
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_embedding_of_a_subset_gives_the_same_bits(dim):
+    """Per point the arithmetic does not depend on the other points: chunked == whole."""
+    rng = np.random.default_rng(10)
+    lat = Lattice(np.zeros(dim), np.ones(dim), (7,) * dim)
+    pts = rng.random((6000, dim))
+    D = rng.normal(size=(lat.n_control, dim))
+    for strategy in ("blocked", "compiled"):
+        whole = LatticeEmbedding(*_parts(lat, pts), strategy=strategy).apply(D)
+        parts = [LatticeEmbedding(*_parts(lat, pts[a : a + 1000]), strategy=strategy).apply(D)
+                 for a in range(0, 6000, 1000)]
+        assert np.array_equal(np.concatenate(parts), whole)
+
+
+def _parts(lat, pts):
+    P, values, first, active = lat._factors(pts)
+    return P, values, first, lat.shape, active
 
 
 def test_embedding_basis_is_lazy():

@@ -60,6 +60,8 @@ __all__ = [
     "clamped_basis",
     "blender_weights",
     "blender_basis",
+    "clamped_basis_rows",
+    "blender_basis_rows",
 ]
 
 
@@ -226,6 +228,49 @@ def blender_basis(u: ArrayLike, n_ctrl: int) -> tuple[NDArray, NDArray]:
     return values.reshape(m, width), first
 
 
+def clamped_basis_rows(u: ArrayLike, n_ctrl: int) -> tuple[NDArray, NDArray]:
+    """:func:`clamped_basis` with the weights as rows, compiled (the lattice's set-up path).
+
+    Returns
+    -------
+    values : (p + 1, m) ndarray
+        ``values[r]`` is basis function ``first + r`` at every ``u``.
+    first : (m,) int64 ndarray
+    """
+    from ._kernels import clamped_rows
+
+    n = _check_count(n_ctrl)
+    x = np.clip(_as_parameters(u), 0.0, 1.0)
+    p = clamped_degree(n)
+    values = np.empty((p + 1, x.shape[0]))
+    first = np.empty(x.shape[0], dtype=np.int64)
+    clamped_rows(x, clamped_knots(n), p, n, values, first)
+    return values, first
+
+
+def blender_basis_rows(u: ArrayLike, n_ctrl: int) -> tuple[NDArray, NDArray]:
+    """:func:`blender_basis` with the weights as rows ``(min(4, n_ctrl), m)``, same values."""
+    n = _check_count(n_ctrl)
+    x = _as_parameters(u)
+    m = x.shape[0]
+    if n == 1:
+        return np.ones((1, m)), np.zeros(m, dtype=np.int64)
+    s = np.clip(x * (n - 1), -2.0, float(n))
+    f = np.floor(s)
+    weights = _blender_rows(s - f)  # (4, m)
+    f = f.astype(np.int64)
+    width = min(4, n)
+    first = np.clip(f - 1, 0, n - width)
+    if width == 4 and m and (f >= 1).all() and (f <= n - 3).all():
+        return weights, first  # no index clamped: the four weights are the window
+    offsets = np.arange(-1, 3)[:, None]
+    slots = np.clip(f[None, :] + offsets, 0, n - 1) - first[None, :]
+    slots *= m
+    slots += np.arange(m)[None, :]
+    values = np.bincount(slots.ravel(), weights.ravel(), minlength=m * width)
+    return values.reshape(width, m), first
+
+
 @dataclass(frozen=True)
 class AxisConvention:
     """A boundary convention of a lattice axis, as data.
@@ -242,6 +287,9 @@ class AxisConvention:
         ``degree(n_ctrl) -> int`` polynomial degree of the axis.
     extrapolates : bool
         Whether the basis is meaningful for parameters outside ``[0, 1]``.
+    basis_rows : callable, optional
+        ``basis_rows(u, n_ctrl) -> (values.T, first)``: the same basis with the weights as
+        rows, as the embedding stores them; default: ``basis`` transposed.
     """
 
     name: str
@@ -249,9 +297,21 @@ class AxisConvention:
     rest_parameters: Callable[[int], NDArray]
     degree: Callable[[int], int]
     extrapolates: bool
+    basis_rows: Callable[[ArrayLike, int], tuple[NDArray, NDArray]] | None = None
+
+    def rows(self, u: ArrayLike, n_ctrl: int) -> tuple[NDArray, NDArray]:
+        """Weights as rows ``(w, m)`` and window starts ``(m,)`` (see ``basis_rows``)."""
+        if self.basis_rows is not None:
+            return self.basis_rows(u, n_ctrl)
+        values, first = self.basis(u, n_ctrl)
+        return np.ascontiguousarray(values.T), first
 
 
 CONVENTIONS: dict[str, AxisConvention] = {
-    "clamped": AxisConvention("clamped", clamped_basis, greville, clamped_degree, False),
-    "blender": AxisConvention("blender", blender_basis, uniform_positions, lambda n: 3, True),
+    "clamped": AxisConvention(
+        "clamped", clamped_basis, greville, clamped_degree, False, clamped_basis_rows
+    ),
+    "blender": AxisConvention(
+        "blender", blender_basis, uniform_positions, lambda n: 3, True, blender_basis_rows
+    ),
 }

@@ -3,18 +3,23 @@ r"""Points embedded in a tensor-product lattice, with a fast application of the 
 A lattice basis is a tensor product: point ``j`` has, along every axis ``a``, weights
 ``values[a][j]`` ``(w_a,)`` on controls ``first[a][j] ..`` of that axis, and its row of ``W`` is the
 outer product of those per-axis windows.  Stored this way the basis takes ``Σ w_a`` numbers per
-point instead of ``Π w_a``, and applying it needs no ``(n, n_control)`` matrix:
+point instead of ``Π w_a`` (96 bytes per point for a cubic 3D lattice, plus a 4-byte index), and
+applying it needs no ``(n, n_control)`` matrix:
 
 1. points are sorted once, at set-up, by the tuple of their window starts (their *block*: all
-   points of a block read the same ``Π w_a`` controls);
-2. the outer product of all axes but the last is precomputed, transposed: ``head`` ``(h, n)``
-   with ``h = Π_{a<d-1} w_a`` (16 for a cubic 3D lattice);
-3. per block, in chunks of about a thousand points, one small matmul against the block's
-   controls ``(w_last k, h) @ (h, m)`` followed by a weighted sum over the last axis.
+   points of a block read the same ``Π w_a`` controls); the per-axis weights are kept as rows
+   ``(w_a, n_act)`` in that order;
+2. ``"blocked"`` (blocks of many points): per block, in chunks of a few thousand points, the
+   outer product of all axes but the last (``head``, ``(h, m)`` with ``h = Π_{a<d-1} w_a``) is
+   formed in a scratch buffer, one matmul against the block's controls
+   ``(w_last k, h) @ (h, m)`` does the bulk of the work at BLAS speed, and a compiled pass
+   weights it by the last axis and writes ``T0 + W D`` straight into the points' own rows;
+3. ``"compiled"`` (points spread over many small blocks, e.g. fine lattices): the same
+   arithmetic, block by block, entirely in compiled code (:mod:`._kernels`).
 
-For a 4x4x4 lattice that is one block; at 185K points the product reads ~30 MB instead of the
-~95 MB of a dense ``W``.  When the points are spread over very many tiny blocks the per-block
-overhead would dominate, and the embedding falls back to the sparse product (``strategy``).
+The transposed product ``Wᵀ G`` (the vector–Jacobian product) runs the same two ways.  Per point
+the arithmetic does not depend on the other points, so applying the embedding to a subset (a
+chunk of a larger-than-memory array, :meth:`LatticeEmbedding.subset`) gives the same bits.
 
 Functions
 ---------
@@ -35,15 +40,13 @@ from ..errors import InputError
 
 __all__ = ["LatticeEmbedding", "tensor_basis"]
 
-#: target ``h * w_last * k * m`` of one chunk's matmul: small enough that OpenBLAS runs it on
-#: one thread (threading such skinny products costs more than it gains) and that the
-#: ``(w_last k, m)`` intermediate stays in cache
-CHUNK_WORK = 196_608
-MIN_CHUNK, MAX_CHUNK = 256, 16_384
-#: cost of one block of the blocked product, in entries of the sparse product (~6 µs against
-#: ~2 ns per entry, measured); "auto" uses the sparse product when the blocks are smaller than
-#: ``BLOCK_ENTRIES / nnz_per_row`` points on average (64 points for a cubic 3D lattice)
-BLOCK_ENTRIES = 4096
+#: points per chunk of the blocked product (scratch ``(h + w_last k) * CHUNK`` floats: ~0.9 MB
+#: for a cubic 3D lattice, in L2)
+CHUNK = 4096
+#: "auto" uses the blocked product when the blocks hold at least this many points on average
+#: (below, the per-block matmul calls cost more than BLAS saves over the compiled loop)
+BLOCKED_MIN_POINTS = 256
+STRATEGIES = ("auto", "blocked", "compiled", "sparse")
 
 
 def _outer(factors: Sequence[NDArray]) -> NDArray:
@@ -89,7 +92,7 @@ def tensor_basis(
     # column index of every entry, built axis by axis like the data
     cols = np.zeros((data.shape[0], 1), dtype=np.int64)
     for v, f, n_a in zip(values, first, shape):
-        axis_cols = f[:, None] + np.arange(v.shape[1])[None, :]
+        axis_cols = f[:, None].astype(np.int64) + np.arange(v.shape[1])[None, :]
         cols = cols[:, :, None] * n_a + axis_cols[:, None, :]
         cols = cols.reshape(cols.shape[0], cols.shape[1] * cols.shape[2])
     per_row = data.shape[1]
@@ -110,31 +113,35 @@ class LatticeEmbedding(Embedding):
     points : (n, d) ndarray
         Rest coordinates ``T0``.
     values : sequence of d (n, w_a) ndarray
-        Per-axis basis weights of every point.
+        Per-axis basis weights of every point (``(w_a, n)`` with ``rows=True``).
     first : sequence of d (n,) int ndarray
         Per-axis index of the first control of every point's window.
     shape : sequence of d int
-        Lattice shape (controls per axis).
+        Lattice shape (controls per axis), d = 2 or 3.
     active : (n,) bool ndarray, optional
         Points that are deformed; the others get zero rows (left unmoved).
-    strategy : {"auto", "blocked", "sparse"}
-        How :meth:`displacement` and :meth:`apply_transpose` apply ``W``; ``"auto"`` picks the
-        blocked product unless the points are spread over very many tiny blocks (see
-        :data:`BLOCK_ENTRIES`).
+    strategy : {"auto", "blocked", "compiled", "sparse"}
+        How :meth:`displacement` and :meth:`apply_transpose` apply ``W``: ``"auto"`` picks the
+        blocked product when the blocks hold :data:`BLOCKED_MIN_POINTS` points or more on
+        average, else the compiled point loop; ``"sparse"`` builds the csr basis (a reference).
+    rows : bool
+        ``values`` are given as rows ``(w_a, n)`` (the layout kept; saves a copy).
 
     Attributes
     ----------
     shape : tuple of int
         Lattice shape.
     strategy : str
-        ``"blocked"`` or ``"sparse"``, as resolved.
+        ``"blocked"``, ``"compiled"`` or ``"sparse"``, as resolved.
     n_blocks : int
         Number of distinct control windows among the active points.
 
     Notes
     -----
     :attr:`basis` is built lazily (only when asked, e.g. by ``strategy="sparse"``);
-    :meth:`rows` builds the rows of a vertex subset directly from the factors.
+    :meth:`rows` builds the rows of a vertex subset directly from the factors.  Stored per
+    active point: the weights (``Σ w_a`` floats) and its index (4 bytes); per point: 4 bytes
+    for its sorted position, once :meth:`rows` has been asked.
 
     Examples
     --------
@@ -156,86 +163,138 @@ class LatticeEmbedding(Embedding):
         active: NDArray | None = None,
         *,
         strategy: str = "auto",
+        rows: bool = False,
     ) -> None:
         super().__init__(points)
         self.shape = tuple(int(s) for s in shape)
         d = len(self.shape)
         n = self.n_points
+        if d not in (2, 3):
+            raise InputError(f"a lattice embedding is 2D or 3D, got shape {self.shape}")
         if len(values) != d or len(first) != d:
             raise InputError(f"need {d} per-axis factors for a lattice of shape {self.shape}")
-        self._values = [np.ascontiguousarray(v, dtype=np.float64) for v in values]
-        self._first = [np.ascontiguousarray(f, dtype=np.int64) for f in first]
-        for v, f in zip(self._values, self._first):
-            if v.shape[0] != n or f.shape != (n,):
-                raise InputError(f"per-axis factors must have {n} rows, got {v.shape}, {f.shape}")
-        self._widths = tuple(v.shape[1] for v in self._values)
+        vT = [np.asarray(v, dtype=np.float64) for v in values]
+        if not rows:
+            vT = [v.T for v in vT]
+        for v, f in zip(vT, first):
+            if v.ndim != 2 or v.shape[1] != n or np.shape(f) != (n,):
+                raise InputError(
+                    f"per-axis factors must have {n} points, got {v.shape}, {np.shape(f)}"
+                )
+        self._widths = tuple(v.shape[0] for v in vT)
         if active is not None:
             active = np.asarray(active, dtype=bool)
+            if active.shape != (n,):
+                raise InputError(f"`active` must have shape ({n},), got {active.shape}")
             if active.all():
                 active = None
         self._active = active
-        if strategy not in ("auto", "blocked", "sparse"):
-            raise InputError(f"`strategy` must be 'auto', 'blocked' or 'sparse', got {strategy!r}")
-        self._find_blocks()
+        if strategy not in STRATEGIES:
+            raise InputError(f"`strategy` must be one of {list(STRATEGIES)}, got {strategy!r}")
+        self._store(vT, [np.asarray(f) for f in first])
         if strategy == "auto":
-            nnz_per_row = int(np.prod(self._widths))
-            sparse = self._n_active * nnz_per_row < BLOCK_ENTRIES * self.n_blocks
-            strategy = "sparse" if sparse else "blocked"
+            blocked = self._n_active >= BLOCKED_MIN_POINTS * max(self.n_blocks, 1)
+            strategy = "blocked" if blocked else "compiled"
         self.strategy = strategy
-        if strategy == "blocked":
-            self._sort_factors()
+        self._positions: NDArray | None = None
 
     # ------------------------------------------------------------------ set-up
-    def _find_blocks(self) -> None:
-        """Group the active points by control window: sort order and block bounds."""
+    def _store(self, vT: list[NDArray], first: list[NDArray]) -> None:
+        """Sort the active points by control window; keep the weights as rows in that order."""
+        n = self.n_points
         act = None if self._active is None else np.flatnonzero(self._active)
-        firsts = self._first if act is None else [f[act] for f in self._first]
-        n_act = self.n_points if act is None else act.shape[0]
+        idx_type = np.int32 if n < 2**31 - 1 else np.int64
+        if act is not None:
+            vT = [v[:, act] for v in vT]
+            first = [f[act] for f in first]
+            self._inactive = np.flatnonzero(~self._active)
+        else:
+            self._inactive = None
+        n_act = n if act is None else act.shape[0]
         self._n_active = n_act
-        self._order, self._gather, self._blocks = act, None, []
-        self.n_blocks = 0
-        if n_act == 0:
-            return
+        d = len(self.shape)
         starts_range = [s - w + 1 for s, w in zip(self.shape, self._widths)]
-        key = np.ravel_multi_index(tuple(firsts), starts_range)
+        if n_act == 0:
+            self._vT = [np.zeros((w, 0)) for w in self._widths]
+            self._order = np.zeros(0, dtype=idx_type)
+            self._bounds = np.zeros(1, dtype=np.int64)
+            self._windows = np.zeros((0, d), dtype=np.int64)
+            self.n_blocks = 0
+            return
+        key = np.ravel_multi_index(tuple(f.astype(np.int64) for f in first), starts_range)
         if key.min() == key.max():
-            bounds = np.array([0, n_act])  # one block: no sort (order None = identity)
+            order = np.arange(n_act) if act is None else act
+            bounds = np.array([0, n_act], dtype=np.int64)
         else:
             perm = np.argsort(key, kind="stable")
-            self._order = perm if act is None else act[perm]
+            order = perm if act is None else act[perm]
             key = key[perm]
+            for a in range(d):  # one axis at a time: one (w_a, n) copy alive
+                vT[a] = vT[a][:, perm]
             bounds = np.concatenate([[0], np.flatnonzero(np.diff(key)) + 1, [n_act]])
-        starts = np.unravel_index(key[bounds[:-1]], starts_range)
-        self._blocks = [
-            (
-                int(s),
-                int(e),
-                tuple(slice(int(st[b]), int(st[b]) + w) for st, w in zip(starts, self._widths)),
-            )
-            for b, (s, e) in enumerate(zip(bounds[:-1], bounds[1:]))
-        ]
-        self.n_blocks = len(self._blocks)
+        self._vT = [np.ascontiguousarray(v, dtype=np.float64) for v in vT]
+        self._order = order.astype(idx_type)
+        self._bounds = bounds.astype(np.int64)
+        self._windows = np.stack(np.unravel_index(key[bounds[:-1]], starts_range), axis=1)
+        self._windows = self._windows.astype(np.int64)
+        self.n_blocks = int(bounds.shape[0] - 1)
 
-    def _sort_factors(self) -> None:
-        """Factors of the blocked product, in block order and transposed (contiguous rows)."""
-        order, n_act = self._order, self._n_active
-        if order is not None:
-            # original point -> column of the sorted result (n_act: a zero column)
-            gather = np.full(self.n_points, n_act, dtype=np.int64)
-            gather[order] = np.arange(n_act)
-            self._gather = gather
-        sel = slice(None) if order is None else order
-        axesT = [np.ascontiguousarray(v[sel].T) for v in self._values]  # (w_a, n_act)
-        headT = np.ones((1, n_act))
-        for vT in axesT[:-1]:
-            headT = headT[:, None, :] * vT[None, :, :]
-            headT = headT.reshape(headT.shape[0] * headT.shape[1], n_act)
-        self._headT = headT  # (h, n_act): outer product of all axes but the last
-        self._lastT = axesT[-1]  # (w_last, n_act)
+    def _sorted_positions(self) -> NDArray:
+        """``(n,)`` sorted position of every point (-1: inactive), built on first use."""
+        if self._positions is None:
+            pos = np.full(self.n_points, -1, dtype=self._order.dtype)
+            pos[self._order] = np.arange(self._n_active, dtype=self._order.dtype)
+            self._positions = pos
+        return self._positions
+
+    def _factors_of(self, idx: NDArray) -> tuple[list[NDArray], list[NDArray], NDArray | None]:
+        """Per-axis ``(k, w_a)`` weights, ``(k,)`` window starts and active mask of points."""
+        pos = self._sorted_positions()[idx]
+        on = pos >= 0
+        safe = np.where(on, pos, 0)
+        if self._n_active:
+            block = np.searchsorted(self._bounds, safe, side="right") - 1
+            values = [v[:, safe].T for v in self._vT]
+            first = [self._windows[block, a] for a in range(len(self.shape))]
+        else:
+            values = [np.zeros((idx.size, w)) for w in self._widths]
+            first = [np.zeros(idx.size, dtype=np.int64) for _ in self.shape]
+        return values, first, (None if on.all() else on)
+
+    @property
+    def _values(self) -> list[NDArray]:
+        """Per-axis weights ``(n, w_a)`` in point order (zeros for inactive points)."""
+        values, _, on = self._factors_of(np.arange(self.n_points))
+        if on is not None:
+            for v in values:
+                v[~on] = 0.0
+        return values
+
+    @property
+    def _first(self) -> list[NDArray]:
+        """Per-axis window starts ``(n,)`` in point order (0 for inactive points)."""
+        _, first, on = self._factors_of(np.arange(self.n_points))
+        if on is not None:
+            for f in first:
+                f[~on] = 0
+        return first
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the embedding beyond the points (weights, indices, lazy basis)."""
+        total = sum(v.nbytes for v in self._vT) + self._order.nbytes + self._bounds.nbytes
+        total += self._windows.nbytes
+        for extra in (self._inactive, self._positions, self._active):
+            total += 0 if extra is None else extra.nbytes
+        if self._basis is not None:
+            b = self._basis
+            total += b.data.nbytes + b.indices.nbytes + b.indptr.nbytes
+        return int(total)
 
     # ------------------------------------------------------------------ Embedding API
     def _compute_basis(self) -> sps.csr_array:
-        return tensor_basis(self._values, self._first, self.shape, self._active)
+        values, first, on = self._factors_of(np.arange(self.n_points))
+        return tensor_basis(values, first, self.shape, on)
 
     @property
     def n_control(self) -> int:
@@ -270,16 +329,15 @@ class LatticeEmbedding(Embedding):
             raise InputError(
                 f"vertex {int(idx[bad][0])} is out of range 0..{self.n_points - 1}"
             )
-        active = None if self._active is None else self._active[idx]
-        return tensor_basis(
-            [v[idx] for v in self._values], [f[idx] for f in self._first], self.shape, active
-        )
+        values, first, on = self._factors_of(idx)
+        return tensor_basis(values, first, self.shape, on)
 
     def _field(self, arr: ArrayLike, rows: int, what: str) -> tuple[NDArray, bool]:
         a = np.asarray(arr, dtype=np.float64)
         if a.ndim not in (1, 2) or a.shape[0] != rows:
             raise InputError(f"`{what}` must have {rows} rows, got shape {a.shape}")
-        return (a[:, None], True) if a.ndim == 1 else (a, False)
+        return (np.ascontiguousarray(a[:, None]), True) if a.ndim == 1 else (
+            np.ascontiguousarray(a), False)
 
     def displacement(self, D: ArrayLike) -> NDArray:
         """Displacements ``W @ D``.
@@ -297,18 +355,25 @@ class LatticeEmbedding(Embedding):
         if self.strategy == "sparse":
             out = np.asarray(self.basis @ D2)
         else:
-            out = self._blocked_product(D2)
+            out = np.zeros((self.n_points, D2.shape[1]))
+            self._product(D2, out, out)
         return out[:, 0] if squeeze else out
 
     def apply(self, D: ArrayLike) -> NDArray:
-        """Deformed points ``T0 + W @ D`` ``(n, d)`` (the displacement buffer is reused)."""
-        out = self.displacement(D)
-        if out.shape != self.points.shape:
+        """Deformed points ``T0 + W @ D`` ``(n, d)``, in one pass over the points."""
+        D2, _ = self._field(D, self.n_control, "D")
+        if D2.shape[1] != self.points.shape[1]:
             raise InputError(
                 f"`D` must have {self.points.shape[1]} columns to deform the points, "
                 f"got shape {np.shape(D)}"
             )
-        out += self.points
+        if self.strategy == "sparse":
+            return self.points + np.asarray(self.basis @ D2)
+        base = np.ascontiguousarray(self.points)
+        out = np.empty_like(base)
+        if self._inactive is not None:
+            out[self._inactive] = base[self._inactive]
+        self._product(D2, base, out)
         return out
 
     def apply_transpose(self, G: ArrayLike) -> NDArray:
@@ -327,60 +392,79 @@ class LatticeEmbedding(Embedding):
         if self.strategy == "sparse":
             out = np.asarray(self.basis.T @ G2)
         else:
-            out = self._blocked_transpose(G2)
+            out = self._transpose(G2)
         return out[:, 0] if squeeze else out
 
     # ------------------------------------------------------------------ kernels
-    def _chunk(self, k: int) -> int:
-        """Points per chunk for ``k`` columns (see :data:`CHUNK_WORK`)."""
-        work = self._headT.shape[0] * self._widths[-1] * k
-        return int(np.clip(CHUNK_WORK // work, MIN_CHUNK, MAX_CHUNK))
+    def _product(self, D: NDArray, base: NDArray, out: NDArray) -> None:
+        """``out[p] = base[p] + W[p] @ D`` for every active point ``p``."""
+        if not self._n_active:
+            return
+        from . import _kernels as kern
 
-    def _blocked_product(self, D: NDArray) -> NDArray:
-        n, k = self.n_points, D.shape[1]
-        if not self._blocks:
-            return np.zeros((n, k))
-        h, wl = self._headT.shape[0], self._widths[-1]
-        headT, lastT, gather = self._headT, self._lastT, self._gather
-        n_act = self._n_active
-        # sorted, transposed result; one extra zero column for the inactive points
-        n_zero = 1 if n_act < n else 0
-        res = np.empty((k, n_act + n_zero))
-        grid = D.reshape(*self.shape, k)
-        chunk = self._chunk(k)
-        for s, e, window in self._blocks:
-            ct = grid[window].reshape(h, wl * k).T  # (w_last k, h): the block's controls
-            for c0 in range(s, e, chunk):
-                c1 = min(e, c0 + chunk)
-                prod = (ct @ headT[:, c0:c1]).reshape(wl, k, c1 - c0)
-                np.einsum("ckm,cm->km", prod, lastT[:, c0:c1], out=res[:, c0:c1])
-        if gather is None:
-            return np.ascontiguousarray(res.T)
-        res[:, n_act:] = 0.0
-        out = np.empty((n, k))
-        for j in range(k):
-            out[:, j] = res[j].take(gather)
-        return out
+        vT, b, win, order = self._vT, self._bounds, self._windows, self._order
+        if self.strategy == "compiled":
+            full = D.reshape(*self.shape, D.shape[1])
+            if len(vT) == 3:
+                kern.small_blocks_3d(vT[0], vT[1], vT[2], b, win, order, full, base, out)
+            else:
+                kern.small_blocks_2d(vT[0], vT[1], b, win, order, full, base, out)
+            return
+        k = D.shape[1]
+        widths = self._widths
+        h, wl = int(np.prod(widths[:-1])), widths[-1]
+        full = D.reshape(*self.shape, k)
+        head_buf = np.empty(h * CHUNK) if len(vT) == 3 else None
+        prod_buf = np.empty(wl * k * CHUNK)
+        buf = np.empty((k, CHUNK))
+        for blk in range(self.n_blocks):
+            s, e = int(b[blk]), int(b[blk + 1])
+            window = tuple(slice(int(f), int(f) + w) for f, w in zip(win[blk], widths))
+            ct = np.ascontiguousarray(full[window].reshape(h, wl * k).T)  # (w_last k, h)
+            for c0 in range(s, e, CHUNK):
+                m = min(e, c0 + CHUNK) - c0
+                if head_buf is None:
+                    head = vT[0][:, c0 : c0 + m]
+                else:
+                    head = head_buf[: h * m].reshape(h, m)
+                    kern.head_product(vT[0], vT[1], c0, head)
+                prod = prod_buf[: wl * k * m].reshape(wl * k, m)
+                np.matmul(ct, head, out=prod)
+                kern.finish(prod, vT[-1], c0, order, base, out, buf)
 
-    def _blocked_transpose(self, G: NDArray) -> NDArray:
+    def _transpose(self, G: NDArray) -> NDArray:
+        """``Wᵀ G`` ``(n_control, k)``."""
         k = G.shape[1]
-        grid = np.zeros((*self.shape, k))
-        if not self._blocks:
-            return grid.reshape(-1, k)
-        h, wl = self._headT.shape[0], self._widths[-1]
-        headT, lastT, order = self._headT, self._lastT, self._order
-        if order is None:
-            gT = np.ascontiguousarray(G.T)
-        else:
-            gT = np.empty((k, self._n_active))
-            for j in range(k):
-                gT[j] = G[:, j].take(order)
-        chunk = self._chunk(k)
-        for s, e, window in self._blocks:
+        full = np.zeros((*self.shape, k))
+        if not self._n_active:
+            return full.reshape(-1, k)
+        from . import _kernels as kern
+
+        vT, b, win, order = self._vT, self._bounds, self._windows, self._order
+        if self.strategy == "compiled":
+            if len(vT) == 3:
+                kern.small_blocks_transpose_3d(vT[0], vT[1], vT[2], b, win, order, G, full)
+            else:
+                kern.small_blocks_transpose_2d(vT[0], vT[1], b, win, order, G, full)
+            return full.reshape(-1, k)
+        widths = self._widths
+        h, wl = int(np.prod(widths[:-1])), widths[-1]
+        head_buf = np.empty(h * CHUNK) if len(vT) == 3 else None
+        lg_buf = np.empty(wl * k * CHUNK)
+        buf = np.empty((k, CHUNK))
+        for blk in range(self.n_blocks):
+            s, e = int(b[blk]), int(b[blk + 1])
+            window = tuple(slice(int(f), int(f) + w) for f, w in zip(win[blk], widths))
             acc = np.zeros((h, wl * k))
-            for c0 in range(s, e, chunk):
-                c1 = min(e, c0 + chunk)
-                lg = lastT[:, None, c0:c1] * gT[None, :, c0:c1]  # (w_last, k, m)
-                acc += headT[:, c0:c1] @ lg.reshape(wl * k, c1 - c0).T
-            grid[window] += acc.reshape(*self._widths, k)
-        return grid.reshape(-1, k)
+            for c0 in range(s, e, CHUNK):
+                m = min(e, c0 + CHUNK) - c0
+                if head_buf is None:
+                    head = vT[0][:, c0 : c0 + m]
+                else:
+                    head = head_buf[: h * m].reshape(h, m)
+                    kern.head_product(vT[0], vT[1], c0, head)
+                lg = lg_buf[: wl * k * m].reshape(wl * k, m)
+                kern.scaled_last(vT[-1], G, order, c0, lg, buf)
+                acc += head @ lg.T
+            full[window] += acc.reshape(*widths, k)
+        return full.reshape(-1, k)

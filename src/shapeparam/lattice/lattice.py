@@ -336,8 +336,12 @@ class Lattice(Deformer):
         # einsum, not BLAS: a threaded (n, d) @ (d, d) product is slower than one pass
         return np.einsum("nj,jk->nk", rel, self._rotation / self._lengths)
 
-    def _factors(self, points: ArrayLike) -> tuple[NDArray, list, list, NDArray | None]:
-        """Validated points, per-axis (values, first) factors and the active mask (or None)."""
+    def _factors(
+        self, points: ArrayLike, *, rows: bool = False
+    ) -> tuple[NDArray, list, list, NDArray | None]:
+        """Validated points, per-axis (values, first) factors and the active mask (or None).
+
+        With ``rows`` the values come as ``(w_a, n)`` rows (the embedding's layout)."""
         pts = as_points(points, dim=self.dim)
         u = self._local(pts)
         active = None
@@ -361,8 +365,9 @@ class Lattice(Deformer):
                 active = inside
             np.clip(u, 0.0, 1.0, out=u)
         values, first = [], []
+        basis = self._convention.rows if rows else self._convention.basis
         for a, n_a in enumerate(self._shape):
-            v, f = self._convention.basis(u[:, a], n_a)
+            v, f = basis(u[:, a], n_a)
             values.append(v)
             first.append(f)
         return pts, values, first, active
@@ -386,8 +391,8 @@ class Lattice(Deformer):
         EmbeddingError
             A point outside a lattice with ``outside="error"`` (the first one is named).
         """
-        pts, values, first, active = self._factors(points)
-        return LatticeEmbedding(pts, values, first, self._shape, active)
+        pts, values, first, active = self._factors(points, rows=True)
+        return LatticeEmbedding(pts, values, first, self._shape, active, rows=True)
 
     # ------------------------------------------------------------------ reports
     def describe(self) -> dict[str, Any]:
