@@ -1,24 +1,22 @@
 r"""Compiled kernels of the tensor-product lattice (numba, compiled on first use, cached on disk).
 
 The lattice basis of point ``p`` is the outer product of per-axis windows: weights
-``values[a][p]`` ``(w_a,)`` on controls ``first[a][p] ..`` of axis ``a``.  The kernels apply it
-point by point from those factors, never forming a row of ``W``:
+``vT[a][:, p]`` ``(w_a,)`` on controls ``first_a ..`` of axis ``a``, the same for every point of a
+*block* (points sorted by window, see :mod:`.embedding`).  The kernels never form a row of ``W``:
 
-* forward, 3D: ``T[p] = T0[p] + Σ_ij a_i b_j (Σ_l c_l D[c(i, j, l)])``; the inner sum runs over
-  ``w_2 · k`` *contiguous* entries of the control grid (the last axis is the fastest), which the
-  compiler turns into vector instructions; 2D is the same with one loop less;
-* transpose (the vector–Jacobian product): ``out[c(i, j, :)] += a_i b_j (c ⊗ G[p])``, the same
-  contiguous runs, accumulated.
+* :func:`head_product`, :func:`finish`, :func:`scaled_last`: the compiled halves of the blocked
+  product, around one BLAS matmul per chunk (``head`` = outer product of all axes but the last;
+  ``finish`` weights by the last axis and writes ``T0 + W D`` into the points' own rows);
+* :func:`small_blocks_3d` / ``_2d`` and their transposes: the whole product block by block in
+  compiled code, for points spread over many small blocks (fine lattices);
+* :func:`clamped_rows`: the clamped uniform B-spline basis of one axis (The NURBS Book A2.2
+  per point, the same operations in the same order as the vectorized :mod:`.bspline`).
 
-Per point the arithmetic is fixed (it does not depend on which other points are in the array),
-so applying the kernels chunk by chunk gives the same bits as one call on all points.  A point
-whose first window index is negative is inactive (a zero row of ``W``).
-
-Also here: the clamped uniform B-spline basis of one axis (The NURBS Book A2.2 per point, the
-same operations in the same order as the vectorized version in :mod:`.bspline`).
+Every inner loop runs over the points of a block (unit stride), so the compiler vectorizes it;
+per point the arithmetic does not depend on which other points are in the array.
 
 Numba is a dependency of shapeparam (``numba>=0.59``, wheels for every supported Python);
-importing this module does not compile anything — each kernel compiles on its first call.
+importing this module compiles nothing — each kernel compiles on its first call.
 """
 
 from __future__ import annotations
@@ -27,14 +25,14 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "head_product",
-    "finish",
-    "scaled_last",
-    "small_blocks_3d",
-    "small_blocks_2d",
-    "small_blocks_transpose_3d",
-    "small_blocks_transpose_2d",
     "clamped_rows",
+    "finish",
+    "head_product",
+    "scaled_last",
+    "small_blocks_2d",
+    "small_blocks_3d",
+    "small_blocks_transpose_2d",
+    "small_blocks_transpose_3d",
 ]
 
 _JIT = {"cache": True, "nogil": True, "boundscheck": False}

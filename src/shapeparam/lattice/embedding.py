@@ -326,9 +326,7 @@ class LatticeEmbedding(Embedding):
         idx = idx.astype(np.int64).ravel()
         bad = (idx < 0) | (idx >= self.n_points)
         if bad.any():
-            raise InputError(
-                f"vertex {int(idx[bad][0])} is out of range 0..{self.n_points - 1}"
-            )
+            raise InputError(f"vertex {int(idx[bad][0])} is out of range 0..{self.n_points - 1}")
         values, first, on = self._factors_of(idx)
         return tensor_basis(values, first, self.shape, on)
 
@@ -336,8 +334,11 @@ class LatticeEmbedding(Embedding):
         a = np.asarray(arr, dtype=np.float64)
         if a.ndim not in (1, 2) or a.shape[0] != rows:
             raise InputError(f"`{what}` must have {rows} rows, got shape {a.shape}")
-        return (np.ascontiguousarray(a[:, None]), True) if a.ndim == 1 else (
-            np.ascontiguousarray(a), False)
+        return (
+            (np.ascontiguousarray(a[:, None]), True)
+            if a.ndim == 1
+            else (np.ascontiguousarray(a), False)
+        )
 
     def displacement(self, D: ArrayLike) -> NDArray:
         """Displacements ``W @ D``.
