@@ -391,7 +391,7 @@ class ShapeModel:
         if linear:
             sys.F0 = self._stack_values(sys, sys.P0)
             sys.J = sps.csr_array(self._stack_jacobian(sys, sys.P0) @ Wx)
-            sys.fac = factorize(self.K, sys.J, method=self.solver)
+            sys.fac = factorize(self.K, sys.J, method=self.solver, semidefinite=True)
         self._system = sys
         return sys
 

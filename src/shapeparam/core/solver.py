@@ -253,13 +253,21 @@ def _unique_rows(J: sps.csr_array) -> tuple[NDArray, NDArray]:
     return np.array(keep, dtype=np.int64), inverse
 
 
-def factorize(K, J, *, method: str = "auto", rcond: float = 1e-10) -> KKTFactorization:
+def factorize(
+    K, J, *, method: str = "auto", rcond: float = 1e-10, semidefinite: bool = False
+) -> KKTFactorization:
     """Factorize the constrained minimisation for ``K`` ``(N, N)`` and ``J`` ``(m, N)``.
 
     Parameters
     ----------
     method : {"auto", "dense", "sparse"}
         ``"auto"`` picks dense up to :data:`DENSE_LIMIT` unknowns.
+    semidefinite : bool
+        The caller guarantees ``K`` is symmetric positive semi-definite (an energy matrix, not
+        a damped Lagrangian Hessian): the sparse method then factorizes ``K + ρJᵀJ``
+        symmetrically with a Schur complement on the rows of ``J`` and precomputes the gain
+        (:class:`~shapeparam.core.schur.SchurKKT`), falling back to the saddle-point LU when
+        the parameters do not fix the energy's null space.
     """
     N = J.shape[1]
     if method == "auto":
@@ -267,6 +275,13 @@ def factorize(K, J, *, method: str = "auto", rcond: float = 1e-10) -> KKTFactori
     if method == "dense":
         return DenseNullSpace(K, J, rcond=rcond)
     if method == "sparse":
+        if semidefinite:
+            from .schur import NotDefinite, SchurKKT
+
+            try:
+                return SchurKKT(K, J, rcond=rcond)
+            except NotDefinite:
+                pass
         return SparseKKT(K, J, rcond=rcond)
     from ..errors import InputError
 
