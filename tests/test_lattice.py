@@ -266,9 +266,9 @@ def test_fast_embedding_equals_the_sparse_basis(shape, convention, outside, stra
 def test_embedding_blocks_and_strategy():
     rng = np.random.default_rng(8)
     one_block = Lattice(np.zeros(3), np.ones(3), (4, 4, 4)).embed(rng.random((5000, 3)))
-    assert (one_block.n_blocks, one_block.strategy) == (1, "blocked")
+    assert (one_block.n_blocks, one_block.strategy) == (1, "compiled")
     many = Lattice(np.zeros(3), np.ones(3), (6, 6, 6)).embed(rng.random((20000, 3)))
-    assert many.n_blocks == 27 and many.strategy == "blocked"
+    assert many.n_blocks == 27 and many.strategy == "compiled"
     tiny = Lattice(np.zeros(3), np.ones(3), (20, 20, 20)).embed(rng.random((500, 3)))
     assert tiny.strategy == "compiled"
     # stored: the per-axis weights (12 floats) and a 4-byte index per point, nothing per entry

@@ -37,6 +37,19 @@ __all__ = [
 
 _JIT = {"cache": True, "nogil": True, "boundscheck": False}
 
+#: points per piece of a block in the compiled product (its work arrays stay in L1/L2)
+SUB = 512
+
+
+@njit(**_JIT)
+def _pieces(bounds):  # pragma: no cover - compiled
+    """``(block, start, end)`` of every piece of at most :data:`SUB` points of every block."""
+    out = []
+    for b in range(bounds.shape[0] - 1):
+        for s in range(bounds[b], bounds[b + 1], SUB):
+            out.append((b, s, min(s + SUB, bounds[b + 1])))
+    return out
+
 
 @njit(**_JIT)
 def head_product(vT0, vT1, c0, head):  # pragma: no cover - compiled
@@ -135,14 +148,10 @@ def small_blocks_3d(vT0, vT1, vT2, bounds, windows, order, grid, base, out):  # 
     w0, w1, w2 = vT0.shape[0], vT1.shape[0], vT2.shape[0]
     k = out.shape[1]
     wk = w2 * k
-    cap = 1
-    for b in range(bounds.shape[0] - 1):
-        cap = max(cap, bounds[b + 1] - bounds[b])
-    acc = np.empty((wk, cap))
-    hw = np.empty(cap)
-    res = np.empty(cap)
-    for b in range(bounds.shape[0] - 1):
-        s, e = bounds[b], bounds[b + 1]
+    acc = np.empty((wk, SUB))
+    hw = np.empty(SUB)
+    res = np.empty(SUB)
+    for b, s, e in _pieces(bounds):
         m = e - s
         f0, f1, f2 = windows[b, 0], windows[b, 1], windows[b, 2]
         for q in range(wk):
@@ -182,13 +191,9 @@ def small_blocks_2d(vT0, vT1, bounds, windows, order, grid, base, out):  # pragm
     w0, w1 = vT0.shape[0], vT1.shape[0]
     k = out.shape[1]
     wk = w1 * k
-    cap = 1
-    for b in range(bounds.shape[0] - 1):
-        cap = max(cap, bounds[b + 1] - bounds[b])
-    acc = np.empty((wk, cap))
-    res = np.empty(cap)
-    for b in range(bounds.shape[0] - 1):
-        s, e = bounds[b], bounds[b + 1]
+    acc = np.empty((wk, SUB))
+    res = np.empty(SUB)
+    for b, s, e in _pieces(bounds):
         m = e - s
         f0, f1 = windows[b, 0], windows[b, 1]
         for q in range(wk):
@@ -223,13 +228,9 @@ def small_blocks_transpose_3d(vT0, vT1, vT2, bounds, windows, order, G, grid):  
     """Accumulate ``Wᵀ G`` into ``grid`` ``(n0, n1, n2, k)`` block by block (zeroed by caller)."""
     w0, w1, w2 = vT0.shape[0], vT1.shape[0], vT2.shape[0]
     k = G.shape[1]
-    cap = 1
-    for b in range(bounds.shape[0] - 1):
-        cap = max(cap, bounds[b + 1] - bounds[b])
-    lg = np.empty((w2 * k, cap))
-    hw = np.empty(cap)
-    for b in range(bounds.shape[0] - 1):
-        s, e = bounds[b], bounds[b + 1]
+    lg = np.empty((w2 * k, SUB))
+    hw = np.empty(SUB)
+    for b, s, e in _pieces(bounds):
         m = e - s
         f0, f1, f2 = windows[b, 0], windows[b, 1], windows[b, 2]
         for r in range(w2):
@@ -258,12 +259,8 @@ def small_blocks_transpose_2d(vT0, vT1, bounds, windows, order, G, grid):  # pra
     """The 2D :func:`small_blocks_transpose_3d`; ``grid`` ``(n0, n1, k)``."""
     w0, w1 = vT0.shape[0], vT1.shape[0]
     k = G.shape[1]
-    cap = 1
-    for b in range(bounds.shape[0] - 1):
-        cap = max(cap, bounds[b + 1] - bounds[b])
-    lg = np.empty((w1 * k, cap))
-    for b in range(bounds.shape[0] - 1):
-        s, e = bounds[b], bounds[b + 1]
+    lg = np.empty((w1 * k, SUB))
+    for b, s, e in _pieces(bounds):
         m = e - s
         f0, f1 = windows[b, 0], windows[b, 1]
         for r in range(w1):

@@ -9,17 +9,18 @@ applying it needs no ``(n, n_control)`` matrix:
 1. points are sorted once, at set-up, by the tuple of their window starts (their *block*: all
    points of a block read the same ``Π w_a`` controls); the per-axis weights are kept as rows
    ``(w_a, n_act)`` in that order;
-2. ``"blocked"`` (blocks of many points): per block, in chunks of a few thousand points, the
+2. ``"compiled"`` (the default): per block and piece of at most 512 points, the outer product
+   of the per-axis weights against the block's controls, in compiled code vectorized over the
+   points (:mod:`._kernels`); per point the arithmetic does not depend on the other points;
+3. ``"blocked"``: per block, in chunks of a few thousand points, the
    outer product of all axes but the last (``head``, ``(h, m)`` with ``h = Π_{a<d-1} w_a``) is
    formed in a scratch buffer, one matmul against the block's controls
    ``(w_last k, h) @ (h, m)`` does the bulk of the work at BLAS speed, and a compiled pass
    weights it by the last axis and writes ``T0 + W D`` straight into the points' own rows;
-3. ``"compiled"`` (points spread over many small blocks, e.g. fine lattices): the same
-   arithmetic, block by block, entirely in compiled code (:mod:`._kernels`).
 
-The transposed product ``Wᵀ G`` (the vector–Jacobian product) runs the same two ways.  Per point
-the arithmetic does not depend on the other points, so applying the embedding to a subset (a
-chunk of a larger-than-memory array, :meth:`LatticeEmbedding.subset`) gives the same bits.
+The transposed product ``Wᵀ G`` (the vector–Jacobian product) runs the same two ways.  With the
+compiled product, embedding and deforming a subset of the points (a chunk of a larger-than-memory
+array, :mod:`shapeparam.chunked`) gives the same bits as the whole set.
 
 Functions
 ---------
@@ -43,9 +44,6 @@ __all__ = ["LatticeEmbedding", "tensor_basis"]
 #: points per chunk of the blocked product (scratch ``(h + w_last k) * CHUNK`` floats: ~0.9 MB
 #: for a cubic 3D lattice, in L2)
 CHUNK = 4096
-#: "auto" uses the blocked product when the blocks hold at least this many points on average
-#: (below, the per-block matmul calls cost more than BLAS saves over the compiled loop)
-BLOCKED_MIN_POINTS = 256
 STRATEGIES = ("auto", "blocked", "compiled", "sparse")
 
 
@@ -149,7 +147,7 @@ class LatticeEmbedding(Embedding):
     >>> points = np.random.default_rng(0).random((1000, 3))
     >>> emb = Lattice((0, 0, 0), (1, 1, 1), (4, 4, 4)).embed(points)
     >>> emb.strategy, emb.n_blocks
-    ('blocked', 1)
+    ('compiled', 1)
     >>> bool(np.allclose(emb.apply(np.full((64, 3), 0.1)), points + 0.1))  # a translation
     True
     """
@@ -193,8 +191,7 @@ class LatticeEmbedding(Embedding):
             raise InputError(f"`strategy` must be one of {list(STRATEGIES)}, got {strategy!r}")
         self._store(vT, [np.asarray(f) for f in first])
         if strategy == "auto":
-            blocked = self._n_active >= BLOCKED_MIN_POINTS * max(self.n_blocks, 1)
-            strategy = "blocked" if blocked else "compiled"
+            strategy = "compiled"
         self.strategy = strategy
         self._positions: NDArray | None = None
 
