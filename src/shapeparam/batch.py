@@ -249,6 +249,7 @@ def run_batch(
                 if on_result is not None:
                     on_result(i, rec)
             fill()
+    report.done.sort()
     report.records = [records[i] for i in sorted(records)]
     with atomic_write(out / "summary.json") as fh:
         json.dump({"case": str(case_path), "designs": report.records}, fh, indent=1)

@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sensitivities": ("shapeparam.cli.workflow:sensitivities", "Write exact sensitivity fields."),
     "plot": ("shapeparam.cli.workflow:plot", "Picture of a parameterization."),
     "bench": ("shapeparam.cli.bench:bench", "Compare the installed backends on the same problems."),
+    "batch": ("shapeparam.cli.batch:batch", "Evaluate many designs of a case (process pool or Dask)."),
 }
 
 DEMOS: dict[str, tuple[str, str]] = {

@@ -105,9 +105,16 @@ def _print_survey(info: dict) -> None:
 @set_option()
 @click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the deformed lattice as a Plot3D FFD file.")
+@click.option("--points", "points_in", type=click.Path(exists=True, path_type=Path),
+              help="Also deform this point set (.npy, .zarr, .h5), streamed in chunks.")
+@click.option("--points-out", type=click.Path(dir_okay=False, path_type=Path),
+              help="Where the deformed --points go (.npy, written whole or not at all).")
+@click.option("--chunk", type=click.IntRange(min=1), default=1_000_000, show_default=True,
+              help="Points per chunk of --points (bounds the memory).")
 @force_option()
 @json_option()
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
+           points_in: Path | None, points_out: Path | None, chunk: int,
            force: bool, as_json: bool) -> None:
     """Solve a parameterization file and write the deformed geometry.
 
@@ -119,7 +126,11 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
-        support.check_outputs([output, lattice_out], case, force)
+        if (points_in is None) != (points_out is None):
+            raise click.UsageError("--points and --points-out go together")
+        support.check_outputs([output, lattice_out, points_out], case, force)
+        if points_out is not None and points_out.suffix.lower() != ".npy":
+            raise click.BadParameter("must be a .npy file", param_hint="'--points-out'")
         result = support.solve(case)
         deformed = case.model.deformed_geometry()
         write_geometry(output, deformed)
@@ -128,6 +139,12 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
             lattices, disps = _lattices(case.model, result.D)
             write_lattice(lattice_out, lattices, disps)
             written.append(str(lattice_out))
+        if points_in is not None:
+            from ._stream import stream_points
+
+            stream_points(case.model, result.D, points_in, points_out, chunk=chunk,
+                          force=force, show=not as_json)
+            written.append(str(points_out))
         rows = support.parameter_rows(case, result)
     support.warn_out_of_bounds(rows)
     summary = {
