@@ -11,7 +11,7 @@ executor from :func:`shapeparam.executors.get_executor` — a process pool by de
 * ``OUT/summary.json`` — one record per design (status, max residual, energy, seconds).
 
 A batch is resumable: designs whose ``.npz`` already exists are skipped, so an interrupted run
-started again does only the rest.  A worker loads the case file once per process and reuses it.
+started again does only the rest.  A worker loads the case file once per thread and reuses it.
 
 Samples are a list of ``{name: value}`` mappings (names as ``--set`` takes them, e.g. ``top.y``)
 or a file: CSV with one column per name and one row per design, or JSON (a list of mappings).
@@ -23,11 +23,11 @@ import csv
 import io
 import json
 import math
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -109,15 +109,26 @@ def read_samples(path: str | Path) -> list[dict[str, float]]:
     return samples
 
 
-@lru_cache(maxsize=4)
-def _case(path: str) -> Any:
-    from .case import load_case
+_LOCAL = threading.local()
 
-    return load_case(path)
+
+def _case(path: str) -> Any:
+    """The case of ``path``, loaded once per worker *thread* (a case is stateful: threads of
+    one worker process must not share it)."""
+    cache = getattr(_LOCAL, "cases", None)
+    if cache is None:
+        cache = _LOCAL.cases = {}
+    if path not in cache:
+        from .case import load_case
+
+        if len(cache) >= 4:
+            cache.pop(next(iter(cache)))
+        cache[path] = load_case(path)
+    return cache[path]
 
 
 def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
-    """Solve one design of a case file (in a worker); the case is loaded once per process.
+    """Solve one design of a case file (in a worker); the case is loaded once per thread.
 
     Returns
     -------

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from . import _workflow_support as support
-from ._options import json_option
+from .options import json_option
 
 __all__ = ["batch"]
 
