@@ -65,3 +65,19 @@ def test_solve_only(benchmark, n, shape, pilots):
     benchmark.group = "table1-solve"
     benchmark.extra_info.update(n_points=n, lattice=list(shape), n_pilots=pilots)
     benchmark(sys.fac.solve, r)
+
+
+@pytest.mark.parametrize(("n", "shape", "pilots"), SURFACE_CASES + LATTICE_CASES)
+def test_first_deformation_with_setup(benchmark, n, shape, pilots):
+    """The first deformation *including* set-up (model, embedding, energy, factorization,
+    solve, apply): what a one-shot user waits for, the fair number against the paper's."""
+
+    def first():
+        model, targets = table1_model(n, shape, pilots)
+        return model.solve({k: v + 0.005 for k, v in targets.items()})
+
+    benchmark.group = "table1-first-deformation"
+    paper = PAPER_VERTICES.get(n) if shape == (4, 4, 4) and pilots == 20 else PAPER_LATTICE.get(shape[0])
+    benchmark.extra_info.update(n_points=n, lattice=list(shape), n_pilots=pilots, paper_s=paper)
+    res = benchmark.pedantic(first, rounds=3, iterations=1, warmup_rounds=1)
+    assert res.max_residual < 1e-10

@@ -342,6 +342,9 @@ class NewtonKKT:
         if not dense:
             Wx = expand_basis(W[loc], d)
             return sps.csr_array(Wx.T @ sps.csr_array(Hp) @ Wx)
+        grouped = _window_groups(W, loc)
+        if grouped is not None:
+            return _project_grouped(Hp, grouped, d, nc)
         if self._Wd is None:
             self._Wd = W.toarray()
         whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
@@ -766,3 +769,71 @@ class NewtonKKT:
         g, _ = self.gradient(D)
         lam = self.multipliers(J, 2 * g)
         return factorize(self.lagrangian_at(P, lam), J, method=self.method).gain()
+
+
+# ---------------------------------------------------------------------- curvature on basis rows
+def _window_groups(W: sps.csr_array, loc: NDArray) -> tuple | None:
+    """Rows ``W[loc]`` grouped by their column pattern (a lattice block), or None.
+
+    Returns ``(group, pos, values, cols)``: per row its group (-1: empty row) and position in
+    it; per group the dense ``(n_g, w)`` values and ``(w,)`` columns.  None when the rows do
+    not share a few patterns of equal width: the caller densifies.
+    """
+    Wl = sps.csr_array(W[loc])
+    Wl.sort_indices()
+    counts = np.diff(Wl.indptr)
+    on = np.flatnonzero(counts)
+    if on.size == 0:
+        return None
+    w = int(counts[on[0]])
+    if (counts[on] != w).any():
+        return None
+    cols = Wl.indices.reshape(-1, w)
+    vals = Wl.data.reshape(-1, w)
+    uniq, inverse = np.unique(cols[:, 0], return_inverse=True)
+    if uniq.size > max(64, on.size // 64):
+        return None  # too many small groups: little to gain over the sparse product
+    group = np.full(loc.size, -1, dtype=np.int64)
+    group[on] = inverse
+    pos = np.zeros(loc.size, dtype=np.int64)
+    values, columns = [], []
+    for g in range(uniq.size):
+        rows = np.flatnonzero(inverse == g)
+        if not (cols[rows] == cols[rows[0]]).all():
+            return None
+        pos[on[rows]] = np.arange(rows.size)
+        values.append(np.ascontiguousarray(vals[rows]))
+        columns.append(cols[rows[0]].astype(np.int64))
+    return group, pos, values, columns
+
+
+def _project_grouped(Hp: sps.coo_array, grouped: tuple, d: int, nc: int) -> NDArray:
+    """``Wᵀ H W`` ``(nc d, nc d)`` from basis rows grouped by window (see :func:`_window_groups`):
+    per pair of groups ``V_gᵀ (H_gg' V_g')``, dense products of ``(n_g, w)`` blocks."""
+    group, pos, values, columns = grouped
+    G = len(values)
+    out = np.zeros((nc, d, nc, d))
+    r_pt, c_pt = Hp.row // d, Hp.col // d
+    gr, gc = group[r_pt], group[c_pt]
+    keep = (gr >= 0) & (gc >= 0)
+    ri, ci = (Hp.row % d)[keep], (Hp.col % d)[keep]
+    data, gr, gc = Hp.data[keep], gr[keep], gc[keep]
+    pr, pc = pos[r_pt[keep]], pos[c_pt[keep]]
+    pair = (ri * d + ci) * G * G + gr * G + gc
+    order = np.argsort(pair, kind="stable")
+    pair = pair[order]
+    bounds = np.concatenate([[0], np.flatnonzero(np.diff(pair)) + 1, [pair.size]])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if a == b:
+            continue
+        key = int(pair[a])
+        i, rest = divmod(key, G * G)
+        i, j = divmod(i, d)
+        g, h = divmod(rest, G)
+        sel = order[a:b]
+        Vg, Vh = values[g], values[h]
+        Hgh = sps.csr_array((data[sel], (pr[sel], pc[sel])), shape=(Vg.shape[0], Vh.shape[0]))
+        B = Vg.T @ np.asarray(Hgh @ Vh)
+        out[np.ix_(columns[g], [i], columns[h], [j])] += B[:, None, :, None]
+    H = out.reshape(nc * d, nc * d)
+    return 0.5 * (H + H.T)
