@@ -36,6 +36,9 @@ __all__ = [
 ]
 
 _JIT = {"cache": True, "nogil": True, "boundscheck": False}
+#: the transposed products sum over points: let the compiler reassociate those sums (vector
+#: lanes); their bits depend on the chunking anyway, the forward product's do not
+_JIT_SUM = {**_JIT, "fastmath": {"reassoc", "nsz", "arcp", "contract"}}
 
 #: points per piece of a block in the compiled product (its work arrays stay in L1/L2)
 SUB = 512
@@ -223,7 +226,7 @@ def small_blocks_2d(vT0, vT1, bounds, windows, order, grid, base, out):  # pragm
                 out[p, c] = base[p, c] + res[t]
 
 
-@njit(**_JIT)
+@njit(**_JIT_SUM)
 def small_blocks_transpose_3d(vT0, vT1, vT2, bounds, windows, order, G, grid):  # pragma: no cover
     """Accumulate ``Wᵀ G`` into ``grid`` ``(n0, n1, n2, k)`` block by block (zeroed by caller)."""
     w0, w1, w2 = vT0.shape[0], vT1.shape[0], vT2.shape[0]
@@ -254,7 +257,7 @@ def small_blocks_transpose_3d(vT0, vT1, vT2, bounds, windows, order, G, grid):  
                         grid[f0 + i, f1 + j, f2 + r, c] += tot
 
 
-@njit(**_JIT)
+@njit(**_JIT_SUM)
 def small_blocks_transpose_2d(vT0, vT1, bounds, windows, order, G, grid):  # pragma: no cover
     """The 2D :func:`small_blocks_transpose_3d`; ``grid`` ``(n0, n1, k)``."""
     w0, w1 = vT0.shape[0], vT1.shape[0]
