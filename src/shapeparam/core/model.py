@@ -471,7 +471,7 @@ class ShapeModel:
         if linear:
             sys.F0 = stack.values(sys.P0)
             sys.J = sps.csr_array(stack.jacobian(sys.P0) @ Wx)
-            sys.fac = factorize(self.K, sys.J, method=self.solver)
+            sys.fac = factorize(self.K, sys.J, method=self.solver, semidefinite=True)
         self._system = sys
         return sys
 
