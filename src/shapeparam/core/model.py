@@ -640,6 +640,18 @@ class ShapeModel:
         gD = self._embedding.apply_transpose(G).reshape(-1)
         return self.gain()[:, self._columns(params)].T @ gD
 
+    def reset(self) -> None:
+        """Return the shape to the baseline (``D = 0``), keeping parameters and targets.
+
+        A nonlinear solve starts from the current deformation; callers that need a result
+        independent of earlier solves (an optimizer's stateless ``evaluate(x)``) reset first.
+        """
+        self._D = np.zeros_like(self._D)
+        self._points = np.array(self._geometry.points)
+        self._gain = None
+        self._newton_state = None
+        self.result = None
+
     # ------------------------------------------------------------------ design-time changes
     def rebase(self, *, reset_deformer: bool = True) -> None:
         """Make the current deformed surface the new baseline (paper §5.B.4).
