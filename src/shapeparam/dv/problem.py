@@ -68,14 +68,24 @@ class Evaluation:
 
 
 @dataclass
+class _Block:
+    """One block of a constraint's support points."""
+
+    source: str
+    start: int  # first support row
+    stop: int
+    P0: NDArray | None = None  # (k, d) at rest; None for a whole point set
+    SW: sps.csr_array | None = None  # (k, n_control)
+    SWx: sps.csr_array | None = None  # (k d, N)
+
+
+@dataclass
 class _Constraint:
     con: GeometricConstraint
     lower: NDArray
     upper: NDArray
     scale: NDArray
-    P0: NDArray  # (k, d) support at rest
-    SW: sps.csr_array  # (k, n_control)
-    SWx: sps.csr_array  # (k d, N)
+    blocks: list[_Block]
 
 
 class DesignProblem:
@@ -250,25 +260,32 @@ class DesignProblem:
         if name in self._constraints:
             raise InputError(f"a constraint named {name!r} already exists")
         d = self.model.deformer.dim
-        P0s, SWs = [], []
+        blocks, P0s, start = [], [], 0
         for src, S in constraint.sources:
             ps = self.point_set(src)
+            if S is None:
+                blocks.append(_Block(src, start, start + ps.n_points))
+                P0s.append(ps.points0)
+                start += ps.n_points
+                continue
             S = sps.csr_array(S)
             if S.shape[1] != ps.n_points:
                 raise InputError(f"constraint {name!r}: support matrix has {S.shape[1]} columns "
                                  f"for point set {src!r} of {ps.n_points} points")
             used = np.unique(S.indices)
             Sc = S[:, used]
-            P0s.append(np.asarray(Sc @ ps.points0[used]))
-            SWs.append(sps.csr_array(Sc @ ps.embedding.rows(used)))
+            SW = sps.csr_array(Sc @ ps.embedding.rows(used))
+            b = _Block(src, start, start + S.shape[0], np.asarray(Sc @ ps.points0[used]), SW,
+                       expand_basis(SW, d))
+            blocks.append(b)
+            P0s.append(b.P0)
+            start += S.shape[0]
         P0 = np.concatenate(P0s) if P0s else np.zeros((0, d))
-        SW = sps.csr_array(sps.vstack(SWs, format="csr"))
         constraint.name = name
         constraint.bind(P0)
         m = constraint.size
         var = DesignVariable(name, "design", np.zeros(m), lower, upper, scale)  # checks bounds
-        self._constraints[name] = _Constraint(constraint, var.lower, var.upper, var.scale, P0,
-                                              SW, expand_basis(SW, d))
+        self._constraints[name] = _Constraint(constraint, var.lower, var.upper, var.scale, blocks)
         return constraint
 
     @property
@@ -425,7 +442,30 @@ class DesignProblem:
 
     # ------------------------------------------------------------------ constraint outputs
     def _support(self, c: _Constraint, state: Evaluation) -> NDArray:
-        return c.P0 + np.asarray(c.SW @ state.D)
+        parts = []
+        for b in c.blocks:
+            if b.SW is None:
+                parts.append(self._points(state, b.source))
+            else:
+                parts.append(b.P0 + np.asarray(b.SW @ state.D))
+        return np.concatenate(parts)
+
+    def _pullback(self, c: _Constraint, Jg: sps.csr_array) -> sps.csr_array:
+        """``dg/dD`` ``(size, N)`` from ``dg/dP`` ``(size, k d)``: sparse rows through the
+        support matrices, one transpose apply per value for whole point sets."""
+        d = self.model.deformer.dim
+        Jg = sps.csc_array(Jg)
+        out = sps.csr_array((Jg.shape[0], self.model.deformer.n_dof))
+        for b in c.blocks:
+            Jb = sps.csr_array(Jg[:, b.start * d : b.stop * d])
+            if b.SWx is not None:
+                out = out + sps.csr_array(Jb @ b.SWx)
+                continue
+            ps = self.point_set(b.source)
+            rows = [ps.vjp(Jb[[r]].toarray().reshape(-1, d)).reshape(-1)
+                    for r in range(Jb.shape[0])]
+            out = out + sps.csr_array(np.array(rows))
+        return sps.csr_array(out)
 
     def _names(self, names: Iterable[str] | None) -> list[str]:
         if names is None:
@@ -451,13 +491,13 @@ class DesignProblem:
         c = self._entry(name)
         state = self.evaluate(x)
         Jg = c.con.jacobian(self._support(c, state))
-        return np.asarray((Jg @ c.SWx) @ self.dD_dx(x))
+        return np.asarray(self._pullback(c, Jg) @ self.dD_dx(x))
 
     def constraint_dD(self, x: ArrayLike | None = None, name: str = "") -> sps.csr_array:
         """``dg/dD`` ``(size, n_control d)`` sparse, at ``x`` (for matrix-free products)."""
         c = self._entry(name)
         state = self.evaluate(x)
-        return sps.csr_array(c.con.jacobian(self._support(c, state)) @ c.SWx)
+        return self._pullback(c, c.con.jacobian(self._support(c, state)))
 
     def constraint_jvp(self, dx: ArrayLike, x: ArrayLike | None = None,
                        name: str = "") -> NDArray:
