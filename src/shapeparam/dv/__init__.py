@@ -7,5 +7,12 @@ from .local import LocalSelection, select_controls
 from .problem import SURFACE, DesignProblem, Evaluation
 from .variables import DesignVariable, DesignVector
 
-__all__ = ["DesignProblem", "DesignVariable", "DesignVector", "Evaluation", "LocalSelection",
-           "SURFACE", "select_controls"]
+__all__ = [
+    "SURFACE",
+    "DesignProblem",
+    "DesignVariable",
+    "DesignVector",
+    "Evaluation",
+    "LocalSelection",
+    "select_controls",
+]

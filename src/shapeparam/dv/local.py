@@ -60,8 +60,9 @@ class LocalSelection:
     def matrix(self) -> sps.csc_array:
         """``L`` ``(n_control d, k)``: ``D.ravel() += L @ x_local``."""
         k = self.size
-        return sps.csc_array((np.ones(k), (self.flat, np.arange(k))),
-                             shape=(self.n_control * self.dim, k))
+        return sps.csc_array(
+            (np.ones(k), (self.flat, np.arange(k))), shape=(self.n_control * self.dim, k)
+        )
 
     def labels(self, name: str) -> tuple[str, ...]:
         """``"name.c<control>.<axis>"`` per component."""
@@ -77,8 +78,10 @@ def _axes(axis: str | int | Sequence[str | int], dim: int) -> list[int]:
     for a in items:
         j = _AXES.get(a) if isinstance(a, str) else int(a)
         if j is None or not 0 <= j < dim:
-            raise InputError(f"`axis` {a!r} is not a coordinate of a {dim}D lattice "
-                             f"(use {', '.join('xyz'[:dim])})")
+            raise InputError(
+                f"`axis` {a!r} is not a coordinate of a {dim}D lattice "
+                f"(use {', '.join('xyz'[:dim])})"
+            )
         if j in out:
             raise InputError(f"`axis` {a!r} is given twice")
         out.append(j)

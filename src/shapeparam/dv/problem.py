@@ -41,7 +41,7 @@ from ..geomcon.base import GeometricConstraint
 from .local import LocalSelection, select_controls
 from .variables import DesignVariable, DesignVector
 
-__all__ = ["DesignProblem", "Evaluation", "SURFACE"]
+__all__ = ["SURFACE", "DesignProblem", "Evaluation"]
 
 #: Name of the model's own surface as a point set.
 SURFACE = "surface"
@@ -114,8 +114,9 @@ class DesignProblem:
     True
     """
 
-    def __init__(self, model: ShapeModel, design: Design | None = None, *,
-                 bounds: str = "raise") -> None:
+    def __init__(
+        self, model: ShapeModel, design: Design | None = None, *, bounds: str = "raise"
+    ) -> None:
         if not isinstance(model, ShapeModel):
             raise InputError(f"`model` must be a ShapeModel, got {type(model)!r}")
         if design is not None and (not isinstance(design, Design) or design.model is not model):
@@ -125,7 +126,8 @@ class DesignProblem:
         self.dv = DesignVector(bounds=bounds)
         self._base_targets = model.targets
         self._point_sets: dict[str, PointSet] = {
-            SURFACE: PointSet(SURFACE, model.embedding, model.deformer.dim)}
+            SURFACE: PointSet(SURFACE, model.embedding, model.deformer.dim)
+        }
         self._constraints: dict[str, _Constraint] = {}
         self._local: dict[str, LocalSelection] = {}
         self._state: Evaluation | None = None
@@ -147,21 +149,32 @@ class DesignProblem:
             else:
                 p = case.model[pname]
                 if len(qs) != p.size:
-                    raise InputError(f"parameter {pname!r}: only some components are design "
-                                     "variables; give them all or none")
-                problem.add_parameter_dv(pname, lower=[q.lower for q in qs],
-                                         upper=[q.upper for q in qs])
+                    raise InputError(
+                        f"parameter {pname!r}: only some components are design "
+                        "variables; give them all or none"
+                    )
+                problem.add_parameter_dv(
+                    pname, lower=[q.lower for q in qs], upper=[q.upper for q in qs]
+                )
         return problem
 
     # ------------------------------------------------------------------ design variables
     def _check_open(self, what: str) -> None:
         if self._solved:
-            raise InputError(f"{what} after a solve: add design variables and point sets "
-                             "before the first evaluation")
+            raise InputError(
+                f"{what} after a solve: add design variables and point sets "
+                "before the first evaluation"
+            )
 
-    def add_parameter_dv(self, name: str, *, lower: ArrayLike | None = None,
-                         upper: ArrayLike | None = None, scale: ArrayLike = 1.0,
-                         dv_name: str | None = None) -> DesignVariable:
+    def add_parameter_dv(
+        self,
+        name: str,
+        *,
+        lower: ArrayLike | None = None,
+        upper: ArrayLike | None = None,
+        scale: ArrayLike = 1.0,
+        dv_name: str | None = None,
+    ) -> DesignVariable:
         """Make a shape parameter's target (all its components) a design variable.
 
         Raises
@@ -173,41 +186,61 @@ class DesignProblem:
         self._check_open(f"design variable {dv_name or name!r} added")
         p = self.model[name]
         if self.design is not None and p.name in self.design.driven():
-            raise InputError(f"parameter {p.name!r} is driven by the design maps; "
-                             "use its design variables instead")
+            raise InputError(
+                f"parameter {p.name!r} is driven by the design maps; "
+                "use its design variables instead"
+            )
         if any(v.kind == "parameter" and v.labels[0].split(".")[0] == p.name for v in self.dv):
             raise InputError(f"parameter {p.name!r} is already a design variable")
         labels = tuple(f"{p.name}.{c}" for c in p.labels())
-        var = DesignVariable(dv_name or p.name, "parameter", self._base_targets[p.name],
-                             lower, upper, scale, labels)
+        var = DesignVariable(
+            dv_name or p.name, "parameter", self._base_targets[p.name], lower, upper, scale, labels
+        )
         return self.dv.add(var)
 
-    def add_design_dv(self, name: str, *, lower: float | None = None, upper: float | None = None,
-                      scale: float = 1.0) -> DesignVariable:
+    def add_design_dv(
+        self,
+        name: str,
+        *,
+        lower: float | None = None,
+        upper: float | None = None,
+        scale: float = 1.0,
+    ) -> DesignVariable:
         """Make a free variable of the :class:`Design` a design variable."""
         self._check_open(f"design variable {name!r} added")
         if self.design is None:
             raise InputError(f"design variable {name!r}: this problem has no Design")
         if name not in self.design.variables:
-            raise InputError(f"unknown design variable {name!r}; Design variables: "
-                             f"{', '.join(self.design.variables) or 'none'}")
-        var = DesignVariable(name, "design", [self.design.values[name]], lower, upper, scale,
-                             (name,))
+            raise InputError(
+                f"unknown design variable {name!r}; Design variables: "
+                f"{', '.join(self.design.variables) or 'none'}"
+            )
+        var = DesignVariable(
+            name, "design", [self.design.values[name]], lower, upper, scale, (name,)
+        )
         return self.dv.add(var)
 
-    def add_local_dv(self, name: str, *, axis: str | int | Sequence[str | int] = "y",
-                     indices: ArrayLike | None = None,
-                     ranges: Sequence[tuple[int, int] | None] | None = None,
-                     region: tuple[ArrayLike, ArrayLike] | None = None,
-                     lower: ArrayLike | None = None, upper: ArrayLike | None = None,
-                     scale: ArrayLike = 1.0) -> DesignVariable:
+    def add_local_dv(
+        self,
+        name: str,
+        *,
+        axis: str | int | Sequence[str | int] = "y",
+        indices: ArrayLike | None = None,
+        ranges: Sequence[tuple[int, int] | None] | None = None,
+        region: tuple[ArrayLike, ArrayLike] | None = None,
+        lower: ArrayLike | None = None,
+        upper: ArrayLike | None = None,
+        scale: ArrayLike = 1.0,
+    ) -> DesignVariable:
         """Control-point displacements as design variables (see :mod:`shapeparam.dv.local`);
         start value zero."""
         self._check_open(f"design variable {name!r} added")
-        sel = select_controls(self.model.deformer, axis=axis, indices=indices, ranges=ranges,
-                              region=region)
-        var = DesignVariable(name, "local", np.zeros(sel.size), lower, upper, scale,
-                             sel.labels(name))
+        sel = select_controls(
+            self.model.deformer, axis=axis, indices=indices, ranges=ranges, region=region
+        )
+        var = DesignVariable(
+            name, "local", np.zeros(sel.size), lower, upper, scale, sel.labels(name)
+        )
         self.dv.add(var)
         self._local[name] = sel
         return var
@@ -240,13 +273,20 @@ class DesignProblem:
         try:
             return self._point_sets[name]
         except KeyError:
-            raise InputError(f"unknown point set {name!r}; point sets: "
-                             f"{', '.join(self._point_sets)}") from None
+            raise InputError(
+                f"unknown point set {name!r}; point sets: {', '.join(self._point_sets)}"
+            ) from None
 
     # ------------------------------------------------------------------ constraints
-    def add_constraint(self, name: str, constraint: GeometricConstraint, *,
-                       lower: ArrayLike | None = None, upper: ArrayLike | None = None,
-                       scale: ArrayLike = 1.0) -> GeometricConstraint:
+    def add_constraint(
+        self,
+        name: str,
+        constraint: GeometricConstraint,
+        *,
+        lower: ArrayLike | None = None,
+        upper: ArrayLike | None = None,
+        scale: ArrayLike = 1.0,
+    ) -> GeometricConstraint:
         """Add a geometric constraint the optimizer sees, with bounds ``lower <= g <= upper``.
 
         Raises
@@ -255,8 +295,9 @@ class DesignProblem:
             A name used twice, an unknown point set, a support matrix of the wrong width.
         """
         if not isinstance(constraint, GeometricConstraint):
-            raise InputError(f"constraint {name!r}: expected a GeometricConstraint, "
-                             f"got {type(constraint)!r}")
+            raise InputError(
+                f"constraint {name!r}: expected a GeometricConstraint, got {type(constraint)!r}"
+            )
         if name in self._constraints:
             raise InputError(f"a constraint named {name!r} already exists")
         d = self.model.deformer.dim
@@ -270,13 +311,21 @@ class DesignProblem:
                 continue
             S = sps.csr_array(S)
             if S.shape[1] != ps.n_points:
-                raise InputError(f"constraint {name!r}: support matrix has {S.shape[1]} columns "
-                                 f"for point set {src!r} of {ps.n_points} points")
+                raise InputError(
+                    f"constraint {name!r}: support matrix has {S.shape[1]} columns "
+                    f"for point set {src!r} of {ps.n_points} points"
+                )
             used = np.unique(S.indices)
             Sc = S[:, used]
             SW = sps.csr_array(Sc @ ps.embedding.rows(used))
-            b = _Block(src, start, start + S.shape[0], np.asarray(Sc @ ps.points0[used]), SW,
-                       expand_basis(SW, d))
+            b = _Block(
+                src,
+                start,
+                start + S.shape[0],
+                np.asarray(Sc @ ps.points0[used]),
+                SW,
+                expand_basis(SW, d),
+            )
             blocks.append(b)
             P0s.append(b.P0)
             start += S.shape[0]
@@ -306,8 +355,10 @@ class DesignProblem:
         try:
             return self._constraints[name]
         except KeyError:
-            raise InputError(f"unknown constraint {name!r}; constraints: "
-                             f"{', '.join(self._constraints) or 'none'}") from None
+            raise InputError(
+                f"unknown constraint {name!r}; constraints: "
+                f"{', '.join(self._constraints) or 'none'}"
+            ) from None
 
     # ------------------------------------------------------------------ state
     @property
@@ -410,8 +461,9 @@ class DesignProblem:
         state.G = G
         return G
 
-    def jacobian(self, x: ArrayLike | None = None, of: str = SURFACE, *,
-                 sparse: bool = False) -> NDArray | sps.csr_array:
+    def jacobian(
+        self, x: ArrayLike | None = None, of: str = SURFACE, *, sparse: bool = False
+    ) -> NDArray | sps.csr_array:
         """``d(points)/dx`` ``(n d, n_x)`` of point set ``of``; row ``i d + j`` is coordinate
         ``j`` of point ``i``.  ``sparse=True`` returns a csr array without the structural
         zeros."""
@@ -436,8 +488,9 @@ class DesignProblem:
     def _direction(self, dx: ArrayLike) -> NDArray:
         v = np.asarray(dx, dtype=np.float64).reshape(-1)
         if v.size != self.dv.size or not np.isfinite(v).all():
-            raise InputError(f"a design direction must have {self.dv.size} finite entries, "
-                             f"got {v.size}")
+            raise InputError(
+                f"a design direction must have {self.dv.size} finite entries, got {v.size}"
+            )
         return v
 
     # ------------------------------------------------------------------ constraint outputs
@@ -462,8 +515,9 @@ class DesignProblem:
                 out = out + sps.csr_array(Jb @ b.SWx)
                 continue
             ps = self.point_set(b.source)
-            rows = [ps.vjp(Jb[[r]].toarray().reshape(-1, d)).reshape(-1)
-                    for r in range(Jb.shape[0])]
+            rows = [
+                ps.vjp(Jb[[r]].toarray().reshape(-1, d)).reshape(-1) for r in range(Jb.shape[0])
+            ]
             out = out + sps.csr_array(np.array(rows))
         return sps.csr_array(out)
 
@@ -475,8 +529,9 @@ class DesignProblem:
             self._entry(n)
         return out
 
-    def constraint_values(self, x: ArrayLike | None = None,
-                          names: Iterable[str] | None = None) -> dict[str, NDArray]:
+    def constraint_values(
+        self, x: ArrayLike | None = None, names: Iterable[str] | None = None
+    ) -> dict[str, NDArray]:
         """Values of the geometric constraints at ``x``, by name."""
         state = self.evaluate(x)
         out = {}
@@ -485,8 +540,11 @@ class DesignProblem:
             out[n] = c.con.value(self._support(c, state))
         return out
 
-    def constraint_jacobian(self, x: ArrayLike | None = None, name: str = "",
-                            ) -> NDArray:
+    def constraint_jacobian(
+        self,
+        x: ArrayLike | None = None,
+        name: str = "",
+    ) -> NDArray:
         """Exact ``dg/dx`` ``(size, n_x)`` of constraint ``name`` at ``x``."""
         c = self._entry(name)
         state = self.evaluate(x)
@@ -499,8 +557,7 @@ class DesignProblem:
         state = self.evaluate(x)
         return self._pullback(c, c.con.jacobian(self._support(c, state)))
 
-    def constraint_jvp(self, dx: ArrayLike, x: ArrayLike | None = None,
-                       name: str = "") -> NDArray:
+    def constraint_jvp(self, dx: ArrayLike, x: ArrayLike | None = None, name: str = "") -> NDArray:
         """``(dg/dx) dx`` ``(size,)``."""
         return self.constraint_dD(x, name) @ (self.dD_dx(x) @ self._direction(dx))
 
@@ -515,8 +572,7 @@ class DesignProblem:
     def describe(self) -> dict[str, Any]:
         """A JSON-able summary."""
         return {
-            "design_variables": [{"name": v.name, "kind": v.kind, "size": v.size}
-                                 for v in self.dv],
+            "design_variables": [{"name": v.name, "kind": v.kind, "size": v.size} for v in self.dv],
             "point_sets": {n: ps.n_points for n, ps in self._point_sets.items()},
             "constraints": {n: c.con.size for n, c in self._constraints.items()},
         }

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 
-__all__ = ["DesignVariable", "DesignVector", "BOUNDS_POLICIES"]
+__all__ = ["BOUNDS_POLICIES", "DesignVariable", "DesignVector"]
 
 #: What :meth:`DesignVector.check` does with an ``x`` outside the bounds.
 BOUNDS_POLICIES = ("raise", "clip")
@@ -35,8 +35,9 @@ KINDS = {
 }
 
 
-def _block(value: ArrayLike | float | None, size: int, default: float, what: str,
-           name: str) -> NDArray:
+def _block(
+    value: ArrayLike | float | None, size: int, default: float, what: str, name: str
+) -> NDArray:
     if value is None:
         return np.full(size, default)
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -78,7 +79,9 @@ class DesignVariable:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
-            raise InputError(f"a design variable name must be a non-empty string, got {self.name!r}")
+            raise InputError(
+                f"a design variable name must be a non-empty string, got {self.name!r}"
+            )
         if self.kind not in KINDS:
             raise InputError(f"design variable {self.name!r}: kind must be one of {list(KINDS)}")
         x0 = np.asarray(self.x0, dtype=np.float64).reshape(-1)
@@ -92,8 +95,10 @@ class DesignVariable:
         scale = _block(self.scale, n, 1.0, "scale", self.name)
         if (lower > upper).any():
             i = int(np.flatnonzero(lower > upper)[0])
-            raise InputError(f"design variable {self.name!r}: lower {lower[i]} > upper {upper[i]} "
-                             f"at component {i}")
+            raise InputError(
+                f"design variable {self.name!r}: lower {lower[i]} > upper {upper[i]} "
+                f"at component {i}"
+            )
         if not (np.isfinite(scale).all() and (scale > 0).all()):
             raise InputError(f"design variable {self.name!r}: `scale` must be positive and finite")
         labels = tuple(self.labels) or tuple(f"{self.name}.{i}" for i in range(n))
@@ -145,7 +150,7 @@ class DesignVector:
     def __contains__(self, name: object) -> bool:
         return name in self._vars
 
-    def __iter__(self):  # noqa: ANN204 - iterator of DesignVariable
+    def __iter__(self):
         return iter(self._vars.values())
 
     def __len__(self) -> int:
@@ -219,7 +224,7 @@ class DesignVector:
         bad = ~np.isfinite(arr)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise InputError(f"design variable {labels[i]!r} is {arr[i]} (not finite)")
+            raise InputError(f"design variable {labels[i]!r} is {float(arr[i])} (not finite)")
         lo, hi = self.lower, self.upper
         if self.bounds_policy == "clip":
             return np.clip(arr, lo, hi)
@@ -227,7 +232,7 @@ class DesignVector:
         if out.any():
             i = int(np.flatnonzero(out)[0])
             raise InputError(
-                f"design variable {labels[i]!r} = {arr[i]!r} is outside its bounds "
+                f"design variable {labels[i]!r} = {float(arr[i])} is outside its bounds "
                 f"[{lo[i]}, {hi[i]}] (use bounds='clip' to project instead)"
             )
         return arr

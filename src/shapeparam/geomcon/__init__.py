@@ -7,6 +7,17 @@ from .distance import PointSetDistance
 from .parameter import ParameterValue
 from .thickness import LoftedVolume, Thickness, ThicknessToChord, stations
 
-__all__ = ["EnclosedVolume", "GeometricConstraint", "LeadingEdgeRadius", "LoftedVolume",
-           "ParameterValue", "PointSetDistance", "ProjectedArea", "SectionCurvature",
-           "Thickness", "ThicknessToChord", "selection", "stations"]
+__all__ = [
+    "EnclosedVolume",
+    "GeometricConstraint",
+    "LeadingEdgeRadius",
+    "LoftedVolume",
+    "ParameterValue",
+    "PointSetDistance",
+    "ProjectedArea",
+    "SectionCurvature",
+    "Thickness",
+    "ThicknessToChord",
+    "selection",
+    "stations",
+]

@@ -39,8 +39,7 @@ class EnclosedVolume(GeometricConstraint):
     source : str
     """
 
-    def __init__(self, geometry: Geometry, *, scaled: bool = True,
-                 source: str = "surface") -> None:
+    def __init__(self, geometry: Geometry, *, scaled: bool = True, source: str = "surface") -> None:
         super().__init__(scaled=scaled)
         if geometry.dim == 2 and not geometry.closed:
             raise InputError(f"geometry {geometry.name!r} is an open polyline: no enclosed area")
@@ -89,8 +88,15 @@ class ProjectedArea(GeometricConstraint):
     exact.
     """
 
-    def __init__(self, geometry: Geometry, axis: ArrayLike, *, closed: bool | None = None,
-                 scaled: bool = False, source: str = "surface") -> None:
+    def __init__(
+        self,
+        geometry: Geometry,
+        axis: ArrayLike,
+        *,
+        closed: bool | None = None,
+        scaled: bool = False,
+        source: str = "surface",
+    ) -> None:
         super().__init__(scaled=scaled)
         n = np.asarray(axis, dtype=np.float64).reshape(-1)
         if n.size != geometry.dim or not np.isfinite(n).all() or np.linalg.norm(n) == 0:

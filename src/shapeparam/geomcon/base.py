@@ -98,13 +98,15 @@ class GeometricConstraint(ABC):
         """Record the baseline (for ``scaled``); called once by the owning problem."""
         raw = np.asarray(self.raw_value(P0), dtype=np.float64).reshape(-1)
         if raw.size != self.size:
-            raise InputError(f"constraint {self.name!r} returned {raw.size} values, "
-                             f"expected {self.size}")
+            raise InputError(
+                f"constraint {self.name!r} returned {raw.size} values, expected {self.size}"
+            )
         if self.scaled:
             if (np.abs(raw) < 1e-300).any():
                 i = int(np.flatnonzero(np.abs(raw) < 1e-300)[0])
-                raise InputError(f"constraint {self.name!r}: baseline value {i} is zero; "
-                                 "it cannot be scaled")
+                raise InputError(
+                    f"constraint {self.name!r}: baseline value {i} is zero; it cannot be scaled"
+                )
             self._ref = raw
         else:
             self._ref = None
@@ -118,8 +120,10 @@ class GeometricConstraint(ABC):
         """Exact ``d value / dP`` ``(size, k d)`` sparse."""
         J = sps.csr_array(self.raw_jacobian(P))
         if J.shape != (self.size, P.size):
-            raise InputError(f"constraint {self.name!r} returned a jacobian of shape {J.shape}, "
-                             f"expected {(self.size, P.size)}")
+            raise InputError(
+                f"constraint {self.name!r} returned a jacobian of shape {J.shape}, "
+                f"expected {(self.size, P.size)}"
+            )
         if self._ref is None:
             return J
         return sps.csr_array(sps.diags_array(1.0 / self._ref) @ J)

@@ -45,9 +45,17 @@ class LeadingEdgeRadius(GeometricConstraint):
     source : str
     """
 
-    def __init__(self, geometry: Geometry, leading: ArrayLike, trailing: ArrayLike, *,
-                 n_span: int = 1, direction: ArrayLike | None = None, scaled: bool = True,
-                 source: str = "surface") -> None:
+    def __init__(
+        self,
+        geometry: Geometry,
+        leading: ArrayLike,
+        trailing: ArrayLike,
+        *,
+        n_span: int = 1,
+        direction: ArrayLike | None = None,
+        scaled: bool = True,
+        source: str = "surface",
+    ) -> None:
         super().__init__(scaled=scaled)
         dim = geometry.dim
         d = _direction(direction, dim)
@@ -57,10 +65,10 @@ class LeadingEdgeRadius(GeometricConstraint):
             chord = te[j] - le[j]
             if np.linalg.norm(chord) == 0:
                 raise InputError(f"span station {j}: leading and trailing points coincide")
-            S_le, _ = hit_matrix(geometry, le[j], chord, side="backward",
-                                 what=f"leading-edge station {j} (ahead)")
-            S_ul, _ = hit_matrix(geometry, le[j], d, side="both",
-                                 what=f"leading-edge station {j}")
+            S_le, _ = hit_matrix(
+                geometry, le[j], chord, side="backward", what=f"leading-edge station {j} (ahead)"
+            )
+            S_ul, _ = hit_matrix(geometry, le[j], d, side="both", what=f"leading-edge station {j}")
             blocks.append(sps.vstack([S_ul[[0]], S_le, S_ul[[1]]]))
         self.n_span = le.shape[0]
         self.sources = [(source, sps.csr_array(sps.vstack(blocks, format="csr")))]
@@ -103,8 +111,16 @@ class SectionCurvature(GeometricConstraint):
     source : str
     """
 
-    def __init__(self, geometry: Geometry, vertices: ArrayLike, *, closed: bool = False,
-                 aggregate: str = "none", scaled: bool = False, source: str = "surface") -> None:
+    def __init__(
+        self,
+        geometry: Geometry,
+        vertices: ArrayLike,
+        *,
+        closed: bool = False,
+        aggregate: str = "none",
+        scaled: bool = False,
+        source: str = "surface",
+    ) -> None:
         super().__init__(scaled=scaled)
         if aggregate not in ("none", "integral"):
             raise InputError(f"`aggregate` must be 'none' or 'integral', got {aggregate!r}")

@@ -32,8 +32,9 @@ class PointSetDistance(GeometricConstraint):
     scaled : bool
     """
 
-    def __init__(self, a: PointSet, b: PointSet, *, indices: ArrayLike | None = None,
-                 scaled: bool = False) -> None:
+    def __init__(
+        self, a: PointSet, b: PointSet, *, indices: ArrayLike | None = None, scaled: bool = False
+    ) -> None:
         super().__init__(scaled=scaled)
         if not isinstance(a, PointSet) or not isinstance(b, PointSet):
             raise InputError("`a` and `b` must be PointSet objects (problem.point_set(name))")

@@ -10,11 +10,17 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
-__all__ = ["distance", "signed_volume", "signed_area", "menger", "scatter"]
+__all__ = ["distance", "menger", "scatter", "signed_area", "signed_volume"]
 
 
-def scatter(grads: NDArray, index: NDArray, n_points: int, *, row: NDArray | None = None,
-            n_rows: int | None = None) -> sps.csr_array:
+def scatter(
+    grads: NDArray,
+    index: NDArray,
+    n_points: int,
+    *,
+    row: NDArray | None = None,
+    n_rows: int | None = None,
+) -> sps.csr_array:
     """Assemble per-item gradients into a sparse jacobian.
 
     Parameters

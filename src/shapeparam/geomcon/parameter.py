@@ -31,8 +31,14 @@ class ParameterValue(GeometricConstraint):
     source : str
     """
 
-    def __init__(self, parameter: ShapeParameter, geometry: Geometry, *, scaled: bool = False,
-                 source: str = "surface") -> None:
+    def __init__(
+        self,
+        parameter: ShapeParameter,
+        geometry: Geometry,
+        *,
+        scaled: bool = False,
+        source: str = "surface",
+    ) -> None:
         super().__init__(scaled=scaled)
         if not isinstance(parameter, ShapeParameter):
             raise InputError(f"expected a ShapeParameter, got {type(parameter)!r}")

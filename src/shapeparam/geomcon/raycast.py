@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..geometry import Geometry
 
-__all__ = ["line_hits", "hit_matrix", "elements"]
+__all__ = ["elements", "hit_matrix", "line_hits"]
 
 
 def elements(geometry: Geometry) -> NDArray:
@@ -67,8 +67,11 @@ def _hits_2d(T: NDArray, seg: NDArray, o: NDArray, d: NDArray) -> tuple[NDArray,
     return idx, t[idx], np.stack([1 - s[idx], s[idx]], axis=1)
 
 
-def line_hits(geometry: Geometry, origins: ArrayLike, direction: ArrayLike,
-              ) -> list[tuple[NDArray, NDArray, NDArray]]:
+def line_hits(
+    geometry: Geometry,
+    origins: ArrayLike,
+    direction: ArrayLike,
+) -> list[tuple[NDArray, NDArray, NDArray]]:
     """All intersections of the lines ``o + t d`` with the surface.
 
     Parameters
@@ -95,8 +98,14 @@ def line_hits(geometry: Geometry, origins: ArrayLike, direction: ArrayLike,
     return [fn(T, el, oi, d) for oi in o]
 
 
-def hit_matrix(geometry: Geometry, origins: ArrayLike, direction: ArrayLike, *,
-               side: str = "both", what: str = "station") -> tuple[sps.csr_array, NDArray]:
+def hit_matrix(
+    geometry: Geometry,
+    origins: ArrayLike,
+    direction: ArrayLike,
+    *,
+    side: str = "both",
+    what: str = "station",
+) -> tuple[sps.csr_array, NDArray]:
     """Sparse barycentric rows of the nearest hits on each side of each origin.
 
     Parameters
@@ -134,9 +143,11 @@ def hit_matrix(geometry: Geometry, origins: ArrayLike, direction: ArrayLike, *,
             mask = sgn * t > 1e-12
             if not mask.any():
                 word = "forward" if sgn > 0 else "backward"
-                raise InputError(f"{what} {i} at {o[i].tolist()}: the line along "
-                                 f"{np.asarray(direction).tolist()} does not meet the surface "
-                                 f"{word}")
+                raise InputError(
+                    f"{what} {i} at {o[i].tolist()}: the line along "
+                    f"{np.asarray(direction).tolist()} does not meet the surface "
+                    f"{word}"
+                )
             k = np.flatnonzero(mask)[np.argmin(sgn * t[mask])]
             rows += [r] * el.shape[1]
             cols += list(el[idx[k]])

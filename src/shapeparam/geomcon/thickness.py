@@ -25,14 +25,26 @@ from .base import GeometricConstraint
 from .kernels import distance, scatter, signed_area, signed_volume
 from .raycast import hit_matrix
 
-__all__ = ["stations", "Thickness", "ThicknessToChord", "LoftedVolume"]
+__all__ = ["LoftedVolume", "Thickness", "ThicknessToChord", "stations"]
 
 # Outward-oriented triangles of a unit cube: corners 0-3 the lower ring (l00, l10, l11, l01),
 # 4-7 the upper ring (u00, u10, u11, u01).
-_HEX_TRIS = np.array([
-    [0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-    [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7],
-])
+_HEX_TRIS = np.array(
+    [
+        [0, 2, 1],
+        [0, 3, 2],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ]
+)
 
 
 def _polyline(points: ArrayLike, dim: int, name: str) -> NDArray:
@@ -51,8 +63,9 @@ def _along(line: NDArray, s: NDArray) -> NDArray:
     return np.stack([np.interp(s, u, line[:, j]) for j in range(line.shape[1])], axis=1)
 
 
-def stations(leading: ArrayLike, trailing: ArrayLike, *, n_chord: int, n_span: int = 1,
-             dim: int = 3) -> tuple[NDArray, NDArray, NDArray]:
+def stations(
+    leading: ArrayLike, trailing: ArrayLike, *, n_chord: int, n_span: int = 1, dim: int = 3
+) -> tuple[NDArray, NDArray, NDArray]:
     """The station grid.
 
     Parameters
@@ -99,16 +112,26 @@ def _direction(direction: ArrayLike | None, dim: int) -> NDArray:
 class _StationConstraint(GeometricConstraint):
     """Shared set-up: the station grid and the up/down hits on the surface."""
 
-    def __init__(self, geometry: Geometry, leading: ArrayLike, trailing: ArrayLike, *,
-                 n_chord: int, n_span: int = 1, direction: ArrayLike | None = None,
-                 scaled: bool = True, source: str = "surface") -> None:
+    def __init__(
+        self,
+        geometry: Geometry,
+        leading: ArrayLike,
+        trailing: ArrayLike,
+        *,
+        n_chord: int,
+        n_span: int = 1,
+        direction: ArrayLike | None = None,
+        scaled: bool = True,
+        source: str = "surface",
+    ) -> None:
         super().__init__(scaled=scaled)
         if not isinstance(geometry, Geometry):
             raise InputError(f"`geometry` must be a Geometry, got {type(geometry)!r}")
         dim = geometry.dim
         self.direction = _direction(direction, dim)
-        self.grid, self.le, self.te = stations(leading, trailing, n_chord=n_chord,
-                                               n_span=n_span, dim=dim)
+        self.grid, self.le, self.te = stations(
+            leading, trailing, n_chord=n_chord, n_span=n_span, dim=dim
+        )
         self.n_chord, self.n_span = int(n_chord), int(n_span)
         S, self.hits = hit_matrix(geometry, self.grid, self.direction, what="station")
         self.sources = [(source, S)]
@@ -178,18 +201,41 @@ class ThicknessToChord(_StationConstraint):
     bound is usually absolute).
     """
 
-    def __init__(self, geometry: Geometry, leading: ArrayLike, trailing: ArrayLike, *,
-                 n_chord: int, n_span: int = 1, direction: ArrayLike | None = None,
-                 scaled: bool = False, source: str = "surface") -> None:
-        super().__init__(geometry, leading, trailing, n_chord=n_chord, n_span=n_span,
-                         direction=direction, scaled=scaled, source=source)
+    def __init__(
+        self,
+        geometry: Geometry,
+        leading: ArrayLike,
+        trailing: ArrayLike,
+        *,
+        n_chord: int,
+        n_span: int = 1,
+        direction: ArrayLike | None = None,
+        scaled: bool = False,
+        source: str = "surface",
+    ) -> None:
+        super().__init__(
+            geometry,
+            leading,
+            trailing,
+            n_chord=n_chord,
+            n_span=n_span,
+            direction=direction,
+            scaled=scaled,
+            source=source,
+        )
         les, tes = [], []
         for j in range(self.n_span):
             chord = self.te[j] - self.le[j]
-            les.append(hit_matrix(geometry, self.le[j], chord, side="backward",
-                                  what=f"leading-edge point {j}")[0])
-            tes.append(hit_matrix(geometry, self.te[j], chord, side="forward",
-                                  what=f"trailing-edge point {j}")[0])
+            les.append(
+                hit_matrix(
+                    geometry, self.le[j], chord, side="backward", what=f"leading-edge point {j}"
+                )[0]
+            )
+            tes.append(
+                hit_matrix(
+                    geometry, self.te[j], chord, side="forward", what=f"trailing-edge point {j}"
+                )[0]
+            )
         S = self.sources[0][1]
         self.sources = [(source, sps.csr_array(sps.vstack([S, *les, *tes], format="csr")))]
 
@@ -225,16 +271,33 @@ class LoftedVolume(_StationConstraint):
     Needs ``n_chord >= 2`` (and ``n_span >= 2`` in 3D).  Parameters as :class:`Thickness`.
     """
 
-    def __init__(self, geometry: Geometry, leading: ArrayLike, trailing: ArrayLike, *,
-                 n_chord: int, n_span: int = 1, direction: ArrayLike | None = None,
-                 scaled: bool = True, source: str = "surface") -> None:
+    def __init__(
+        self,
+        geometry: Geometry,
+        leading: ArrayLike,
+        trailing: ArrayLike,
+        *,
+        n_chord: int,
+        n_span: int = 1,
+        direction: ArrayLike | None = None,
+        scaled: bool = True,
+        source: str = "surface",
+    ) -> None:
         if int(n_chord) < 2 or (geometry.dim == 3 and int(n_span) < 2):
             raise InputError("a lofted volume needs n_chord >= 2 (and n_span >= 2 in 3D)")
-        super().__init__(geometry, leading, trailing, n_chord=n_chord, n_span=n_span,
-                         direction=direction, scaled=scaled, source=source)
+        super().__init__(
+            geometry,
+            leading,
+            trailing,
+            n_chord=n_chord,
+            n_span=n_span,
+            direction=direction,
+            scaled=scaled,
+            source=source,
+        )
         nc, ns = self.n_chord, self.n_span
-        up = lambda j, i: 2 * (j * nc + i)  # noqa: E731 - index helpers
-        lo = lambda j, i: 2 * (j * nc + i) + 1  # noqa: E731
+        up = lambda j, i: 2 * (j * nc + i)
+        lo = lambda j, i: 2 * (j * nc + i) + 1
         if geometry.dim == 2:
             loops = [[lo(0, i), lo(0, i + 1), up(0, i + 1), up(0, i)] for i in range(nc - 1)]
             self._cells = np.array([[q[k], q[(k + 1) % 4]] for q in loops for k in range(4)])
@@ -242,8 +305,18 @@ class LoftedVolume(_StationConstraint):
             tris = []
             for j in range(ns - 1):
                 for i in range(nc - 1):
-                    corners = np.array([lo(j, i), lo(j, i + 1), lo(j + 1, i + 1), lo(j + 1, i),
-                                        up(j, i), up(j, i + 1), up(j + 1, i + 1), up(j + 1, i)])
+                    corners = np.array(
+                        [
+                            lo(j, i),
+                            lo(j, i + 1),
+                            lo(j + 1, i + 1),
+                            lo(j + 1, i),
+                            up(j, i),
+                            up(j, i + 1),
+                            up(j + 1, i + 1),
+                            up(j + 1, i),
+                        ]
+                    )
                     tris.append(corners[_HEX_TRIS])
             self._cells = np.concatenate(tris)
         self._sign = 1.0

@@ -1,0 +1,218 @@
+"""Geometric constraints: values against independent references, gradients against central
+differences through the whole chain x → D → point sets → support points → g."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import shapeparam as sp
+from shapeparam import geomcon as gc
+from shapeparam.dv import DesignProblem
+from shapeparam.errors import InputError
+from shapeparam.wing.baseline import straight_wing
+
+
+def _fd_check(problem: DesignProblem, name: str, x: np.ndarray, h: float = 1e-6) -> float:
+    J = problem.constraint_jacobian(x, name)
+    fd = np.zeros_like(J)
+    for k in range(x.size):
+        e = np.zeros(x.size)
+        e[k] = h
+        gp = problem.constraint_values(x + e, [name])[name]
+        gm = problem.constraint_values(x - e, [name])[name]
+        fd[:, k] = (gp - gm) / (2 * h)
+    scale = max(np.abs(fd).max(), 1e-8)
+    return float(np.abs(fd - J).max() / scale)
+
+
+@pytest.fixture(scope="module")
+def foil_problem() -> DesignProblem:
+    foil = sp.airfoil.naca4("0012", n=81)
+    model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(6, 4)), energy="laplacian")
+    model.add(sp.PilotPoint(foil.nearest((0.4, 0.06)), components="y"), name="top")
+    model.add(sp.PilotPoint(foil.nearest((0.6, -0.05))), name="bot")
+    problem = DesignProblem(model)
+    problem.add_parameter_dv("top")
+    problem.add_parameter_dv("bot")
+    problem.add_local_dv("local", ranges=[(1, 4), (0, 4)], axis=("x", "y"))
+    problem.add_point_set("probe", [[0.3, 0.09], [0.5, 0.1]])
+    problem.add_constraint("t", gc.Thickness(foil, (0.05, 0), (0.9, 0), n_chord=6))
+    problem.add_constraint("tc", gc.ThicknessToChord(foil, (0.05, 0), (0.9, 0), n_chord=4))
+    problem.add_constraint("loft", gc.LoftedVolume(foil, (0.05, 0), (0.9, 0), n_chord=6))
+    problem.add_constraint("area", gc.EnclosedVolume(foil))
+    problem.add_constraint("ler", gc.LeadingEdgeRadius(foil, (0.01, 0), (1, 0)))
+    problem.add_constraint("proj", gc.ProjectedArea(foil, (0.3, 1.0)))
+    problem.add_constraint("curv", gc.SectionCurvature(foil, np.arange(10, 30)))
+    problem.add_constraint(
+        "curv-int", gc.SectionCurvature(foil, np.arange(10, 30), aggregate="integral")
+    )
+    problem.add_constraint("dist", gc.ParameterValue(sp.Distance(3, 70), foil))
+    problem.add_constraint(
+        "clearance", gc.PointSetDistance(problem.point_set("probe"), problem.point_set("surface"))
+    )
+    return problem
+
+
+@pytest.fixture(scope="module")
+def wing_problem() -> DesignProblem:
+    wing = straight_wing("0012", semispan=2.0, n_span=9, n_chord=40)
+    model = sp.ShapeModel(wing, sp.Lattice.around(wing, shape=(4, 4, 3)), energy="laplacian")
+    model.add(sp.PilotPoint(wing.nearest((0.3, 1.0, 0.06)), components="z"), name="top")
+    model.add(sp.PilotPoint(wing.nearest((0.0, 2.0, 0.0))), name="tip-le")
+    problem = DesignProblem(model)
+    problem.add_parameter_dv("top")
+    problem.add_parameter_dv("tip-le")
+    problem.add_local_dv("local", ranges=[(1, 3), None, (2, 3)], axis="z")
+    le, te = [[0.02, 0.1, 0], [0.02, 1.9, 0]], [[0.9, 0.1, 0], [0.9, 1.9, 0]]
+    problem.add_constraint("t", gc.Thickness(wing, le, te, n_chord=5, n_span=3))
+    problem.add_constraint("tc", gc.ThicknessToChord(wing, le, te, n_chord=3, n_span=2))
+    problem.add_constraint("loft", gc.LoftedVolume(wing, le, te, n_chord=5, n_span=3))
+    problem.add_constraint("volume", gc.EnclosedVolume(wing))
+    problem.add_constraint(
+        "ler",
+        gc.LeadingEdgeRadius(
+            wing, [[0.01, 0.1, 0], [0.01, 1.9, 0]], [[1, 0.1, 0], [1, 1.9, 0]], n_span=3
+        ),
+    )
+    problem.add_constraint("planform", gc.ProjectedArea(wing, (0, 0.2, 1)))
+    problem.add_constraint("frontal", gc.ProjectedArea(wing, (1, 0, 0)))
+    problem.add_constraint(
+        "curv",
+        gc.SectionCurvature(wing, wing.sections["station-4"], closed=True, aggregate="integral"),
+    )
+    return problem
+
+
+NAMES_2D = ["t", "tc", "loft", "area", "ler", "proj", "curv", "curv-int", "dist", "clearance"]
+NAMES_3D = ["t", "tc", "loft", "volume", "ler", "planform", "frontal", "curv"]
+
+
+@pytest.mark.parametrize("name", NAMES_2D)
+def test_gradients_2d_match_central_differences(foil_problem, name):
+    rng = np.random.default_rng(1)
+    x = foil_problem.dv.x0 + 0.004 * rng.standard_normal(foil_problem.dv.size)
+    assert _fd_check(foil_problem, name, x) < 1e-6
+
+
+@pytest.mark.parametrize("name", NAMES_3D)
+def test_gradients_3d_match_central_differences(wing_problem, name):
+    rng = np.random.default_rng(2)
+    x = wing_problem.dv.x0 + 0.004 * rng.standard_normal(wing_problem.dv.size)
+    assert _fd_check(wing_problem, name, x) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["t", "loft", "volume"])
+def test_jvp_and_vjp_agree_with_the_jacobian(wing_problem, name):
+    rng = np.random.default_rng(3)
+    x = wing_problem.dv.x0 + 0.003 * rng.standard_normal(wing_problem.dv.size)
+    J = wing_problem.constraint_jacobian(x, name)
+    dx = rng.standard_normal(x.size)
+    w = rng.standard_normal(J.shape[0])
+    np.testing.assert_allclose(wing_problem.constraint_jvp(dx, x, name), J @ dx, atol=1e-12)
+    np.testing.assert_allclose(wing_problem.constraint_vjp(w, x, name), J.T @ w, atol=1e-12)
+
+
+def test_baseline_values_match_independent_references():
+    """Thickness of a NACA 0012 against its closed-form half-thickness; planform and frontal
+    area against chord × span and trimesh; enclosed volume against trimesh; curvature of a
+    circle; leading-edge radius against the NACA formula 1.1019 t²."""
+    foil = sp.airfoil.naca4("0012", n=401)
+    x = np.array([0.1, 0.3, 0.5, 0.7])
+    yt = (
+        5
+        * 0.12
+        * (0.2969 * np.sqrt(x) - 0.1260 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1015 * x**4)
+    )
+    t = gc.Thickness(foil, (0.1, 0), (0.7, 0), n_chord=4, scaled=False)
+    P0 = np.asarray(t.sources[0][1] @ foil.points)
+    np.testing.assert_allclose(t.raw_value(P0), 2 * yt, rtol=2e-4)
+
+    ler = gc.LeadingEdgeRadius(foil, (0.002, 0), (1, 0), scaled=False)
+    r = ler.raw_value(np.asarray(ler.sources[0][1] @ foil.points))[0]
+    assert r == pytest.approx(1.1019 * 0.12**2, rel=0.15)  # three-point circle, fine mesh
+
+    wing = straight_wing("0012", semispan=2.0, n_span=5, n_chord=60)
+    mesh = wing.to_trimesh()
+    vol = gc.EnclosedVolume(wing, scaled=False)
+    assert vol.raw_value(wing.points)[0] == pytest.approx(abs(mesh.volume), rel=1e-12)
+    plan = gc.ProjectedArea(wing, (0, 0, 1))
+    assert plan.raw_value(wing.points)[0] == pytest.approx(
+        2.0 * np.ptp(wing.points[:, 0]), rel=1e-12
+    )
+
+    theta = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    circle = sp.Geometry(np.c_[3 * np.cos(theta), 3 * np.sin(theta)], closed=True)
+    curv = gc.SectionCurvature(circle, np.arange(200), closed=True)
+    np.testing.assert_allclose(curv.raw_value(circle.points), 1 / 3, rtol=1e-12)
+    area = gc.EnclosedVolume(circle, scaled=False)
+    assert area.raw_value(circle.points)[0] == pytest.approx(
+        0.5 * 200 * 9 * np.sin(2 * np.pi / 200), rel=1e-12
+    )
+
+
+def test_lofted_volume_of_a_box_is_exact():
+    """Stations inside a rectangular box: the loft spans exactly the box between them."""
+    box = sp.Geometry(
+        np.array(
+            [
+                [0, 0, 0],
+                [1, 0, 0],
+                [1, 1, 0],
+                [0, 1, 0],
+                [0, 0, 0.2],
+                [1, 0, 0.2],
+                [1, 1, 0.2],
+                [0, 1, 0.2],
+            ],
+            dtype=float,
+        )
+        * [2, 3, 1]
+        - [0, 0, 0.1],
+        faces=[
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ],
+    )
+    loft = gc.LoftedVolume(
+        box,
+        [[0.5, 0.5, 0], [0.5, 2.5, 0]],
+        [[1.5, 0.5, 0], [1.5, 2.5, 0]],
+        n_chord=3,
+        n_span=4,
+        scaled=False,
+    )
+    P0 = np.asarray(loft.sources[0][1] @ box.points)
+    assert loft.raw_value(P0)[0] == pytest.approx(1.0 * 2.0 * 0.2, rel=1e-12)
+
+
+def test_a_station_that_misses_the_surface_is_named():
+    foil = sp.airfoil.naca4("0012", n=81)
+    with pytest.raises(InputError, match="station 0 at"):
+        gc.Thickness(foil, (-0.5, 0), (0.9, 0), n_chord=3)
+    with pytest.raises(InputError, match="n_span"):
+        gc.Thickness(
+            straight_wing(n_span=3, n_chord=20), [[0.1, 1, 0]], [[0.9, 1, 0]], n_chord=3, n_span=2
+        )
+    with pytest.raises(InputError, match="direction"):
+        gc.Thickness(foil, (0.1, 0), (0.9, 0), n_chord=3, direction=(0, 0))
+
+
+def test_constraint_names_and_point_sets_are_checked(foil_problem):
+    foil = foil_problem.model.geometry
+    with pytest.raises(InputError, match="'t' already exists"):
+        foil_problem.add_constraint("t", gc.EnclosedVolume(foil))
+    with pytest.raises(InputError, match="unknown point set 'nope'"):
+        foil_problem.add_constraint("x", gc.EnclosedVolume(foil, source="nope"))
+    with pytest.raises(InputError, match="unknown constraint 'zzz'"):
+        foil_problem.constraint_jacobian(None, "zzz")
