@@ -1,0 +1,129 @@
+r"""Sparse structure of ``d(points)/dx`` for frameworks that declare it once (OpenMDAO).
+
+``dQ/dx = (W_Q ⊗ I_d) G`` with ``G = dD/dx``.  Two structural facts keep it sparse:
+
+* a design variable that moves only some coordinates of the controls (a pilot point with
+  ``components="y"`` under an energy that does not couple the coordinates) moves only those
+  coordinates of the points — read from the pattern of ``G`` when that pattern cannot change
+  with ``x`` (linear parameters, quadratic energy, no derived variables); otherwise every
+  coordinate is kept;
+* a local control-point variable moves only the points in its control's support, by the
+  constant weights ``W_Q[:, c]``.
+
+:func:`structure` returns, per design variable, the ``rows``/``cols`` to declare; :func:`values`
+the matching entries at an ``x``, computed with one multi-column apply per coordinate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .problem import DesignProblem
+
+__all__ = ["PointStructure", "structure", "values"]
+
+#: Entries of ``G`` below this fraction of their column's largest are factorization round-off
+#: (a coordinate the variable does not move), not structure.
+_NOISE = 1e-12
+
+
+@dataclass
+class PointStructure:
+    """Declared entries of ``d(point set)/dx`` per design variable.
+
+    Attributes
+    ----------
+    of : str
+        Point set.
+    rows, cols : dict of str to (nnz,) ndarray of int
+        Per design variable: flat row ``i d + j`` of the point coordinate, column within the
+        variable.
+    model_cols : list of (int, list of int)
+        Per coordinate j: the global columns of ``x`` (model-driven) that move it.
+    local : dict of str to (nnz,) ndarray
+        Constant entries of local variables.
+    """
+
+    of: str
+    rows: dict[str, NDArray]
+    cols: dict[str, NDArray]
+    coords: dict[int, list[int]]
+    local: dict[str, NDArray]
+
+
+def _pattern_is_fixed(problem: DesignProblem) -> bool:
+    model = problem.model
+    linear = all(p.linear for p in model.parameters) and model.energy.is_quadratic
+    return linear and not any(v.kind == "design" for v in problem.dv)
+
+
+def structure(problem: DesignProblem, of: str) -> PointStructure:
+    """The sparsity of ``d(of)/dx`` (evaluates the problem at ``x0`` once)."""
+    ps = problem.point_set(of)
+    n, d = ps.n_points, ps.dim
+    G = problem.dD_dx(problem.dv.x0)
+    fixed = _pattern_is_fixed(problem)
+    sl = problem.dv.slices()
+    coords: dict[int, list[int]] = {j: [] for j in range(d)}
+    rows: dict[str, NDArray] = {}
+    cols: dict[str, NDArray] = {}
+    local: dict[str, NDArray] = {}
+    basis = None
+    for var in problem.dv:
+        start = sl[var.name].start
+        r_parts, c_parts, v_parts = [], [], []
+        if var.kind == "local":
+            if basis is None:
+                basis = ps.embedding.basis.tocsc()
+            sel = problem._local[var.name]
+            for k, (c, j) in enumerate(zip(sel.controls, sel.axes)):
+                a, b = basis.indptr[c], basis.indptr[c + 1]
+                r_parts.append(basis.indices[a:b] * d + j)
+                c_parts.append(np.full(b - a, k))
+                v_parts.append(basis.data[a:b])
+            local[var.name] = np.concatenate(v_parts)
+        else:
+            for k in range(var.size):
+                g = start + k
+                noise = _NOISE * max(float(np.abs(G[:, g]).max()), 1e-300)
+                for j in range(d):
+                    if fixed and not (np.abs(G[j::d, g]) > noise).any():
+                        continue
+                    coords[j].append(g)
+                    r_parts.append(np.arange(n) * d + j)
+                    c_parts.append(np.full(n, k))
+        rows[var.name] = np.concatenate(r_parts) if r_parts else np.zeros(0, np.int64)
+        cols[var.name] = np.concatenate(c_parts) if c_parts else np.zeros(0, np.int64)
+    return PointStructure(of, rows, cols, coords, local)
+
+
+def values(problem: DesignProblem, x: NDArray, st: PointStructure) -> dict[str, NDArray]:
+    """Entries of ``d(of)/dx`` at ``x`` in the order of ``st.rows``/``st.cols``."""
+    ps = problem.point_set(st.of)
+    d = ps.dim
+    G = problem.dD_dx(x)
+    moved: dict[tuple[int, int], NDArray] = {}
+    for j, gcols in st.coords.items():
+        if not gcols:
+            continue
+        Y = np.asarray(ps.embedding.displacement(np.ascontiguousarray(G[j::d][:, gcols])))
+        for pos, g in enumerate(gcols):
+            moved[(g, j)] = Y[:, pos]
+    sl = problem.dv.slices()
+    out = {}
+    for var in problem.dv:
+        if var.kind == "local":
+            out[var.name] = st.local[var.name]
+            continue
+        start = sl[var.name].start
+        parts = [
+            moved[(start + k, j)]
+            for k in range(var.size)
+            for j in range(d)
+            if (start + k, j) in moved
+        ]
+        out[var.name] = np.concatenate(parts) if parts else np.zeros(0)
+    return out
