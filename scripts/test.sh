@@ -20,7 +20,7 @@ plugins=()
 for p in plugins/*/; do
   [ -f "$p/pyproject.toml" ] && plugins+=(-e "$p")
 done
-"$PY" -m pip install -q --disable-pip-version-check -e ".[test]" "${plugins[@]}"
+"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao]" "${plugins[@]}"
 if command -v gfortran >/dev/null 2>&1; then
   "$PY" -m pip install -q --disable-pip-version-check -e ".[test,aero]"
   # pytsfoil builds its Fortran core on first import: do it once, outside the timed tests

@@ -35,8 +35,16 @@ def om_name(name: str) -> str:
     return name.replace(".", ":").replace(" ", "_")
 
 
-def _finite_or_none(a: np.ndarray) -> np.ndarray | None:
-    return None if not np.isfinite(a).any() else np.where(np.isfinite(a), a, np.sign(a) * 1e30)
+def _finite_or_none(a: np.ndarray) -> np.ndarray | float | None:
+    """OpenMDAO bounds: None when unbounded, a scalar when uniform, else an array."""
+    if not np.isfinite(a).any():
+        return None
+    arr = np.where(np.isfinite(a), a, np.sign(a) * 1e30)
+    return float(arr[0]) if np.all(arr == arr[0]) else arr
+
+
+def _uniform(a: np.ndarray) -> np.ndarray | float:
+    return float(a[0]) if np.all(a == a[0]) else a
 
 
 class _Base(om.ExplicitComponent):

@@ -190,7 +190,7 @@ class DesignProblem:
                 f"parameter {p.name!r} is driven by the design maps; "
                 "use its design variables instead"
             )
-        if any(v.kind == "parameter" and v.labels[0].split(".")[0] == p.name for v in self.dv):
+        if any(v.kind == "parameter" and v.source == p.name for v in self.dv):
             raise InputError(f"parameter {p.name!r} is already a design variable")
         labels = tuple(f"{p.name}.{c}" for c in p.labels())
         var = DesignVariable(
@@ -382,7 +382,7 @@ class DesignProblem:
         theta = {}
         for var in self.dv:
             if var.kind == "parameter":
-                targets[var.labels[0].split(".")[0]] = x[sl[var.name]]
+                targets[var.source] = x[sl[var.name]]
             elif var.kind == "design":
                 theta[var.name] = float(x[sl[var.name]][0])
         if self.design is not None:
@@ -454,7 +454,7 @@ class DesignProblem:
                 G[:, sl[n].start] = Gd[:, k]
         for var in self.dv:
             if var.kind == "parameter":
-                G[:, sl[var.name]] = gain[:, msl[var.labels[0].split(".")[0]]]
+                G[:, sl[var.name]] = gain[:, msl[var.source]]
             elif var.kind == "local":
                 sel = self._local[var.name]
                 G[sel.flat, np.arange(sl[var.name].start, sl[var.name].stop)] = 1.0

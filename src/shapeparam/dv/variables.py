@@ -67,6 +67,8 @@ class DesignVariable:
         Optimizer scaling (pyGeo's ``scale``, OpenMDAO's ``scaler``; ``ref = 1 / scale``).
     labels : sequence of str, optional
         One per component, e.g. ``("le.x", "le.y")``; default ``name.0``, ``name.1``, …
+    source : str, optional
+        What it drives: the shape parameter, Design variable or local group (default ``name``).
     """
 
     name: str
@@ -76,6 +78,7 @@ class DesignVariable:
     upper: NDArray = field(default=None)  # type: ignore[assignment]
     scale: NDArray = field(default=None)  # type: ignore[assignment]
     labels: tuple[str, ...] = ()
+    source: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -108,6 +111,7 @@ class DesignVariable:
             val.setflags(write=False)
             object.__setattr__(self, key, val)
         object.__setattr__(self, "labels", labels)
+        object.__setattr__(self, "source", str(self.source or self.name))
 
     @property
     def size(self) -> int:
