@@ -19,22 +19,21 @@ Compared as ratios within one run (docs/benchmarks.md, "Design loop"):
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
+from problems import ellipsoid_surface
 
 import shapeparam as sp
 from shapeparam.dv import DesignProblem
-
-from problems import ellipsoid_surface
 
 N_POINTS = 185_000
 N_DV = 50
 N_EXTRA = 1_000_000
 
 
-@lru_cache(maxsize=None)
+@cache
 def _problem(extra: bool = False) -> DesignProblem:
     geo = ellipsoid_surface(N_POINTS)
     model = sp.ShapeModel(geo, sp.Lattice.around(geo, shape=(4, 4, 4), padding=0.1),
@@ -104,7 +103,7 @@ def test_om_compute(benchmark, om_problem):
 
 
 def test_om_partials(benchmark, om_problem):
-    prob, problem = om_problem
+    prob, _ = om_problem
     prob.run_model()
     prob.model.run_linearize()
     nnz = sum(r.size for r in prob.model.geo._structure["surface"].rows.values())

@@ -216,3 +216,28 @@ def test_constraint_names_and_point_sets_are_checked(foil_problem):
         foil_problem.add_constraint("x", gc.EnclosedVolume(foil, source="nope"))
     with pytest.raises(InputError, match="unknown constraint 'zzz'"):
         foil_problem.constraint_jacobian(None, "zzz")
+
+
+def test_held_and_reported_constraints_on_one_case():
+    """The wing case holds its volume through the (nonlinear) parameterization; a thickness grid
+    and a second volume measure are reported to the optimizer on the same case."""
+    from pathlib import Path
+
+    from shapeparam.case import load_case
+
+    case = load_case(Path(__file__).resolve().parents[1] / "examples" / "cases" / "wing.toml")
+    problem = DesignProblem.from_case(case)
+    wing = case.model.geometry
+    lo, hi = wing.points.min(0), wing.points.max(0)
+    span = [lo[1] + 0.1 * (hi[1] - lo[1]), lo[1] + 0.9 * (hi[1] - lo[1])]
+    le = [[lo[0] + 0.05, s, 0.0] for s in span]
+    te = [[lo[0] + 0.8 * (hi[0] - lo[0]), s, 0.0] for s in span]
+    problem.add_constraint("t", gc.Thickness(wing, le, te, n_chord=3, n_span=2), lower=0.9)
+    problem.add_constraint("volume", gc.EnclosedVolume(wing))
+    x = problem.dv.from_dict({"tip.tz": 0.15, "tip.ry": 0.04})
+    held = [p for p in case.model.parameters if p.kind == "volume"]
+    assert held, "the wing case holds its volume"
+    vol = problem.constraint_values(x, ["volume"])["volume"][0]
+    assert vol == pytest.approx(1.0, abs=1e-8)  # held by the solve, seen by the optimizer
+    assert np.abs(problem.constraint_jacobian(x, "volume")).max() < 1e-6
+    assert _fd_check(problem, "t", x) < 1e-5
