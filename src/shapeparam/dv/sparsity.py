@@ -25,9 +25,10 @@ from .problem import DesignProblem
 
 __all__ = ["PointStructure", "structure", "values"]
 
-#: Entries of ``G`` below this fraction of their column's largest are factorization round-off
-#: (a coordinate the variable does not move), not structure.
-_NOISE = 1e-12
+#: A coordinate whose entries of ``G`` all stay below this fraction of their column's largest is
+#: factorization round-off (measured: ~1e-11 with the SVD null-space solve): the variable does not
+#: move that coordinate.
+_NOISE = 1e-8
 
 
 @dataclass
@@ -101,7 +102,8 @@ def structure(problem: DesignProblem, of: str) -> PointStructure:
 
 
 def values(problem: DesignProblem, x: NDArray, st: PointStructure) -> dict[str, NDArray]:
-    """Entries of ``d(of)/dx`` at ``x`` in the order of ``st.rows``/``st.cols``."""
+    """Entries of ``d(of)/dx`` at ``x`` in the order of ``st.rows``/``st.cols`` (possibly
+    views of one work array: copy before modifying)."""
     ps = problem.point_set(st.of)
     d = ps.dim
     G = problem.dD_dx(x)
@@ -125,5 +127,8 @@ def values(problem: DesignProblem, x: NDArray, st: PointStructure) -> dict[str, 
             for j in range(d)
             if (start + k, j) in moved
         ]
-        out[var.name] = np.concatenate(parts) if parts else np.zeros(0)
+        if len(parts) == 1:
+            out[var.name] = parts[0]  # a view: the caller copies it into its own storage
+        else:
+            out[var.name] = np.concatenate(parts) if parts else np.zeros(0)
     return out
