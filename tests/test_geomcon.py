@@ -241,3 +241,15 @@ def test_held_and_reported_constraints_on_one_case():
     assert vol == pytest.approx(1.0, abs=1e-8)  # held by the solve, seen by the optimizer
     assert np.abs(problem.constraint_jacobian(x, "volume")).max() < 1e-6
     assert _fd_check(problem, "t", x) < 1e-5
+
+
+def test_bad_constraint_bounds_name_the_constraint():
+    foil = sp.airfoil.naca4("0012", n=41)
+    problem = DesignProblem(sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(6, 4))))
+    with pytest.raises(InputError, match="constraint 't': `lower` needs 3 values, got 2"):
+        problem.add_constraint(
+            "t", gc.Thickness(foil, (0.1, 0), (0.8, 0), n_chord=3), lower=[1.0, 1.0]
+        )
+    with pytest.raises(InputError, match="constraint 'a': lower 2.0 > upper 1.0"):
+        problem.add_constraint("a", gc.EnclosedVolume(foil), lower=2.0, upper=1.0)
+    assert problem.constraints == {}

@@ -154,3 +154,20 @@ def test_point_select_box_and_list():
     assert geo.addLocalDV("three", pointSelect=PointSelect("list", inds=[0, 5, 7])) == 3
     with pytest.raises(InputError, match="needs pt1 and pt2"):
         geo.addLocalDV("bad", pointSelect=PointSelect("x"))
+
+
+def test_variables_added_after_values_were_set():
+    foil = sp.airfoil.naca4("0012", n=41)
+    model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(6, 4)), energy="laplacian")
+    model.add(sp.PilotPoint(foil.nearest((0.4, 0.06)), components="y"), name="top")
+    model.add(sp.PilotPoint(foil.nearest((0.0, 0.0))), name="le")
+    geo = DVGeometry(model)
+    geo.addGlobalDV("top", value=0.07)
+    geo.setDesignVars({"top": 0.075})
+    geo.addGlobalDV("le")
+    geo.addLocalDV("ffd", axis="y", pointSelect=PointSelect("list", inds=[0, 1]))
+    values = geo.getValues()
+    assert values["top"][0] == pytest.approx(0.075)
+    assert values["ffd"].tolist() == [0.0, 0.0]
+    geo.addPointSet(foil.points[:3], "pts")
+    assert geo.update("pts").shape == (3, 2)

@@ -127,7 +127,7 @@ class DVGeometry:
         self.problem = DesignProblem(model, design, bounds=bounds)
         self._case = case
         self._up_to_date: dict[str, bool] = {}
-        self._x: NDArray | None = None
+        self._values: dict[str, NDArray] = {}  # values set so far; the others are at x0
 
     # ------------------------------------------------------------------ registration
     def addPointSet(
@@ -170,7 +170,9 @@ class DVGeometry:
         else:
             var = pb.add_parameter_dv(dvName, lower=lower, upper=upper, scale=scale)
         if value is not None:
-            self._x = pb.dv.from_dict({dvName: value}, base=self._current())
+            self._values[dvName] = pb.dv.check(pb.dv.from_dict({dvName: value}))[
+                pb.dv.slices()[dvName]
+            ]
         return var.size
 
     def addLocalDV(
@@ -195,7 +197,7 @@ class DVGeometry:
 
     # ------------------------------------------------------------------ values
     def _current(self) -> NDArray:
-        return self.problem.dv.x0 if self._x is None else self._x
+        return self.problem.dv.from_dict(self._values)
 
     def getNDV(self) -> int:
         """Total number of design variables."""
@@ -218,8 +220,9 @@ class DVGeometry:
             An unknown name, a wrong size, a non-finite or (policy ``"raise"``) out-of-bounds
             value; nothing changes then.
         """
-        x = self.problem.dv.check(self.problem.dv.from_dict(dvDict, base=self._current()))
-        self._x = x
+        dv = self.problem.dv
+        x = dv.check(dv.from_dict(dvDict, base=self._current()))
+        self._values.update({n: x[dv.slices()[n]] for n in dvDict})
         for name in self._up_to_date:
             self._up_to_date[name] = False
 

@@ -333,7 +333,10 @@ class DesignProblem:
         constraint.name = name
         constraint.bind(P0)
         m = constraint.size
-        var = DesignVariable(name, "design", np.zeros(m), lower, upper, scale)  # checks bounds
+        try:  # the same checks as a design variable's bounds and scale
+            var = DesignVariable(name, "design", np.zeros(m), lower, upper, scale)
+        except InputError as exc:
+            raise InputError(str(exc).replace("design variable", "constraint", 1)) from None
         self._constraints[name] = _Constraint(constraint, var.lower, var.upper, var.scale, blocks)
         return constraint
 
