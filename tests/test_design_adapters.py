@@ -128,3 +128,12 @@ def test_openmdao_example_lowers_drag_within_constraints(tmp_path):
     assert summary["thickness_min"] >= 0.85 - 1e-6
     assert summary["volume"] >= 0.95 - 1e-6
     assert (tmp_path / "wing-drag.png").stat().st_size > 10_000
+
+
+def test_partials_with_and_without_the_dense_basis_agree():
+    problem = _problem()
+    x = problem.dv.x0 + 0.01
+    a = values(problem, x, structure(problem, "surface"))
+    b = values(problem, x, structure(problem, "surface", dense_bytes=0))
+    for name in a:
+        np.testing.assert_allclose(a[name], b[name], atol=1e-14)

@@ -30,6 +30,9 @@ __all__ = ["PointStructure", "structure", "values"]
 #: move that coordinate.
 _NOISE = 1e-8
 
+#: Largest dense transposed basis :func:`structure` keeps (bytes).
+DENSE_BYTES = 2**28
+
 
 @dataclass
 class PointStructure:
@@ -46,6 +49,10 @@ class PointStructure:
         Per coordinate j: the global columns of ``x`` (model-driven) that move it.
     local : dict of str to (nnz,) ndarray
         Constant entries of local variables.
+    Wt : (n_control, n) ndarray or None
+        The basis, dense and transposed, when it is small enough (:data:`DENSE_BYTES`): many
+        columns at once are then one ``dgemm`` into a buffer whose rows are the entries of one
+        column — 2–3× faster than the blocked lattice product at 50 columns, and contiguous.
     """
 
     of: str
@@ -53,6 +60,7 @@ class PointStructure:
     cols: dict[str, NDArray]
     coords: dict[int, list[int]]
     local: dict[str, NDArray]
+    Wt: NDArray | None = None
 
 
 def _pattern_is_fixed(problem: DesignProblem) -> bool:
@@ -61,8 +69,14 @@ def _pattern_is_fixed(problem: DesignProblem) -> bool:
     return linear and not any(v.kind == "design" for v in problem.dv)
 
 
-def structure(problem: DesignProblem, of: str) -> PointStructure:
-    """The sparsity of ``d(of)/dx`` (evaluates the problem at ``x0`` once)."""
+def structure(
+    problem: DesignProblem,
+    of: str,
+    *,
+    dense_bytes: int = DENSE_BYTES,
+) -> PointStructure:
+    """The sparsity of ``d(of)/dx`` (evaluates the problem at ``x0`` once); keeps a dense
+    transposed basis for :func:`values` when it takes at most ``dense_bytes``."""
     ps = problem.point_set(of)
     n, d = ps.n_points, ps.dim
     G = problem.dD_dx(problem.dv.x0)
@@ -98,7 +112,10 @@ def structure(problem: DesignProblem, of: str) -> PointStructure:
                     c_parts.append(np.full(n, k))
         rows[var.name] = np.concatenate(r_parts) if r_parts else np.zeros(0, np.int64)
         cols[var.name] = np.concatenate(c_parts) if c_parts else np.zeros(0, np.int64)
-    return PointStructure(of, rows, cols, coords, local)
+    Wt = None
+    if any(coords.values()) and n * ps.embedding.n_control * 8 <= dense_bytes:
+        Wt = np.ascontiguousarray(ps.embedding.basis.T.toarray())
+    return PointStructure(of, rows, cols, coords, local, Wt)
 
 
 def values(problem: DesignProblem, x: NDArray, st: PointStructure) -> dict[str, NDArray]:
@@ -111,9 +128,13 @@ def values(problem: DesignProblem, x: NDArray, st: PointStructure) -> dict[str, 
     for j, gcols in st.coords.items():
         if not gcols:
             continue
-        Y = np.asarray(ps.embedding.displacement(np.ascontiguousarray(G[j::d][:, gcols])))
+        Gj = np.ascontiguousarray(G[j::d][:, gcols])
+        if st.Wt is not None:
+            Yt = Gj.T @ st.Wt  # (p, n): row = one column's entries, contiguous
+        else:
+            Yt = np.asarray(ps.embedding.displacement(Gj)).T
         for pos, g in enumerate(gcols):
-            moved[(g, j)] = Y[:, pos]
+            moved[(g, j)] = Yt[pos]
     sl = problem.dv.slices()
     out = {}
     for var in problem.dv:
