@@ -72,7 +72,8 @@ def test_point_sets_jacobian_jvp_vjp_are_exact():
         np.testing.assert_allclose(problem.vjp(G, x, of), J.T @ G.ravel(), atol=1e-12)
         np.testing.assert_allclose(problem.jvp(dx, x, of).ravel(), J @ dx, atol=1e-12)
         Js = problem.jacobian(x, of, sparse=True)
-        np.testing.assert_allclose(Js.toarray(), J, atol=0)
+        np.testing.assert_allclose(Js.toarray(), J, atol=1e-13)
+        assert Js.nnz < J.size  # 'top' moves y only: its x rows are not stored
 
 
 def test_local_design_variables_move_exactly_their_controls():

@@ -131,6 +131,7 @@ class DesignProblem:
         self._constraints: dict[str, _Constraint] = {}
         self._local: dict[str, LocalSelection] = {}
         self._state: Evaluation | None = None
+        self._structures: dict[str, Any] = {}  # sparsity of d(points)/dx, per point set
         self._x: NDArray | None = None
         self._solved = False
 
@@ -468,11 +469,27 @@ class DesignProblem:
         self, x: ArrayLike | None = None, of: str = SURFACE, *, sparse: bool = False
     ) -> NDArray | sps.csr_array:
         """``d(points)/dx`` ``(n d, n_x)`` of point set ``of``; row ``i d + j`` is coordinate
-        ``j`` of point ``i``.  ``sparse=True`` returns a csr array without the structural
-        zeros."""
+        ``j`` of point ``i``.
+
+        ``sparse=True`` returns a csr array holding only the entries the structure allows
+        (:mod:`shapeparam.dv.sparsity`: coordinates a variable does not move, points outside a
+        local variable's control support).
+        """
         ps = self.point_set(of)
-        J = ps.fields(self.dD_dx(x))
-        return sps.csr_array(J) if sparse else J
+        if not sparse:
+            return ps.fields(self.dD_dx(x))
+        from .sparsity import structure, values
+
+        xx = self.x if x is None else self.dv.check(x)
+        st = self._structures.get(of)
+        if st is None:
+            st = self._structures[of] = structure(self, of)
+        data = values(self, xx, st)
+        sl = self.dv.slices()
+        rows = np.concatenate([st.rows[v.name] for v in self.dv])
+        cols = np.concatenate([st.cols[v.name] + sl[v.name].start for v in self.dv])
+        vals = np.concatenate([np.asarray(data[v.name]) for v in self.dv])
+        return sps.csr_array((vals, (rows, cols)), shape=(ps.n_points * ps.dim, self.dv.size))
 
     def jvp(self, dx: ArrayLike, x: ArrayLike | None = None, of: str = SURFACE) -> NDArray:
         """Motion of point set ``of`` ``(n, d)`` along a design direction ``dx`` ``(n_x,)``:
