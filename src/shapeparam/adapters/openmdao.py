@@ -111,7 +111,7 @@ class _Base(om.ExplicitComponent):
         pb = self._pb
         x = self._x(inputs)
         for s in self._sets:
-            outputs[om_name(s)] = pb.points(x, s)
+            outputs[om_name(s)] = pb.points(x, s, copy=False)  # OpenMDAO copies
         if self._cons:
             vals = pb.constraint_values(x, self._cons)
             for c in self._cons:

@@ -393,6 +393,11 @@ class DesignProblem:
             targets.update(self.design.targets(theta))
         return targets
 
+    def _linear(self) -> bool:
+        """Linear parameters and a quadratic energy: the solve does not depend on the state."""
+        model = self.model
+        return all(p.linear for p in model.parameters) and model.energy.is_quadratic
+
     def _model_driven(self) -> bool:
         return any(v.kind != "local" for v in self.dv)
 
@@ -413,7 +418,8 @@ class DesignProblem:
             return st
         model = self.model
         targets = self._targets(xx)
-        model.reset()
+        if not self._linear():
+            model.reset()  # a nonlinear solve starts from the current shape: start from rest
         result = model.solve(targets)
         D = result.D.copy()
         sl = self.dv.slices()
@@ -432,10 +438,18 @@ class DesignProblem:
             state.points[name] = self.point_set(name).apply(state.D)
         return state.points[name]
 
-    def points(self, x: ArrayLike | None = None, of: str = SURFACE) -> NDArray:
-        """Deformed coordinates ``(n, d)`` of point set ``of`` at ``x`` (a copy)."""
+    def points(
+        self,
+        x: ArrayLike | None = None,
+        of: str = SURFACE,
+        *,
+        copy: bool = True,
+    ) -> NDArray:
+        """Deformed coordinates ``(n, d)`` of point set ``of`` at ``x`` (``copy=False``: the
+        cached array itself, read-only by contract)."""
         ps = self.point_set(of)
-        return self._points(self.evaluate(x), ps.name).copy()
+        P = self._points(self.evaluate(x), ps.name)
+        return P.copy() if copy else P
 
     def dD_dx(self, x: ArrayLike | None = None) -> NDArray:
         """``G = dD/dx`` ``(n_control d, n_x)``: exact derivative of the flattened control
