@@ -4,8 +4,9 @@ variables, and an extra 1M-point set.
 Compared as ratios within one run (docs/benchmarks.md, "Design loop"):
 
 * ``solve``            -- ``model.solve(targets)`` alone (the plain deformation);
-* ``om-compute``       -- ``Problem.run_model()`` of a :class:`ShapeComp` at a new ``x`` (solve,
-                          surface output through OpenMDAO's vectors);
+* ``om-compute``       -- ``Problem.run_model()`` of a :class:`ShapeComp` at a new ``x`` (50
+                          ``set_val``, solve, surface output through OpenMDAO's vectors);
+* ``om-compute-method`` -- ``ShapeComp.compute`` alone at a new ``x``;
 * ``om-partials``      -- ``Problem.model.run_linearize()``: every sparse partial of the surface
                           w.r.t. the 50 design variables at the current ``x``;
 * ``jvp`` / ``vjp``    -- :meth:`DesignProblem.jvp` / :meth:`~DesignProblem.vjp`, the work of
@@ -100,6 +101,17 @@ def test_om_compute(benchmark, om_problem):
 
     run()
     benchmark(run)
+
+
+def test_om_compute_method(benchmark, om_problem):
+    """``ShapeComp.compute`` alone, with plain dictionaries for OpenMDAO's vectors."""
+    prob, problem = om_problem
+    comp = prob.model.geo
+    inputs = [{f"p{i}": x[i : i + 1] for i in range(N_DV)} for x in _xs(problem)]
+    nxt = _cycle(inputs)
+    outputs: dict = {}
+    comp.compute(nxt(), outputs)
+    benchmark(lambda: comp.compute(nxt(), outputs))
 
 
 def test_om_partials(benchmark, om_problem):
