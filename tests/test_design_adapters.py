@@ -137,3 +137,46 @@ def test_partials_with_and_without_the_dense_basis_agree():
     b = values(problem, x, structure(problem, "surface", dense_bytes=0))
     for name in a:
         np.testing.assert_allclose(a[name], b[name], atol=1e-14)
+
+
+def test_check_partials_on_a_nonlinear_case_with_section_groups():
+    """The wing case (volume held, section groups): every coordinate is declared and the
+    partials still agree with central differences."""
+    from shapeparam.adapters.openmdao import ShapeComp
+    from shapeparam.case import load_case
+
+    case = load_case(EXAMPLES / "cases" / "wing.toml")
+    case.model.tol = 1e-14  # the Newton tolerance bounds the differences' accuracy (tol / step)
+    problem = DesignProblem.from_case(case)
+    wing = case.model.geometry
+    lo, hi = wing.points.min(0), wing.points.max(0)
+    ys = [lo[1] + 0.2 * (hi[1] - lo[1]), lo[1] + 0.8 * (hi[1] - lo[1])]
+    problem.add_constraint(
+        "t",
+        gc.Thickness(
+            wing,
+            [[lo[0] + 0.1, y, 0] for y in ys],
+            [[lo[0] + 0.7, y, 0] for y in ys],
+            n_chord=2,
+            n_span=2,
+        ),
+    )
+    prob = om.Problem(reports=False)
+    comp = ShapeComp(problem=problem, add_design_vars=False)
+    prob.model.add_subsystem("geo", comp, promotes=["*"])
+    prob.setup()
+    prob.set_val("tip:tz", 0.1)
+    prob.set_val("tip:ry", 0.03)
+    prob.run_model()
+    n = wing.n_points
+    assert comp._structure["surface"].rows["tip.tz"].size == 3 * n
+    data = prob.check_partials(
+        method="fd", form="central", step=1e-5, out_stream=None, includes=["geo"]
+    )
+    for key, v in data["geo"].items():
+        fd = v["J_fd"]
+        if np.linalg.norm(fd) > 1e-10:
+            err = np.linalg.norm(v["J_fwd"] - fd) / np.linalg.norm(fd)
+            assert err < 1e-6, (key, err)
+        else:
+            assert np.linalg.norm(v["J_fwd"]) < 1e-6, key
