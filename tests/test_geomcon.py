@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import shapeparam as sp
 from shapeparam import geomcon as gc
@@ -253,3 +255,45 @@ def test_bad_constraint_bounds_name_the_constraint():
     with pytest.raises(InputError, match="constraint 'a': lower 2.0 > upper 1.0"):
         problem.add_constraint("a", gc.EnclosedVolume(foil), lower=2.0, upper=1.0)
     assert problem.constraints == {}
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_random_station_grids_have_exact_gradients(seed):
+    """Random reference lines, station counts, projection tilts and design points on a wing:
+    thickness, t/c and lofted volume against central differences."""
+    rng = np.random.default_rng(seed)
+    problem = _random_wing_problem(rng)
+    wing = problem.model.geometry
+    y0, y1 = np.sort(rng.uniform(0.15, 1.85, 2))
+    if y1 - y0 < 0.2:
+        y1 = y0 + 0.2
+    x0, x1 = rng.uniform(0.05, 0.2), rng.uniform(0.6, 0.85)
+    le, te = [[x0, y0, 0.0], [x0, y1, 0.0]], [[x1, y0, 0.0], [x1, y1, 0.0]]
+    tilt = (rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), 1.0)
+    nc, ns = int(rng.integers(2, 5)), int(rng.integers(2, 4))
+    for name, con in [
+        ("t", gc.Thickness(wing, le, te, n_chord=nc, n_span=ns, direction=tilt)),
+        ("tc", gc.ThicknessToChord(wing, le, te, n_chord=nc, n_span=ns, direction=tilt)),
+        ("loft", gc.LoftedVolume(wing, le, te, n_chord=nc, n_span=ns, direction=tilt)),
+    ]:
+        problem.add_constraint(name, con)
+    x = problem.dv.x0 + 0.003 * rng.standard_normal(problem.dv.size)
+    for name in ("t", "tc", "loft"):
+        assert _fd_check(problem, name, x) < 1e-6
+
+
+def _random_wing_problem(rng: np.random.Generator) -> DesignProblem:
+    wing = _WING
+    model = sp.ShapeModel(wing, sp.Lattice.around(wing, shape=(4, 4, 3)), energy="laplacian")
+    verts = rng.choice(wing.n_points, size=2, replace=False)
+    for i, v in enumerate(verts):
+        model.add(sp.PilotPoint(int(v)), name=f"p{i}")
+    problem = DesignProblem(model)
+    for i in range(2):
+        problem.add_parameter_dv(f"p{i}")
+    problem.add_local_dv("local", ranges=[(1, 3), (1, 3), (2, 3)], axis="z")
+    return problem
+
+
+_WING = straight_wing("0012", semispan=2.0, n_span=7, n_chord=30)
