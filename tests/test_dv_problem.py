@@ -213,3 +213,25 @@ def test_random_problems_vjp_is_the_transpose_of_jvp(seed, n_dv):
     rhs = np.sum(G * problem.jvp(dx, x))
     assert lhs == pytest.approx(rhs, rel=1e-10, abs=1e-12)
     np.testing.assert_allclose(problem.jacobian(x), _fd_points(problem, x, "surface"), atol=1e-7)
+
+
+def test_batches_in_any_order_and_across_processes():
+    """A problem pickles (without its caches) and answers a batch the same whether it runs in
+    order, reversed, or in worker processes."""
+    import pickle
+
+    from shapeparam.dv.parallel import evaluate_many
+
+    problem = _foil_problem()
+    rng = np.random.default_rng(5)
+    xs = [problem.dv.x0 + [0.01 * k, 0.002 * rng.standard_normal(), 0.0] for k in range(4)]
+    serial = evaluate_many(problem, xs, executor="serial")
+    reverse = evaluate_many(problem, xs[::-1], executor="serial")[::-1]
+    clone = pickle.loads(pickle.dumps(problem))
+    pooled = evaluate_many(clone, xs, max_workers=2)
+    for a, b, c, x in zip(serial, reverse, pooled, xs):
+        np.testing.assert_array_equal(a["surface"], b["surface"])
+        np.testing.assert_allclose(c["surface"], a["surface"], atol=1e-14)
+        np.testing.assert_array_equal(a["surface"], problem.points(x))
+    with pytest.raises(InputError, match="must have 3 entries"):
+        evaluate_many(problem, [np.zeros(2)], executor="serial")

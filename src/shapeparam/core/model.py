@@ -623,6 +623,13 @@ class ShapeModel:
         gD = self._embedding.apply_transpose(G).reshape(-1)
         return self.gain()[:, self._columns(params)].T @ gD
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the caches (factorization, gain, Newton state): they are rebuilt on
+        first use, so a model can be sent to parallel workers."""
+        state = dict(self.__dict__)
+        state.update(_system=None, _gain=None, _newton_state=None)
+        return state
+
     def reset(self) -> None:
         """Return the shape to the baseline (``D = 0``), keeping parameters and targets.
 
