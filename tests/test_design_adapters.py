@@ -180,3 +180,22 @@ def test_check_partials_on_a_nonlinear_case_with_section_groups():
             assert err < 1e-6, (key, err)
         else:
             assert np.linalg.norm(v["J_fwd"]) < 1e-6, key
+
+
+def test_without_openmdao_the_component_names_the_extra():
+    import subprocess
+
+    code = (
+        "import sys\n"
+        "sys.modules['openmdao'] = None\n"
+        "sys.modules['openmdao.api'] = None\n"
+        "import shapeparam.adapters.openmdao as a\n"
+        "try:\n"
+        "    a.ShapeComp\n"
+        "except ImportError as exc:\n"
+        "    print(type(exc).__name__, exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "MissingExtraError" in out.stdout
+    assert "pip install shapeparam[openmdao]" in out.stdout
