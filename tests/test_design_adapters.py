@@ -81,7 +81,7 @@ def test_declared_sparsity_is_exact_and_sparse():
     assert st.rows["top"].size == n  # y rows only
     assert np.all(st.rows["top"] % 2 == 1)
     basis = problem.model.embedding.basis.tocsc()
-    sel = problem._local["loc"]
+    sel = problem.local_selection("loc")
     support = sum(basis.indptr[c + 1] - basis.indptr[c] for c in sel.controls)
     assert st.rows["loc"].size == support
     x = problem.dv.x0 + 0.01

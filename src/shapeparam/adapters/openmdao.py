@@ -96,7 +96,7 @@ def _build() -> dict[str, type]:
             cons = self.options["constraints"]
             self._cons = list(pb.constraints) if cons is None else list(cons)
             for c in self._cons:
-                pb._entry(c)
+                pb.constraint_names([c])
             if not pb.dv.size:
                 raise InputError("the design problem has no design variables")
             for var in pb.dv:

@@ -102,7 +102,7 @@ def constraints(
     """One :class:`scipy.optimize.NonlinearConstraint` per geometric constraint (default all),
     with its bounds and exact jacobian ``(size, n_x)``."""
     out = []
-    for name in problem._names(names):
+    for name in problem.constraint_names(names):
         lo, hi = problem.constraint_bounds(name)
 
         def fun(x: NDArray, name: str = name) -> NDArray:

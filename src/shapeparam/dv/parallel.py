@@ -60,7 +60,7 @@ def evaluate_many(
     checked = [problem.dv.check(x) for x in xs]
     for name in point_sets:
         problem.point_set(name)
-    names = problem._names(constraints)
+    names = problem.constraint_names(constraints)
     with get_executor(executor, max_workers=max_workers) as ex:
         futures = [ex.submit(_task, problem, x, tuple(point_sets), tuple(names)) for x in checked]
         return [{k: np.asarray(v) for k, v in f.result().items()} for f in futures]

@@ -555,6 +555,20 @@ class DesignProblem:
             out = out + sps.csr_array(np.array(rows))
         return sps.csr_array(out)
 
+    def local_selection(self, name: str) -> LocalSelection:
+        """The controls and axes of local design variable ``name``."""
+        try:
+            return self._local[name]
+        except KeyError:
+            raise InputError(
+                f"{name!r} is not a local design variable; local variables: "
+                f"{', '.join(self._local) or 'none'}"
+            ) from None
+
+    def constraint_names(self, names: Iterable[str] | None = None) -> list[str]:
+        """The given constraint names, checked (default every constraint, in order)."""
+        return self._names(names)
+
     def _names(self, names: Iterable[str] | None) -> list[str]:
         if names is None:
             return list(self._constraints)

@@ -93,7 +93,7 @@ def structure(
         if var.kind == "local":
             if basis is None:
                 basis = ps.embedding.basis.tocsc()
-            sel = problem._local[var.name]
+            sel = problem.local_selection(var.name)
             for k, (c, j) in enumerate(zip(sel.controls, sel.axes)):
                 a, b = basis.indptr[c], basis.indptr[c + 1]
                 r_parts.append(basis.indices[a:b] * d + j)
