@@ -113,11 +113,16 @@ def _load(name: str):
 
 
 def test_scipy_example_reaches_the_target_within_constraints(tmp_path):
-    summary = _load("scipy_inverse_design").main(tmp_path)
-    assert summary["success"]
-    assert summary["objective_end"] < 0.01 * summary["objective_start"]
-    assert summary["thickness_min"] >= 0.97 - 1e-8
-    assert summary["area"] >= 1.0 - 1e-8
+    runs = _load("scipy_inverse_design").main(tmp_path)
+    for summary in runs.values():
+        assert summary["success"]
+        assert summary["objective_end"] < 0.05 * summary["objective_start"]
+        assert summary["thickness_min"] >= 0.97 - 1e-8
+        assert summary["area"] >= 1.0 - 1e-8
+    pilot, local = runs["pilot-points"], runs["local"]
+    assert pilot["le_motion"] < 1e-12  # held by the parameterization, whatever the optimizer does
+    assert pilot["objective_end"] < 0.01 * pilot["objective_start"]
+    assert pilot["n_dv"] < local["n_dv"]
     assert (tmp_path / "inverse-design.png").stat().st_size > 10_000
 
 
