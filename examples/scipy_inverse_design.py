@@ -4,8 +4,9 @@ Eight pilot points (four on each side) are the design variables; the leading and
 are pinned by the parameterization itself.  For comparison, the same problem is solved with the
 classical FFD baseline: 40 local control-point design variables, nothing pinned.  The optimizer
 sees two geometric constraints with exact jacobians: the thickness at five stations may not drop
-below 97 % of the baseline, and the enclosed area may not drop below the baseline.  The objective is the squared distance of the
-surface to the target's vertices; its gradient is one transpose apply of the lattice.
+below 97 % of the baseline, and the enclosed area may not drop below the baseline.  The objective
+is the squared distance of the surface to the target's vertices; its gradient is one transpose
+apply of the lattice.
 
     python examples/scipy_inverse_design.py [--out DIR]
 """
