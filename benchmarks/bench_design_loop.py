@@ -11,6 +11,7 @@ Compared as ratios within one run (docs/benchmarks.md, "Design loop"):
                           w.r.t. the 50 design variables at the current ``x``;
 * ``jvp`` / ``vjp``    -- :meth:`DesignProblem.jvp` / :meth:`~DesignProblem.vjp`, the work of
                           one ``compute_jacvec_product`` (forward / reverse);
+* ``om-jacvec-fwd``    -- ``Problem.compute_jacvec_product`` through :class:`ShapeJacVecComp`;
 * ``apply``            -- one lattice apply of the surface (a deformation's product);
 * ``update-surface`` / ``update-with-1M`` / ``apply-1M`` -- a new ``x`` with the surface only,
                           with the surface and the 1M-point set, and the 1M-point apply alone.
@@ -169,3 +170,29 @@ def test_apply_1M(benchmark):
     D = problem.evaluate(_xs(problem)[0]).D
     ps = problem.point_set("volume")
     benchmark(lambda: ps.apply(D))
+
+
+@pytest.fixture(scope="module")
+def om_matrix_free():
+    om = pytest.importorskip("openmdao.api")
+    from shapeparam.adapters.openmdao import ShapeJacVecComp
+
+    problem = _problem()
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("geo", ShapeJacVecComp(problem=problem, add_design_vars=False),
+                             promotes=["*"])
+    prob.setup(mode="fwd")
+    prob.final_setup()
+    prob.run_model()
+    return prob, problem
+
+
+def test_om_jacvec_fwd(benchmark, om_matrix_free):
+    """``Problem.compute_jacvec_product`` forward through the matrix-free component."""
+    prob, _ = om_matrix_free
+    rng = np.random.default_rng(6)
+    wrt = [f"p{i}" for i in range(N_DV)]
+    seed = {name: rng.standard_normal(1) for name in wrt}
+    prob.compute_jacvec_product(of=["surface"], wrt=wrt, mode="fwd", seed=seed)
+    benchmark(lambda: prob.compute_jacvec_product(of=["surface"], wrt=wrt, mode="fwd",
+                                                  seed=seed))
