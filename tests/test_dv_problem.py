@@ -169,6 +169,12 @@ def test_bad_input_is_refused_and_leaves_the_model_unchanged():
         fresh.add_point_set("probe", [[0.4, 0.0]])
     with pytest.raises(EmbeddingError, match="point set 'far'"):
         fresh.add_point_set("far", [[5.0, 0.0]])
+    late = _foil_problem()
+    late.model.add(sp.PilotPoint(5, components="y"), name="late-param")
+    with pytest.raises(InputError, match="parameters changed after the design problem was made"):
+        late.evaluate()
+    with pytest.raises(InputError, match="parameters changed"):
+        late.add_parameter_dv("late-param")
     clip = _foil_problem(bounds="clip")
     T = clip.points([0.5, 0.0, 0.0])
     assert T[clip.model["top"].vertices[0], 1] == pytest.approx(0.2, abs=1e-12)

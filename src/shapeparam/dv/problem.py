@@ -186,6 +186,7 @@ class DesignProblem:
         """
         self._check_open(f"design variable {dv_name or name!r} added")
         p = self.model[name]
+        self._check_parameters()
         if self.design is not None and p.name in self.design.driven():
             raise InputError(
                 f"parameter {p.name!r} is driven by the design maps; "
@@ -380,6 +381,14 @@ class DesignProblem:
         """Like :meth:`set_x` with ``{design-variable name: values}`` (others unchanged)."""
         return self.set_x(self.dv.from_dict(values, base=self.x))
 
+    def _check_parameters(self) -> None:
+        if list(self._base_targets) != self.model.names:
+            raise InputError(
+                "the model's parameters changed after the design problem was made (it holds "
+                f"{', '.join(self._base_targets) or 'none'}; the model now has "
+                f"{', '.join(self.model.names) or 'none'}): make the problem after the parameters"
+            )
+
     def _targets(self, x: NDArray) -> dict[str, NDArray]:
         targets = {n: t.copy() for n, t in self._base_targets.items()}
         sl = self.dv.slices()
@@ -417,6 +426,7 @@ class DesignProblem:
         if st is not None and st.x.shape == xx.shape and np.array_equal(st.x, xx):
             return st
         model = self.model
+        self._check_parameters()
         targets = self._targets(xx)
         if not self._linear():
             model.reset()  # a nonlinear solve starts from the current shape: start from rest
