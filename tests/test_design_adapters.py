@@ -4,6 +4,7 @@ sparsity, matrix-free products equal to the partials, and the examples end to en
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
@@ -16,7 +17,12 @@ from shapeparam.adapters.scipy import bounds, constraints
 from shapeparam.dv import DesignProblem
 from shapeparam.dv.sparsity import structure, values
 
-om = pytest.importorskip("openmdao.api")
+try:
+    import openmdao.api as om
+except ImportError as exc:  # the extra is part of CI's install (scripts/test.sh)
+    if os.environ.get("CI") == "true":
+        raise RuntimeError("CI=true and OpenMDAO is not installed (extra `openmdao`)") from exc
+    pytest.skip("needs the openmdao extra", allow_module_level=True)
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
