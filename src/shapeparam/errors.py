@@ -14,6 +14,7 @@ __all__ = [
     "ShapeParamError",
     "InputError",
     "EmbeddingError",
+    "PointsNotEmbeddedError",
     "RegistryError",
     "UnknownNameError",
     "PluginError",
@@ -33,6 +34,26 @@ class InputError(ShapeParamError, ValueError):
 
 class EmbeddingError(InputError):
     """Points cannot be embedded in a deformer (e.g. outside a clamped lattice box)."""
+
+
+class PointsNotEmbeddedError(EmbeddingError):
+    """Points that a curvilinear lattice cannot embed, every one of them.
+
+    Attributes
+    ----------
+    indices : (k,) int ndarray
+        The points that failed.
+    distances : (k,) float ndarray
+        Their distance to the block (the residual of the best embedding found).
+    folded : (k,) bool ndarray
+        Whether each one lies where the block folds (``det J <= 0``) rather than outside it.
+    """
+
+    def __init__(self, message: str, *, indices: Any, distances: Any, folded: Any) -> None:
+        super().__init__(message)
+        self.indices = indices
+        self.distances = distances
+        self.folded = folded
 
 
 class RegistryError(ShapeParamError):
