@@ -92,7 +92,7 @@ def test_partition_of_unity_and_derivatives_by_finite_differences(kind, n):
     u = u[np.min(np.abs(u[:, None] * (n - 1) - np.arange(n)[None, :]), axis=1) > 0.02]
     W = dense(basis, u)
     assert np.allclose(W.sum(axis=1), 1.0, atol=1e-14)
-    values, first, dvalues = basis.evaluate(u, derivative=True)
+    _values, first, dvalues = basis.evaluate(u, derivative=True)
     dW = np.zeros_like(W)
     for r, (v, f) in enumerate(zip(dvalues, first)):
         dW[r, f : f + v.size] += v

@@ -51,7 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 
-__all__ = ["AxisBasis", "KINDS", "BLENDER_TENSION", "axis_bases", "basis_weights"]
+__all__ = ["BLENDER_TENSION", "KINDS", "AxisBasis", "axis_bases", "basis_weights"]
 
 #: tension of Blender's cardinal and Catmull-Rom weights
 BLENDER_TENSION = {"blender-cardinal": 0.71, "blender-catmull-rom": 0.5}
@@ -284,12 +284,14 @@ class AxisBasis:
                 i = span - p + r
                 if r >= 1:
                     den = knots[i + p] - knots[i]
-                    dvalues[:, r] += np.divide(p * low[:, r - 1], den, where=den > 0,
-                                               out=np.zeros_like(den))
+                    dvalues[:, r] += np.divide(
+                        p * low[:, r - 1], den, where=den > 0, out=np.zeros_like(den)
+                    )
                 if r <= p - 1:
                     den = knots[i + p + 1] - knots[i + 1]
-                    dvalues[:, r] -= np.divide(p * low[:, r], den, where=den > 0,
-                                               out=np.zeros_like(den))
+                    dvalues[:, r] -= np.divide(
+                        p * low[:, r], den, where=den > 0, out=np.zeros_like(den)
+                    )
         return values, (span - p).astype(np.int64), dvalues
 
     def _bernstein(self, x: NDArray, derivative: bool) -> tuple[NDArray, NDArray, NDArray | None]:

@@ -46,7 +46,7 @@ from .bases import AxisBasis, axis_bases
 from .embedding import LatticeEmbedding, tensor_basis
 from .inversion import evaluate_map, invert, sample_grid
 
-__all__ = ["CurvilinearLattice", "box_grid", "EMBED_RTOL"]
+__all__ = ["EMBED_RTOL", "CurvilinearLattice", "box_grid"]
 
 #: embedding tolerance |X(u) - x|, relative to the block size (its bounding-box diagonal)
 EMBED_RTOL = 1e-12
@@ -350,8 +350,9 @@ class CurvilinearLattice(Deformer):
         X, _ = evaluate_map(U, self._rest_axes, self._rel_points, clip=self._bounded)
         X = X + self._center
         if D is not None:
-            values, first = zip(*(b.evaluate(U[:, a], clip=self._bounded)
-                                  for a, b in enumerate(self._axes)))
+            values, first = zip(
+                *(b.evaluate(U[:, a], clip=self._bounded) for a, b in enumerate(self._axes))
+            )
             X = X + tensor_basis(values, first, self._shape) @ self.check_parameters(D)
         return X
 

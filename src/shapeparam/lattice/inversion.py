@@ -25,6 +25,7 @@ invert
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -33,7 +34,7 @@ from numpy.typing import NDArray
 
 from .bases import AxisBasis
 
-__all__ = ["evaluate_map", "invert", "Inversion", "sample_grid", "CHUNK", "MAX_NEWTON"]
+__all__ = ["CHUNK", "MAX_NEWTON", "Inversion", "evaluate_map", "invert", "sample_grid"]
 
 #: points per chunk of a map evaluation (bounds the (m, Π w, d) gathers to ~20 MB)
 CHUNK = 16384
@@ -111,7 +112,7 @@ def evaluate_map(
         order = np.argsort(base, kind="stable")
         keys = base[order]
         bounds = np.concatenate([[0], np.flatnonzero(np.diff(keys)) + 1, [k]])
-        for s, e in zip(bounds[:-1], bounds[1:]):
+        for s, e in itertools.pairwise(bounds):
             sel = order[s:e]
             P = points[keys[s] + offsets]  # (W, d)
             out[sel] = (F[sel].reshape(-1, W) @ P).reshape(e - s, R, -1)
@@ -173,7 +174,7 @@ def _newton(
     well below ``tol``) takes that step and is then only *verified*: its next evaluation needs
     no Jacobian.  A verification that fails sends the point back to Newton.
     """
-    m, d = u.shape
+    m, _d = u.shape
     u = u.copy()
     dist = np.full(m, np.inf)
     det = np.ones(m)
@@ -252,7 +253,7 @@ def invert(
     -------
     Inversion
     """
-    n, d = x.shape
+    _n, _d = x.shape
     near = NEAR * tol / EMBED_SCALE
     _, nearest = tree.query(x)
     u0 = samples[nearest]
@@ -279,7 +280,11 @@ def invert(
                 x[idx], samples[starts[again, j]], axes, points, tol, bounded, near
             )
             better = d2 < dist[idx]
-            u[idx[better]], dist[idx[better]], det[idx[better]] = u2[better], d2[better], det2[better]
+            u[idx[better]], dist[idx[better]], det[idx[better]] = (
+                u2[better],
+                d2[better],
+                det2[better],
+            )
             iters = max(iters, it2)
     embedded = dist <= tol
     folded = ~embedded & (orientation * det <= 0.0)
