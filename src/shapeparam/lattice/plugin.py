@@ -14,6 +14,11 @@ def shapeparam_register_deformers(registry: Registry) -> None:
         "shapeparam.lattice.lattice:Lattice",
         description="cubic B-spline lattice FFD (clamped or Blender convention)",
     )
+    registry.add_deformer(
+        "curvilinear-lattice",
+        "shapeparam.lattice.curvilinear:CurvilinearLattice",
+        description="FFD over any hexahedral rest control grid (B-spline, Bernstein, Blender bases)",
+    )
 
 
 @hookimpl
