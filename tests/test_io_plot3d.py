@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -171,8 +173,11 @@ def test_pygeo_precision_box_is_accepted(tmp_path):
     path.write_text(pygeo_text([block]))  # five significant digits
     lat = read_lattice(path)
     assert lat.shape == (8, 3, 2)
-    assert np.allclose(lat.lengths, [12.0, 3.0, 1.5], rtol=1e-4)
-    assert np.allclose(lat.rotation, R, atol=1e-4)
+    (nodes,) = read_plot3d(path)
+    assert lat.control_grid.tobytes() == nodes.tobytes()  # the file's points, not re-placed
+    box = lattice_from_block(nodes)  # the box fit stays available as a utility
+    assert np.allclose(box["lengths"], [12.0, 3.0, 1.5], rtol=1e-4)
+    assert np.allclose(box["rotation"], R, atol=1e-4)
 
 
 # ------------------------------------------------------------------------------- lattices
@@ -189,11 +194,8 @@ def test_lattice_round_trip(tmp_path, convention, shape):
     path = tmp_path / "lat.xyz"
     write_lattice(path, lat)
     back = read_lattice(path, convention=convention)
-    assert back.shape == lat.shape and back.convention == convention
-    assert np.allclose(back.origin, lat.origin, atol=1e-13)
-    assert np.allclose(back.lengths, lat.lengths, rtol=1e-13)
-    assert np.allclose(back.rotation, lat.rotation, atol=1e-13)
-    assert np.allclose(back.control_grid, lat.control_grid, atol=1e-13)
+    assert back.shape == lat.shape
+    assert back.control_grid.tobytes() == lat.control_grid.tobytes()  # bit-identical
     # the same deformation: same basis at random points inside the box
     u = np.random.default_rng(1).random((50, d))
     pts = lat.origin + (u * lat.lengths) @ lat.rotation.T
@@ -220,21 +222,24 @@ def test_multi_block_files(tmp_path):
     write_lattice(path, [a, b])
     lats = read_lattices(path)
     assert [lat.shape for lat in lats] == [a.shape, b.shape]
-    assert np.allclose(read_lattice(path, block=1).origin, b.origin)
+    assert np.array_equal(read_lattice(path, block=1).control_grid, b.control_grid)
     with pytest.raises(InputError, match="2 blocks"):
         read_lattice(path)
     with pytest.raises(InputError, match="out of range"):
         read_lattice(path, block=2)
 
 
-def test_deformed_block_is_not_a_lattice(tmp_path):
+def test_a_deformed_block_is_a_curvilinear_lattice(tmp_path):
     lat = Lattice([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 3)
     D = np.zeros((lat.n_control, 3))
     D[13] = [0.0, 0.0, 0.2]  # the centre control
     path = tmp_path / "deformed.xyz"
     write_lattice(path, [Lattice([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 2), lat], [None, D])
-    with pytest.raises(FileFormatError, match="block 1 is not a regular box; shapeparam lattices"):
-        read_lattices(path)
+    _, curved = read_lattices(path)
+    assert np.array_equal(curved.control_points, lat.control_points + D)
+    # the rest map of the read lattice is the deformed map of the box lattice
+    pts = np.random.default_rng(3).random((40, 3))
+    assert np.allclose(curved.evaluate(pts), lat.embed(pts).apply(D), atol=1e-13)
 
 
 # ------------------------------------------------------------------------------- malformed
@@ -272,3 +277,112 @@ def test_writer_checks_blocks(tmp_path):
     lat = Lattice([0.0, 0.0], [1.0, 1.0], 3)
     with pytest.raises(InputError, match="`D` has 4 entries"):
         block_from_lattice(lat, np.zeros(4))
+
+
+# ------------------------------------------------------------------------------- peers, binary
+DATA = Path(__file__).parent / "data"
+
+
+def test_pygeo_swept_wing_box_is_read_on_its_own_points():
+    """pyGeo's paper/ffd.xyz (swept, 6x2x8) was refused as 'not orthogonal'; now it is the
+    clamped B-spline volume of its nodes, as pyGeo builds it (order min(4, n))."""
+    from scipy.interpolate import BSpline
+
+    path = DATA / "pygeo" / "ffd.xyz"
+    (nodes,) = read_plot3d(path)
+    lat = read_lattice(path)
+    assert lat.shape == (6, 2, 8) and lat.degrees == (3, 1, 3)
+    assert lat.control_grid.tobytes() == nodes.tobytes()
+    u = np.random.default_rng(7).uniform(0, 1 - 1e-12, (200, 3))
+    mats = []
+    for a, n in enumerate(lat.shape):
+        k = min(4, n)  # pyGeo's order; knots as its uniformKnots(N, k)
+        knots = np.zeros(n + k)
+        knots[-k:] = 1.0
+        knots[k - 1 : -k + 1] = np.linspace(0, 1, n - k + 2)
+        mats.append(BSpline.design_matrix(u[:, a], knots, k - 1).toarray())
+    ref = np.einsum("mi,mj,mk,ijkc->mc", *mats, nodes)
+    assert np.abs(lat.evaluate(u) - ref).max() <= 1e-12 * lat.size
+    emb = lat.embed(ref)  # Newton inversion of the swept block
+    assert np.abs(emb.apply(np.zeros((lat.n_control, 3))) - ref).max() == 0.0
+    D = np.zeros((*lat.shape, 3))
+    D[:, :, 3, 1] = 0.1  # one spanwise layer
+    moved = np.einsum("mi,mj,mk,ijkc->mc", *mats, nodes + D)
+    assert np.abs(emb.apply(D.reshape(-1, 3)) - moved).max() <= 1e-12 * lat.size
+
+
+@pytest.mark.parametrize("binary", [None, "raw", "fortran"])
+def test_round_trip_is_bit_identical_in_every_layout(tmp_path, binary):
+    rng = np.random.default_rng(8)
+    blocks = [
+        box_block([0, 0, 0], [1, 2, 3], [np.linspace(0, 1, n) for n in (4, 3, 2)]),
+        box_block([1e7, 0, -5], [3e6, 1e6, 2e6], [np.linspace(0, 1, n) for n in (2, 5, 3)]),
+    ]
+    for b in blocks:  # digits that need all 17 to round-trip
+        b += rng.uniform(-1e-3, 1e-3, b.shape) * np.abs(b).max()
+    path = tmp_path / "b.xyz"
+    write_plot3d(path, blocks, binary=binary)
+    back = read_plot3d(path)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(blocks, back))
+    path2 = tmp_path / "again.xyz"
+    write_plot3d(path2, back, binary=binary)
+    assert path2.read_bytes() == path.read_bytes()
+    lats = read_lattices(path)
+    write_lattice(tmp_path / "lat.xyz", lats, binary=binary)
+    assert (tmp_path / "lat.xyz").read_bytes() == path.read_bytes()
+
+
+def test_pygeo_file_round_trips_bit_identical(tmp_path):
+    lat = read_lattice(DATA / "pygeo" / "ffd.xyz")
+    for binary in (None, "raw", "fortran"):
+        out = tmp_path / f"ffd-{binary}.xyz"
+        write_lattice(out, lat, binary=binary)
+        assert read_lattice(out).control_grid.tobytes() == lat.control_grid.tobytes()
+
+
+def test_raw_binary_is_what_numpy_tofile_writes(tmp_path):
+    """pyGeo's writeValues(binary=True) is numpy's tofile: int64 counts, float64 values."""
+    block = np.random.default_rng(9).normal(size=(3, 2, 2, 3))
+    path = tmp_path / "raw.xyz"
+    with open(path, "wb") as fh:
+        np.array([1], dtype=np.int64).tofile(fh)
+        np.array(block.shape[:3], dtype=np.int64).tofile(fh)
+        for axis in range(3):
+            block[..., axis].flatten(order="F").tofile(fh)
+    (back,) = read_plot3d(path)
+    assert back.tobytes() == block.tobytes()
+
+
+def test_bad_binary_files_are_named(tmp_path):
+    blocks = [np.zeros((2, 2, 2, 3)) + np.arange(2)[:, None, None, None]]
+    good = tmp_path / "g.xyz"
+    write_plot3d(good, blocks, binary="raw")
+    bad = tmp_path / "short.xyz"
+    bad.write_bytes(good.read_bytes()[:-8])
+    with pytest.raises(FileFormatError, match=r"short.xyz: the block dimensions \[\(2, 2, 2\)\]"):
+        read_plot3d(bad)
+    write_plot3d(good, blocks, binary="fortran")
+    data = bytearray(good.read_bytes())
+    data[16:20] = np.array([3], "<i4").tobytes()  # declare 3x2x2 nodes for 2x2x2 data
+    bad.write_bytes(bytes(data))
+    with pytest.raises(FileFormatError, match=r"block 0 \(3x2x2 nodes\) needs a record of 288"):
+        read_plot3d(bad)
+
+
+def test_inconsistent_ascii_block_sizes_are_named(tmp_path):
+    path = tmp_path / "two.xyz"
+    write_plot3d(path, [np.zeros((2, 2, 2, 3)), np.ones((2, 2, 3, 3))])
+    lines = path.read_text().splitlines()
+    lines[2] = "2 2 2"  # the second block claims fewer nodes than it has
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FileFormatError, match="unexpected data after the last block"):
+        read_plot3d(path)
+
+
+def test_a_folded_block_in_a_file_is_named(tmp_path):
+    block = box_block([0, 0, 0], [1, 1, 1], [np.linspace(0, 1, 3)] * 3)
+    block[1, 1, 1] = [1.6, 0.5, 0.5]
+    path = tmp_path / "folded.xyz"
+    write_plot3d(path, [box_block([0, 0, 0], [1, 1, 1], [np.linspace(0, 1, 2)] * 3), block])
+    with pytest.raises(FileFormatError, match=r"folded.xyz: block 1: rest lattice cell .*inverted"):
+        read_lattices(path)

@@ -15,11 +15,18 @@ without the ``nblocks`` line (first line ``ni nj nk``) is read too.  A block is 
 array ``(ni, nj, nk, 3)``: ``block[i, j, k]`` is node ``(i, j, k)``.
 
 pyGeo uses the nodes of a block directly as the control points of a clamped B-spline volume with
-parametric directions ``(u, v, w) = (i, j, k)``; shapeparam maps them the same way, to lattice
-axes ``0, 1, 2`` (control ``(i, j, k)`` of :class:`~shapeparam.lattice.lattice.Lattice`).  Both
-use the same clamped uniform knot vectors, so a box read from pyGeo spans the same deformation
-space; only the *rest* control positions differ (shapeparam's sit where the rest map is the
-identity: the Greville abscissae for ``"clamped"``, uniform for ``"blender"``).
+parametric directions ``(u, v, w) = (i, j, k)`` (order ``min(4, n)`` per direction, knots from
+its ``uniformKnots``).  :func:`read_lattices` does the same: it returns
+:class:`~shapeparam.lattice.curvilinear.CurvilinearLattice` objects whose rest control points are
+the file's nodes, unchanged (no re-placement), with control ``(i, j, k)`` of the block as control
+``(i, j, k)`` of the lattice (row ``(i * nj + j) * nk + k`` of ``D``).  A lattice written with
+:func:`write_lattice` and read back has bit-identical control points.
+
+Binary files are read and written too, in the two layouts in use: ``"raw"`` (what pyGeo's
+``writeValues(..., binary=True)``/numpy ``tofile`` write: native int64 counts, then float64
+values, no record markers) and ``"fortran"`` (the Plot3D multi-block *unformatted* layout:
+little-endian int32 record markers around a record of the block count, one of all dimensions
+(int32), and one record of x, y, z (float64) per block).  The layout is recognised on reading.
 
 A 2D lattice is exchanged as a block with ``nk = 1`` in the plane ``z = 0``.
 """
@@ -40,10 +47,13 @@ from ._text import decode, fmt_row, read_bytes
 from .atomic import atomic_write
 
 if TYPE_CHECKING:
+    from ..lattice.curvilinear import CurvilinearLattice
     from ..lattice.lattice import Lattice
 
 __all__ = [
+    "BINARY_LAYOUTS",
     "block_from_lattice",
+    "curvilinear_from_block",
     "displacement_from_block",
     "lattice_from_block",
     "read_lattice",
@@ -129,7 +139,7 @@ def _single_block_layout(tok: _Tokens) -> bool:
 
 
 def read_plot3d(path: PathLike) -> list[NDArray]:
-    """Read an ASCII multi-block Plot3D file (pyGeo FFD layout).
+    """Read a multi-block Plot3D file (pyGeo FFD layout): ASCII, raw binary or Fortran binary.
 
     Parameters
     ----------
@@ -148,7 +158,10 @@ def read_plot3d(path: PathLike) -> list[NDArray]:
         coordinate, data left after the last block.  The message names the file and the line.
     """
     p = Path(path)
-    tok = _Tokens(p, decode(p, read_bytes(p)))
+    data = read_bytes(p)
+    if _is_binary(data):
+        return _read_binary(p, data)
+    tok = _Tokens(p, decode(p, data))
     first_line = tok.lines[0]
     if _single_block_layout(tok):  # first line 'ni nj nk', no block count
         nblocks = 1
@@ -200,6 +213,142 @@ def read_plot3d(path: PathLike) -> list[NDArray]:
     return blocks
 
 
+# ---------------------------------------------------------------------------------------- binary
+BINARY_LAYOUTS = ("raw", "fortran")
+
+
+def _is_binary(data: bytes) -> bool:
+    """Whether a file is binary: a NUL byte or a control character outside whitespace."""
+    head = data[:4096]
+    return b"\x00" in head or any(b < 9 or 13 < b < 32 for b in head)
+
+
+def _block_arrays(path: Path, dims: list[tuple[int, ...]], flat: list[NDArray]) -> list[NDArray]:
+    blocks = []
+    for b, (shape, values) in enumerate(zip(dims, flat)):
+        size = math.prod(shape)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            axis, node = divmod(int(bad[0]), size)
+            ijk = np.unravel_index(node, shape, order="F")
+            raise FileFormatError(
+                path, f"block {b}: {_XYZ[axis]} of node {tuple(int(v) for v in ijk)} is not finite"
+            )
+        block = np.empty((*shape, 3))
+        for axis in range(3):
+            block[..., axis] = values[axis * size : (axis + 1) * size].reshape(shape, order="F")
+        blocks.append(block)
+    return blocks
+
+
+def _check_dims(path: Path, dims: NDArray, where: str) -> list[tuple[int, ...]]:
+    out = []
+    for b, row in enumerate(dims.reshape(-1, 3)):
+        if row.min() < 1:
+            raise FileFormatError(
+                path, f"block {b} has dimensions {row.tolist()}; each must be >= 1 ({where})"
+            )
+        out.append(tuple(int(v) for v in row))
+    return out
+
+
+def _read_fortran(path: Path, data: bytes) -> list[NDArray] | None:
+    """Fortran unformatted multi-block Plot3D (int32 markers), or None if it is not that."""
+    pos = 0
+    records = []
+    while pos < len(data):
+        if pos + 4 > len(data):
+            return None
+        (n,) = np.frombuffer(data, "<i4", 1, pos)
+        end = pos + 4 + int(n)
+        if n < 0 or end + 4 > len(data):
+            return None if not records else _truncated(path, len(records), pos)
+        if np.frombuffer(data, "<i4", 1, end)[0] != n:
+            return None
+        records.append(data[pos + 4 : end])
+        pos = end + 4
+    if len(records) < 2 or len(records[0]) != 4:
+        return None
+    nblocks = int(np.frombuffer(records[0], "<i4")[0])
+    if nblocks < 1 or len(records[1]) != 12 * nblocks:
+        return None
+    dims = _check_dims(path, np.frombuffer(records[1], "<i4"), "Fortran record 2")
+    if len(records) != 2 + nblocks:
+        raise FileFormatError(
+            path, f"{nblocks} blocks declared, {len(records) - 2} coordinate records found"
+        )
+    flat = []
+    for b, (shape, rec) in enumerate(zip(dims, records[2:])):
+        need = 3 * math.prod(shape) * 8
+        if len(rec) != need:
+            raise FileFormatError(
+                path,
+                f"block {b} ({'x'.join(map(str, shape))} nodes) needs a record of {need} bytes of "
+                f"float64 x, y, z; it has {len(rec)}",
+            )
+        flat.append(np.frombuffer(rec, "<f8").astype(np.float64))
+    return _block_arrays(path, dims, flat)
+
+
+def _truncated(path: Path, record: int, offset: int):
+    raise FileFormatError(path, f"the file ends inside record {record + 1} (byte {offset})")
+
+
+def _read_raw(path: Path, data: bytes) -> list[NDArray]:
+    """pyGeo/numpy raw stream: int64 block count, int64 dimensions, float64 values."""
+    if len(data) < 8:
+        raise FileFormatError(path, "a raw binary Plot3D file needs an int64 block count")
+    nblocks = int(np.frombuffer(data, "<i8", 1, 0)[0])
+    if not 1 <= nblocks <= len(data) // 24:
+        raise FileFormatError(
+            path,
+            f"not a Plot3D file: the raw binary block count reads {nblocks}, and it is not a "
+            "Fortran unformatted file either",
+        )
+    if len(data) < 8 + 24 * nblocks:
+        raise FileFormatError(path, f"the file ends inside the dimensions of {nblocks} blocks")
+    dims = _check_dims(path, np.frombuffer(data, "<i8", 3 * nblocks, 8), "raw binary header")
+    pos = 8 + 24 * nblocks
+    need = pos + sum(24 * math.prod(d) for d in dims)
+    if len(data) != need:
+        raise FileFormatError(
+            path,
+            f"the block dimensions {dims} need {need} bytes (raw binary: int64 counts, float64 "
+            f"coordinates); the file has {len(data)}",
+        )
+    flat = []
+    for shape in dims:
+        count = 3 * math.prod(shape)
+        flat.append(np.frombuffer(data, "<f8", count, pos).astype(np.float64))
+        pos += 8 * count
+    return _block_arrays(path, dims, flat)
+
+
+def _read_binary(path: Path, data: bytes) -> list[NDArray]:
+    blocks = _read_fortran(path, data)
+    return _read_raw(path, data) if blocks is None else blocks
+
+
+def _binary_bytes(arrs: list[NDArray], layout: str) -> bytes:
+    dims = np.array([a.shape[:3] for a in arrs])
+    coords = [
+        np.concatenate([a[..., axis].ravel(order="F") for axis in range(3)]).astype("<f8")
+        for a in arrs
+    ]
+    if layout == "raw":
+        parts = [np.array([len(arrs)], "<i8").tobytes(), dims.astype("<i8").tobytes()]
+        parts += [c.tobytes() for c in coords]
+        return b"".join(parts)
+
+    def record(payload: bytes) -> bytes:
+        marker = np.array([len(payload)], "<i4").tobytes()
+        return marker + payload + marker
+
+    parts = [record(np.array([len(arrs)], "<i4").tobytes()), record(dims.astype("<i4").tobytes())]
+    parts += [record(c.tobytes()) for c in coords]
+    return b"".join(parts)
+
+
 # ---------------------------------------------------------------------------------------- writing
 def _checked_block(block: ArrayLike, b: int) -> NDArray:
     arr = np.asarray(block, dtype=np.float64)
@@ -210,8 +359,14 @@ def _checked_block(block: ArrayLike, b: int) -> NDArray:
     return arr
 
 
-def write_plot3d(path: PathLike, blocks: Sequence[ArrayLike], *, overwrite: bool = True) -> Path:
-    """Write blocks as an ASCII multi-block Plot3D file (pyGeo FFD layout), atomically.
+def write_plot3d(
+    path: PathLike,
+    blocks: Sequence[ArrayLike],
+    *,
+    overwrite: bool = True,
+    binary: str | None = None,
+) -> Path:
+    """Write blocks as a multi-block Plot3D file (pyGeo FFD layout), atomically.
 
     Parameters
     ----------
@@ -221,16 +376,25 @@ def write_plot3d(path: PathLike, blocks: Sequence[ArrayLike], *, overwrite: bool
         Node coordinates per block.
     overwrite : bool
         Whether an existing file may be replaced.
+    binary : {None, "raw", "fortran"}
+        ASCII (default) or one of the binary layouts (see the module docstring).
 
     Returns
     -------
     pathlib.Path
-        The file written.  Values are repr-exact (they read back bit-identical), one line per
-        row of constant ``(j, k)``.
+        The file written.  Values are repr-exact (they read back bit-identical); ASCII has one
+        line per row of constant ``(j, k)``.
     """
     arrs = [_checked_block(b, i) for i, b in enumerate(blocks)]
     if not arrs:
         raise InputError("`blocks` is empty: a Plot3D file needs at least one block")
+    if binary is not None:
+        if binary not in BINARY_LAYOUTS:
+            raise InputError(f"`binary` must be None or one of {BINARY_LAYOUTS}, got {binary!r}")
+        p = Path(path)
+        with atomic_write(p, mode="wb", overwrite=overwrite) as fh:
+            fh.write(_binary_bytes(arrs, binary))
+        return p
     lines = [str(len(arrs))]
     lines += [" ".join(str(n) for n in a.shape[:3]) for a in arrs]
     for a in arrs:
@@ -397,51 +561,95 @@ def displacement_from_block(lattice: Lattice, block: ArrayLike) -> NDArray:
     return (nodes - lattice.control_grid).reshape(-1, d)
 
 
-def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
-    """Lattices from the boxes of a Plot3D FFD file, one per block.
+#: the lattice conventions of :class:`~shapeparam.lattice.lattice.Lattice`, as curvilinear bases
+CONVENTION_BASES = {"clamped": "bspline", "blender": "blender-bspline"}
+
+
+def curvilinear_from_block(block: ArrayLike, *, index: int = 0, **options: Any):
+    """A curvilinear lattice whose rest control points are a block's nodes, unchanged.
+
+    Parameters
+    ----------
+    block : (ni, nj, nk, 3) array_like
+        Node coordinates; ``nk = 1`` with every ``z`` equal makes a 2D lattice.
+    index : int
+        Block number, for messages.
+    **options
+        ``basis``, ``degree``, ``outside`` of
+        :class:`~shapeparam.lattice.curvilinear.CurvilinearLattice`.
+
+    Raises
+    ------
+    InputError
+        Too few nodes on an axis, a degenerate or folded block (the message names the block).
+    """
+    from ..lattice.curvilinear import CurvilinearLattice
+
+    X = np.asarray(block, dtype=np.float64)
+    if X.ndim != 4 or X.shape[3] != 3:
+        raise InputError(f"`block` must be an (ni, nj, nk, 3) array, got shape {X.shape}")
+    grid = X
+    if X.shape[2] == 1:
+        z = X[..., 2]
+        if not (z == z.flat[0]).all():
+            raise InputError(
+                f"block {index} has nk = 1 but is not planar (z from {z.min()} to {z.max()}); "
+                "a 2D lattice lies in a plane z = const and a 3D one needs nk >= 2"
+            )
+        grid = X[:, :, 0, :2]
+    if min(grid.shape[:-1]) < 2:
+        raise InputError(
+            f"block {index} has {X.shape[:3]} nodes; a lattice needs >= 2 on every axis"
+        )
+    try:
+        return CurvilinearLattice(grid, **options)
+    except InputError as exc:
+        raise InputError(f"block {index}: {exc}") from None
+
+
+def read_lattices(
+    path: PathLike, *, convention: str | None = None, **options: Any
+) -> list[CurvilinearLattice]:
+    """Lattices of a Plot3D FFD file, one per block, on the file's control points (pyGeo's map).
 
     Parameters
     ----------
     path : str or os.PathLike
-        A pyGeo-style Plot3D file.
-    convention : {"clamped", "blender"}
-        Boundary convention of the lattices.  ``"clamped"`` (default) is the spline space pyGeo
-        builds on an FFD block.
+        A pyGeo-style Plot3D file (ASCII or binary).
+    convention : {"clamped", "blender"}, optional
+        Shorthand for ``basis="bspline"`` (pyGeo's clamped B-spline volume, the default) or
+        ``basis="blender-bspline"``.
     **options
-        ``outside``, passed to :class:`~shapeparam.lattice.lattice.Lattice`; ``rtol`` of the box
-        test.
+        ``basis``, ``degree`` (per axis; default ``min(3, n - 1)``, pyGeo's order
+        ``min(4, n)``), ``outside``: passed to
+        :class:`~shapeparam.lattice.curvilinear.CurvilinearLattice`.
 
     Raises
     ------
     FileFormatError
-        Malformed file, or a block that is not a regular box (the message names the block).
+        Malformed file, or a block that is not a valid lattice (the message names the block).
     """
-    from ..lattice.lattice import Lattice
-
-    rtol = options.pop("rtol", BOX_RTOL)
+    if convention is not None:
+        if convention not in CONVENTION_BASES:
+            raise InputError(
+                f"unknown lattice `convention` {convention!r}; choose one of "
+                f"{sorted(CONVENTION_BASES)}"
+            )
+        if "basis" in options:
+            raise InputError("give either `convention` or `basis`, not both")
+        options["basis"] = CONVENTION_BASES[convention]
     out = []
     for b, block in enumerate(read_plot3d(path)):
         try:
-            box = lattice_from_block(block, index=b, rtol=rtol)
+            out.append(curvilinear_from_block(block, index=b, **options))
         except InputError as exc:
             raise FileFormatError(path, str(exc)) from None
-        # a box always makes a valid lattice; errors here come from `convention`/`options`
-        out.append(
-            Lattice(
-                box["origin"],
-                box["lengths"],
-                box["shape"],
-                rotation=box["rotation"],
-                convention=convention,
-                **options,
-            )
-        )
     return out
 
 
 def read_lattice(
-    path: PathLike, *, block: int | None = None, convention: str = "clamped", **options: Any
-) -> Lattice:
+    path: PathLike, *, block: int | None = None, convention: str | None = None, **options: Any
+) -> CurvilinearLattice:
     """The lattice of one block of a Plot3D FFD file.
 
     Parameters
@@ -468,10 +676,11 @@ def read_lattice(
 
 def write_lattice(
     path: PathLike,
-    lattices: Lattice | Sequence[Lattice],
+    lattices: Lattice | CurvilinearLattice | Sequence[Lattice | CurvilinearLattice],
     D: ArrayLike | Sequence[ArrayLike | None] | None = None,
     *,
     overwrite: bool = True,
+    binary: str | None = None,
 ) -> Path:
     """Export lattice control grids (rest or displaced by ``D``) as a Plot3D FFD file.
 
@@ -479,20 +688,20 @@ def write_lattice(
     ----------
     path : str or os.PathLike
         Destination.
-    lattices : Lattice or sequence of Lattice
-        One block per lattice.
+    lattices : Lattice, CurvilinearLattice or a sequence of them
+        One block per lattice: its rest control grid (plus ``D``).
     D : array_like or sequence of array_like, optional
         Control displacements of each lattice (see :func:`block_from_lattice`).
     overwrite : bool
         Whether an existing file may be replaced.
+    binary : {None, "raw", "fortran"}
+        ASCII (default) or a binary layout.
     """
-    from ..lattice.lattice import Lattice
-
-    if isinstance(lattices, Lattice):
+    if hasattr(lattices, "control_grid"):
         lattices, D = [lattices], [D]
     lattices = list(lattices)
     disps = [None] * len(lattices) if D is None else list(D)  # type: ignore[arg-type]
     if len(disps) != len(lattices):
         raise InputError(f"`D` has {len(disps)} entries for {len(lattices)} lattices")
     blocks = [block_from_lattice(lat, d) for lat, d in zip(lattices, disps, strict=True)]
-    return write_plot3d(path, blocks, overwrite=overwrite)
+    return write_plot3d(path, blocks, overwrite=overwrite, binary=binary)
