@@ -268,6 +268,9 @@ def invert(
             np.clip(u0, 0.0, 1.0, out=u0)
     u, dist, det, iters = _newton(x, u0, axes, points, tol, bounded, near)
     failed = np.flatnonzero(dist > tol)
+    if bounded:  # stuck on a bound: outside the block; only interior failures are retried
+        interior = ((u[failed] > 0.0) & (u[failed] < 1.0)).all(axis=1)
+        failed = failed[interior]
     if failed.size and samples.shape[0] > 1:
         k = min(RESTARTS, samples.shape[0])
         _, starts = tree.query(x[failed], k=k)
