@@ -1,0 +1,194 @@
+r"""Nested lattices: child lattices carried by a parent lattice (pyGeo's child FFDs, paper Fig. 1b).
+
+A child's rest control points :math:`P_c` are themselves embedded in the parent, with basis
+:math:`C = W_p(P_c)`, so the parent's control displacements :math:`D_p` move them by
+:math:`C D_p`; the child's own displacements :math:`D_c` add local detail.  A point :math:`x`
+inside a child follows the child's moved controls; a point in no child follows the parent:
+
+.. math::
+
+    T(x) = \begin{cases}
+      x + W_c(x)\,(C\,D_p + D_c) & x \text{ inside child } c, \\
+      x + W_p(x)\,D_p & \text{otherwise.}
+    \end{cases}
+
+The deformation parameters stack ``D = [D_p; D_1; D_2; ...]``.  Everything is linear in ``D``, so
+``T = T0 + W D`` with the sparse
+
+.. math:: W = \begin{bmatrix} W_p & 0 \\ W_c C & W_c \end{bmatrix}
+   \quad\text{(rows of points in no child / in child } c\text{)},
+
+and sensitivities through both levels are exact.  Energies see the parent and the children as
+separate lattices (:attr:`NestedLattice.parts`: block diagonal ``K``).  A point inside several
+children belongs to the first.
+
+Examples
+--------
+>>> import numpy as np
+>>> from shapeparam.lattice.lattice import Lattice
+>>> parent = Lattice((0, 0), (4, 2), (5, 3))
+>>> child = Lattice((0.5, 0.5), (1, 1), (4, 4), outside="ignore")
+>>> nested = NestedLattice(parent, [child])
+>>> nested.n_control
+31
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import ArrayLike, NDArray
+
+from ..core.deformer import Deformer, Embedding
+from ..errors import EmbeddingError, InputError
+from ..geometry import as_points
+
+__all__ = ["NestedLattice"]
+
+
+def _active(embedding: Embedding) -> NDArray:
+    active = getattr(embedding, "active", None)
+    if active is None:
+        return np.ones(embedding.n_points, dtype=bool)
+    return np.asarray(active, dtype=bool)
+
+
+class NestedLattice(Deformer):
+    """A parent lattice and child lattices whose controls ride on it.
+
+    Parameters
+    ----------
+    parent : Deformer
+        The global lattice (any lattice deformer: box or curvilinear); it must embed every
+        child control point and every point not inside a child.
+    children : sequence of Deformer
+        Local lattices, each with ``outside="ignore"`` (points outside a child are the
+        parent's).
+
+    Raises
+    ------
+    InputError
+        Dimensions differ, a child does not leave outside points alone, or a child control
+        point is outside the parent (named by child and control).
+    """
+
+    name: ClassVar[str] = "nested-lattice"
+
+    def __init__(self, parent: Deformer, children: Sequence[Deformer]) -> None:
+        children = tuple(children)
+        if not children:
+            raise InputError("`children` is empty: a nested lattice needs at least one child")
+        for c, child in enumerate(children):
+            if child.dim != parent.dim:
+                raise InputError(
+                    f"child {c} is {child.dim}D but the parent lattice is {parent.dim}D"
+                )
+            if getattr(child, "outside", None) != "ignore":
+                raise InputError(
+                    f"child {c} must leave points outside it to the parent: build it with "
+                    f"outside='ignore' (it has outside={getattr(child, 'outside', None)!r})"
+                )
+        self._parent = parent
+        self._children = children
+        self._carry = []
+        for c, child in enumerate(children):
+            try:
+                self._carry.append(sps.csr_array(parent.basis(child.control_points)))
+            except EmbeddingError as exc:
+                raise InputError(
+                    f"child {c}'s control points must lie inside the parent lattice: {exc}"
+                ) from None
+            inside = np.diff(self._carry[-1].indptr) > 0
+            if not inside.all():
+                k = int(np.flatnonzero(~inside)[0])
+                raise InputError(
+                    f"child {c}'s control {k} at {child.control_points[k].tolist()} is outside "
+                    "the parent lattice"
+                )
+        sizes = [parent.n_control] + [ch.n_control for ch in children]
+        self._offsets = np.cumsum([0, *sizes])
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def parent(self) -> Deformer:
+        """The global lattice."""
+        return self._parent
+
+    @property
+    def children(self) -> tuple[Deformer, ...]:
+        """The local lattices."""
+        return self._children
+
+    @property
+    def parts(self) -> Sequence[Deformer]:
+        """Parent, then children (energies are block diagonal over them)."""
+        return (self._parent, *self._children)
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension."""
+        return self._parent.dim
+
+    @property
+    def n_control(self) -> int:
+        """Controls of the parent plus those of every child."""
+        return int(self._offsets[-1])
+
+    @property
+    def control_points(self) -> NDArray:
+        """Rest controls ``(n_control, d)``: the parent's, then each child's."""
+        return np.concatenate([p.control_points for p in self.parts])
+
+    def carried(self, c: int) -> sps.csr_array:
+        """``C`` ``(n_child_control, n_parent_control)``: how the parent moves child ``c``'s
+        controls (its controls' rows of the parent basis)."""
+        return self._carry[c].copy()
+
+    def get_params(self) -> dict[str, Any]:
+        """Constructor arguments."""
+        return {"parent": self._parent, "children": list(self._children)}
+
+    # ------------------------------------------------------------------ the map
+    def basis(self, points: ArrayLike) -> sps.csr_array:
+        """``W`` ``(n, n_control)`` of points ``(n, d)`` (see the module docstring).
+
+        Raises
+        ------
+        EmbeddingError
+            A point in no child that the parent cannot embed.
+        """
+        pts = as_points(points, dim=self.dim)
+        n = pts.shape[0]
+        owner = np.full(n, -1)
+        child_bases = []
+        for c, child in enumerate(self._children):
+            emb = child.embed(pts)
+            mine = _active(emb) & (owner < 0)
+            owner[mine] = c
+            keep = sps.diags_array(mine.astype(np.float64))
+            child_bases.append(sps.csr_array(keep @ sps.csr_array(emb.basis)))
+        free = np.flatnonzero(owner < 0)
+        # parent columns: W_p on the free points, W_c C on each child's points
+        scatter = sps.csr_array(
+            (np.ones(free.size), (free, np.arange(free.size))), shape=(n, free.size)
+        )
+        Wp = scatter @ sps.csr_array(self._parent.basis(pts[free]))
+        for Wc, carry in zip(child_bases, self._carry):
+            Wp = Wp + Wc @ carry
+        return sps.csr_array(sps.hstack([sps.csr_array(Wp), *child_bases], format="csr"))
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-able description: the parent and the children."""
+        return {
+            "name": self.name,
+            "dim": self.dim,
+            "n_control": self.n_control,
+            "parent": self._parent.describe(),
+            "children": [ch.describe() for ch in self._children],
+        }
+
+    def __repr__(self) -> str:
+        return f"NestedLattice(parent={self._parent!r}, children={list(self._children)!r})"
