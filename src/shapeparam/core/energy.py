@@ -18,6 +18,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
+import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
@@ -30,7 +31,9 @@ class Energy(ABC):
     """A deformation energy ``E(D) = Dᵀ K D`` on a deformer's parameters.
 
     Subclasses implement :meth:`part_matrix` for a single (non-composite) deformer; the matrix of
-    a composite deformer is the block diagonal of its parts' matrices.  An energy that needs
+    a composite deformer is the block diagonal of its parts' matrices (restricted to the controls
+    of each part that act, where the composite says so in ``part_selections``: a sequence, per
+    part, of control indices or ``None`` for all).  An energy that needs
     structure a deformer does not have (a lattice stencil on an RBF backend) raises
     :class:`~shapeparam.errors.EnergyNotApplicableError` naming both.
     """
@@ -46,7 +49,15 @@ class Energy(ABC):
         parts = list(deformer.parts)
         if len(parts) == 1 and parts[0] is deformer:
             return sps.csr_array(self.part_matrix(deformer))
-        return sps.csr_array(sps.block_diag([self.matrix(p) for p in parts], format="csr"))
+        blocks = [self.matrix(p) for p in parts]
+        # a part may act through a subset of its controls (the others held at zero)
+        selections = getattr(deformer, "part_selections", None)
+        if selections is not None:
+            for k, (p, sel) in enumerate(zip(parts, selections)):
+                if sel is not None:
+                    dofs = (np.asarray(sel)[:, None] * p.dim + np.arange(p.dim)).ravel()
+                    blocks[k] = sps.csr_array(blocks[k][dofs][:, dofs])
+        return sps.csr_array(sps.block_diag(blocks, format="csr"))
 
     @property
     def is_quadratic(self) -> bool:

@@ -67,6 +67,12 @@ class NestedLattice(Deformer):
     children : sequence of Deformer
         Local lattices, each with ``outside="ignore"`` (points outside a child are the
         parent's).
+    fix_boundary : bool
+        The outer layer of each child's controls only rides on the parent: it has no
+        deformation parameters of its own, so the child's own detail vanishes on its boundary
+        and the surface stays continuous there (what pyGeo users do by leaving a child's outer
+        layers out of the design variables).  Default True.  The parameters of child ``c`` are
+        then its interior controls, :meth:`own_controls`.
 
     Raises
     ------
@@ -77,7 +83,9 @@ class NestedLattice(Deformer):
 
     name: ClassVar[str] = "nested-lattice"
 
-    def __init__(self, parent: Deformer, children: Sequence[Deformer]) -> None:
+    def __init__(
+        self, parent: Deformer, children: Sequence[Deformer], *, fix_boundary: bool = True
+    ) -> None:
         children = tuple(children)
         if not children:
             raise InputError("`children` is empty: a nested lattice needs at least one child")
@@ -108,7 +116,17 @@ class NestedLattice(Deformer):
                     f"child {c}'s control {k} at {child.control_points[k].tolist()} is outside "
                     "the parent lattice"
                 )
-        sizes = [parent.n_control] + [ch.n_control for ch in children]
+        self._fix_boundary = bool(fix_boundary)
+        self._keep = []
+        for child in children:
+            keep = np.arange(child.n_control)
+            shape = getattr(child, "shape", None)
+            if self._fix_boundary and shape is not None:
+                interior = np.zeros(tuple(shape), dtype=bool)
+                interior[tuple(slice(1, -1) for _ in shape)] = True
+                keep = np.flatnonzero(interior.ravel())
+            self._keep.append(keep)
+        sizes = [parent.n_control] + [k.size for k in self._keep]
         self._offsets = np.cumsum([0, *sizes])
 
     # ------------------------------------------------------------------ structure
@@ -128,6 +146,16 @@ class NestedLattice(Deformer):
         return (self._parent, *self._children)
 
     @property
+    def part_selections(self) -> list[NDArray | None]:
+        """Per part, the controls with parameters (None: all): every parent control, each
+        child's :meth:`own_controls`."""
+        return [None, *(k.copy() for k in self._keep)]
+
+    def own_controls(self, c: int) -> NDArray:
+        """Indices of child ``c``'s controls that have parameters of their own."""
+        return self._keep[c].copy()
+
+    @property
     def dim(self) -> int:
         """Spatial dimension."""
         return self._parent.dim
@@ -139,17 +167,35 @@ class NestedLattice(Deformer):
 
     @property
     def control_points(self) -> NDArray:
-        """Rest controls ``(n_control, d)``: the parent's, then each child's."""
-        return np.concatenate([p.control_points for p in self.parts])
+        """Rest positions ``(n_control, d)`` of the parameters' controls: the parent's, then
+        each child's own controls."""
+        own = [ch.control_points[k] for ch, k in zip(self._children, self._keep)]
+        return np.concatenate([self._parent.control_points, *own])
 
     def carried(self, c: int) -> sps.csr_array:
         """``C`` ``(n_child_control, n_parent_control)``: how the parent moves child ``c``'s
         controls (its controls' rows of the parent basis)."""
         return self._carry[c].copy()
 
+    def child_displacements(self, D: ArrayLike) -> list[NDArray]:
+        """Total displacement ``(n_child_control, d)`` of every control of each child: carried
+        by the parent plus its own."""
+        D = self.check_parameters(D)
+        Dp = D[: self._parent.n_control]
+        out = []
+        for c, child in enumerate(self._children):
+            total = self._carry[c] @ Dp
+            total[self._keep[c]] += D[self._offsets[c + 1] : self._offsets[c + 2]]
+            out.append(total)
+        return out
+
     def get_params(self) -> dict[str, Any]:
         """Constructor arguments."""
-        return {"parent": self._parent, "children": list(self._children)}
+        return {
+            "parent": self._parent,
+            "children": list(self._children),
+            "fix_boundary": self._fix_boundary,
+        }
 
     # ------------------------------------------------------------------ the map
     def basis(self, points: ArrayLike) -> sps.csr_array:
@@ -170,6 +216,7 @@ class NestedLattice(Deformer):
             owner[mine] = c
             keep = sps.diags_array(mine.astype(np.float64))
             child_bases.append(sps.csr_array(keep @ sps.csr_array(emb.basis)))
+        own = [sps.csr_array(Wc[:, keep]) for Wc, keep in zip(child_bases, self._keep)]
         free = np.flatnonzero(owner < 0)
         # parent columns: W_p on the free points, W_c C on each child's points
         scatter = sps.csr_array(
@@ -178,7 +225,7 @@ class NestedLattice(Deformer):
         Wp = scatter @ sps.csr_array(self._parent.basis(pts[free]))
         for Wc, carry in zip(child_bases, self._carry):
             Wp = Wp + Wc @ carry
-        return sps.csr_array(sps.hstack([sps.csr_array(Wp), *child_bases], format="csr"))
+        return sps.csr_array(sps.hstack([sps.csr_array(Wp), *own], format="csr"))
 
     def describe(self) -> dict[str, Any]:
         """JSON-able description: the parent and the children."""

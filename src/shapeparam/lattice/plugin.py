@@ -34,3 +34,14 @@ def shapeparam_register_energies(registry: Registry) -> None:
         "shapeparam.lattice.energies:ElasticEnergy",
         description="lattice linear elasticity K = SᵀBS (Eq. 11-13)",
     )
+
+
+@hookimpl
+def shapeparam_register_commands(registry: Registry) -> None:
+    """Register the nested-lattice demonstration (paper Fig. 1b)."""
+    registry.add_command(
+        "nested-lattice",
+        "shapeparam.cli.demo_nested:nested",
+        help="Paper Fig. 1b: a coarse global lattice and a fine local one at the leading edge.",
+        group="demo",
+    )
