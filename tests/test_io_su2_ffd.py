@@ -32,7 +32,7 @@ def section_2d(ni=5, blending="BEZIER", extra=""):
         x = -0.55 + 1.1 * i / (ni - 1)
         for j in range(2):
             for k in range(2):
-                y = -0.55 + 1.1 * j + 0.1 * np.sin(i)  # curved rows
+                y = float(-0.55 + 1.1 * j + 0.1 * np.sin(i))  # curved rows
                 lines.append(f"{i}\t{j}\t{k}\t{x!r}\t{y!r}\t{k - 0.5}")
     lines += ["FFD_SURFACE_POINTS= 1", "body\t0\t0.5\t0.5\t0.5", extra]
     return "\n".join(lines) + "\n"

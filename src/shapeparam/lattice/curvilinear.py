@@ -98,7 +98,8 @@ def _grid(control_grid: ArrayLike) -> NDArray:
         )
     if not np.isfinite(G).all():
         bad = np.argwhere(~np.isfinite(G))[0]
-        raise InputError(f"`control_grid` has a non-finite coordinate at control {tuple(bad[:-1])}")
+        where = tuple(int(v) for v in bad[:-1])
+        raise InputError(f"`control_grid` has a non-finite coordinate at control {where}")
     return G
 
 
