@@ -38,6 +38,8 @@ _LAZY = {
     "Design": "shapeparam.core.design:Design",
     "SolveResult": "shapeparam.core.result:SolveResult",
     "Lattice": "shapeparam.lattice.lattice:Lattice",
+    "CurvilinearLattice": "shapeparam.lattice.curvilinear:CurvilinearLattice",
+    "NestedLattice": "shapeparam.lattice.nested:NestedLattice",
     "PilotPoint": "shapeparam.constraints.linear:PilotPoint",
     "RelativePosition": "shapeparam.constraints.linear:RelativePosition",
     "FixedRegion": "shapeparam.constraints.linear:FixedRegion",

@@ -29,6 +29,8 @@ from .plot3d import (
     write_lattice,
     write_plot3d,
 )
+from .pygem_prm import read_prm, write_prm
+from .su2_ffd import read_su2_config_ffd, read_su2_ffd, write_su2_ffd
 from .vtk import read_vtk, write_vtk
 
 __all__ = [
@@ -42,6 +44,9 @@ __all__ = [
     "read_lattice",
     "read_lattices",
     "read_plot3d",
+    "read_prm",
+    "read_su2_config_ffd",
+    "read_su2_ffd",
     "read_tri",
     "read_trimesh",
     "read_vtk",
@@ -50,6 +55,8 @@ __all__ = [
     "write_geometry",
     "write_lattice",
     "write_plot3d",
+    "write_prm",
+    "write_su2_ffd",
     "write_tri",
     "write_trimesh",
     "write_vtk",
