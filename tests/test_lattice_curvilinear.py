@@ -176,3 +176,25 @@ def test_a_model_on_a_swept_lattice_meets_its_targets_with_exact_sensitivities()
     h = 1e-6
     bumped = model.solve({a: target + [0, 0, h]}).points
     assert np.allclose((bumped - result.points).ravel() / h, S[:, 2], atol=1e-6)
+
+
+def test_the_compiled_and_numpy_newton_agree():
+    from shapeparam.lattice import _newton_jit
+    from shapeparam.lattice.inversion import invert
+
+    if not _newton_jit.available():
+        pytest.skip("numba is not installed: only the numpy Newton runs")
+    rng = np.random.default_rng(11)
+    for shape, deg in (((6, 4, 3), [3, 2, 1]), ((5, 4), [2, 3]), ((4, 3, 3), None)):
+        basis = "bernstein" if deg is None else "bspline"
+        lat = CurvilinearLattice(random_block(rng, shape), basis=basis, degree=deg)
+        x = lat.evaluate(rng.uniform(0, 1, (300, len(shape))))
+        x[:5] = lat.control_points.max(axis=0) + lat.size * rng.uniform(0.1, 1, (5, len(shape)))
+        tree, samples, at = lat._sampled()
+        args = (x - lat._center, lat._rest_axes, lat._rel_points, tree, samples)
+        kw = {"tol": lat.tolerance, "orientation": lat._orientation, "sample_jacobians": at}
+        fast, slow = invert(*args, compiled=True, **kw), invert(*args, compiled=False, **kw)
+        assert np.array_equal(fast.embedded, slow.embedded) and not fast.embedded[:5].any()
+        ok = fast.embedded
+        assert np.allclose(fast.u[ok], slow.u[ok], atol=1e-9)
+        assert fast.distance[ok].max() <= lat.tolerance

@@ -213,6 +213,36 @@ def _newton(
     return u, dist, det, iterations
 
 
+def _solve(
+    x: NDArray,
+    u0: NDArray,
+    axes: Sequence[AxisBasis],
+    points: NDArray,
+    tol: float,
+    bounded: bool,
+    near: float,
+    compiled: bool,
+) -> tuple[NDArray, NDArray, NDArray, int]:
+    """Projected Newton from ``u0``: the compiled kernel when asked and available, else numpy."""
+    if compiled and x.shape[0] and all(b.kind in ("bspline", "bernstein") for b in axes):
+        from . import _newton_jit
+
+        if _newton_jit.available():
+            u, dist, det = _newton_jit.newton(
+                x,
+                u0,
+                [b.knots for b in axes],
+                [b.polynomial_degree for b in axes],
+                [b.n for b in axes],
+                points,
+                tol,
+                bounded,
+                MAX_NEWTON,
+            )
+            return u, dist, det, MAX_NEWTON
+    return _newton(x, u0, axes, points, tol, bounded, near)
+
+
 def invert(
     x: NDArray,
     axes: Sequence[AxisBasis],
@@ -224,6 +254,7 @@ def invert(
     bounded: bool = True,
     orientation: float = 1.0,
     sample_jacobians: tuple[NDArray, NDArray] | None = None,
+    compiled: bool = True,
 ) -> Inversion:
     """Parameters of points ``x`` ``(n, d)`` in the spline map of ``points``.
 
@@ -248,6 +279,10 @@ def invert(
     sample_jacobians : ((s, d), (s, d, d)) ndarrays, optional
         ``X`` and ``J`` at the samples: the start is then one Newton step from the nearest
         sample instead of the sample itself.
+    compiled : bool
+        Use the numba kernel of :mod:`shapeparam.lattice._newton_jit` when numba is installed
+        (same iteration; the numpy one is the fallback).  Every axis must be a B-spline or
+        Bernstein basis (rest maps always are).
 
     Returns
     -------
@@ -257,7 +292,8 @@ def invert(
     near = NEAR * tol / EMBED_SCALE
     _, nearest = tree.query(x)
     u0 = samples[nearest]
-    if sample_jacobians is not None:  # a first Newton step from the sample, for free
+    fast = compiled and all(b.kind in ("bspline", "bernstein") for b in axes)
+    if sample_jacobians is not None and not fast:  # a first Newton step from the sample
         Xs, Js = sample_jacobians
         det0 = np.linalg.det(Js[nearest])
         ok = orientation * det0 > 0
@@ -266,7 +302,7 @@ def invert(
         u0 = u0 + step
         if bounded:
             np.clip(u0, 0.0, 1.0, out=u0)
-    u, dist, det, iters = _newton(x, u0, axes, points, tol, bounded, near)
+    u, dist, det, iters = _solve(x, u0, axes, points, tol, bounded, near, compiled)
     failed = np.flatnonzero(dist > tol)
     if bounded:  # stuck on a bound: outside the block; only interior failures are retried
         interior = ((u[failed] > 0.0) & (u[failed] < 1.0)).all(axis=1)
@@ -279,8 +315,8 @@ def invert(
             if not again.any():
                 break
             idx = failed[again]
-            u2, d2, det2, it2 = _newton(
-                x[idx], samples[starts[again, j]], axes, points, tol, bounded, near
+            u2, d2, det2, it2 = _solve(
+                x[idx], samples[starts[again, j]], axes, points, tol, bounded, near, compiled
             )
             better = d2 < dist[idx]
             u[idx[better]], dist[idx[better]], det[idx[better]] = (
