@@ -37,11 +37,16 @@ def shapeparam_register_energies(registry: Registry) -> None:
 
 
 @hookimpl
-def shapeparam_register_commands(registry: Registry) -> None:
-    """Register the nested-lattice demonstration (paper Fig. 1b)."""
-    registry.add_command(
-        "nested-lattice",
-        "shapeparam.cli.demo_nested:nested",
-        help="Paper Fig. 1b: a coarse global lattice and a fine local one at the leading edge.",
-        group="demo",
+def shapeparam_register_benchmarks(registry) -> None:
+    """The lattice on ``shapeparam bench``: the resolution of Fig. 3-7's fine case, the paper's
+    240-point wing lattice and Table 1's 4x4x4."""
+    registry.add_benchmark(
+        "lattice-elastic",
+        deformer="lattice",
+        energy="elastic",
+        options={
+            "airfoil": {"shape": (18, 10), "padding": 0.15},
+            "wing": {"shape": (5, 12, 4)},
+            "large": {"shape": (4, 4, 4)},
+        },
     )
