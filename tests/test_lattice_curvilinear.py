@@ -198,3 +198,20 @@ def test_the_compiled_and_numpy_newton_agree():
         ok = fast.embedded
         assert np.allclose(fast.u[ok], slow.u[ok], atol=1e-9)
         assert fast.distance[ok].max() <= lat.tolerance
+
+
+def test_a_curvilinear_model_round_trips_through_a_case_file(tmp_path):
+    from shapeparam.case import load_case
+
+    foil = sp.airfoil.naca4("0012", n=41)
+    grid = box_grid((-0.2, -0.3), (1.4, 0.6), (5, 4))
+    grid[..., 0] += 0.1 * grid[..., 1]  # sheared: not a box
+    lat = CurvilinearLattice(grid, degree=[2, 3])
+    model = sp.ShapeModel(foil, deformer=lat, energy="elastic")
+    le = model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
+    path = model.save(tmp_path / "case.toml")
+    again = load_case(path).model
+    assert again.deformer.control_grid.tobytes() == lat.control_grid.tobytes()
+    assert again.deformer.degrees == (2, 3)
+    target = foil.points[foil.nearest((0, 0))] + [0.0, 0.01]
+    assert np.array_equal(model.solve({le: target}).points, again.solve({"le": target}).points)

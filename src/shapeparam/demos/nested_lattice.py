@@ -1,4 +1,4 @@
-"""``shapeparam demo nested-lattice``: the paper's Fig. 1b, a coarse global and a fine local lattice.
+"""``shapeparam demo nested-lattice``: paper Fig. 1b, a coarse global and a fine local lattice.
 
 An airfoil sits in a coarse global lattice; a fine local lattice at the leading edge rides on
 it (its controls are embedded in the global one) and adds local detail.  One elastic solve
@@ -194,6 +194,7 @@ def nested(
         f"global {'x'.join(map(str, coarse))} + local {'x'.join(map(str, fine))} lattice: "
         f"max residual {summary['max_residual']:.2e}, energy {summary['energy']:.3g}; "
         f"global controls moved up to {summary['parent_max_move']:.4f}, local ones carried "
-        f"{summary['child_carried_max_move']:.4f} plus their own {summary['child_own_max_move']:.4f}"
+        f"{summary['child_carried_max_move']:.4f} plus their own "
+        f"{summary['child_own_max_move']:.4f}"
     )
     click.echo(f"wrote {png} and {out / 'report.json'}")

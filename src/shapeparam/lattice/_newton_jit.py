@@ -111,12 +111,12 @@ def _build():
                             dij0 = dvals[0, i] * vals[1, j]
                             dij1 = vals[0, i] * dvals[1, j]
                             base = ((first[0] + i) * shape[1] + first[1] + j) * shape[2]
-                            for l in range(degrees[2] + 1):
-                                c = base + first[2] + l
-                                w = vij * vals[2, l]
-                                w0 = dij0 * vals[2, l]
-                                w1 = dij1 * vals[2, l]
-                                w2 = vij * dvals[2, l]
+                            for q3 in range(degrees[2] + 1):
+                                c = base + first[2] + q3
+                                w = vij * vals[2, q3]
+                                w0 = dij0 * vals[2, q3]
+                                w1 = dij1 * vals[2, q3]
+                                w2 = vij * dvals[2, q3]
                                 for k in range(3):
                                     P = points[c, k]
                                     X[k] += w * P

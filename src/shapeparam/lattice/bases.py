@@ -4,7 +4,8 @@ A lattice axis with ``n`` control points maps a parameter :math:`u` to weights o
 *window* of ``width`` controls.  Every basis returns, vectorized over ``m`` parameters,
 ``values`` ``(m, width)``, ``first`` ``(m,)`` (the window's first control) and, on request, the
 derivatives ``dvalues`` ``(m, width)`` with respect to ``u`` — the same layout as
-:mod:`shapeparam.lattice.bspline`, so the fast :class:`~shapeparam.lattice.embedding.LatticeEmbedding`
+:mod:`shapeparam.lattice.bspline`, so the fast
+:class:`~shapeparam.lattice.embedding.LatticeEmbedding`
 applies any of them.
 
 Kinds (table :data:`KINDS`)
@@ -26,7 +27,8 @@ Kinds (table :data:`KINDS`)
     :math:`(-c t^3 + 2c t^2 - c t,\ (2-c) t^3 + (c-3) t^2 + 1,\ (c-2) t^3 + (3-2c) t^2 + c t,\
     c t^3 - c t^2)`; B-spline: the uniform cubic B-spline weights.  Blender applies them to
     control *displacements* over a regular rest grid, so the rest map of such an axis is the
-    piecewise-linear interpolation of the rest controls at ``u_i = i/(n-1)`` (:meth:`AxisBasis.rest`).
+    piecewise-linear interpolation of the rest controls at ``u_i = i/(n-1)``
+    (:meth:`AxisBasis.rest`).
     They extrapolate beyond ``[0, 1]`` as Blender does.
 
 Examples
@@ -337,7 +339,7 @@ class AxisBasis:
 def axis_bases(
     shape: Sequence[int],
     basis: str | Sequence[str] = "bspline",
-    degree: int | None | Sequence[int | None] = None,
+    degree: int | Sequence[int | None] | None = None,
 ) -> tuple[AxisBasis, ...]:
     """Per-axis bases of a lattice of ``shape``.
 

@@ -178,6 +178,11 @@ class CurvilinearLattice(Deformer):
             )
         self._outside = outside
         self._params = {"basis": basis, "degree": degree, "outside": outside}
+        # what a case file needs to rebuild it (Deformer.rebuilt, case.save): plain data
+        self._options = {"control_grid": G.tolist(), "outside": outside}
+        self._options["basis"] = basis if isinstance(basis, str) else list(basis)
+        if degree is not None:
+            self._options["degree"] = degree if np.isscalar(degree) else list(degree)
         lo, hi = G.reshape(-1, d).min(axis=0), G.reshape(-1, d).max(axis=0)
         self._size = float(np.linalg.norm(hi - lo))
         self._center = 0.5 * (lo + hi)
@@ -275,9 +280,15 @@ class CurvilinearLattice(Deformer):
 
     @classmethod
     def for_geometry(cls, geometry: Geometry, **options: Any) -> CurvilinearLattice:
-        """Build a box-shaped lattice around ``geometry`` (selection by name; ``shape``
-        defaults to 4 control points per axis)."""
+        """Build a lattice for ``geometry`` (selection by name, case files).
+
+        With ``control_grid`` the lattice is that grid (the geometry is not consulted);
+        otherwise a box-shaped lattice around the geometry, ``shape`` defaulting to 4 control
+        points per axis, ``padding`` to 0.1.
+        """
         options = dict(options)
+        if "control_grid" in options:
+            return cls(options.pop("control_grid"), **options)
         shape = options.pop("shape", 4)
         return cls.around(geometry, shape, **options)
 
@@ -391,7 +402,8 @@ class CurvilinearLattice(Deformer):
         if inv.folded.any() or self._outside == "error":
             idx = np.flatnonzero(bad)
             named = ", ".join(
-                f"{int(i)} ({'fold' if inv.folded[i] else 'outside'}, distance {inv.distance[i]:.3g})"
+                f"{int(i)} ({'fold' if inv.folded[i] else 'outside'}, "
+                f"distance {inv.distance[i]:.3g})"
                 for i in idx[:NAMED]
             )
             more = f" and {idx.size - NAMED} more" if idx.size > NAMED else ""

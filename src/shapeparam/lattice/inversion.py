@@ -8,7 +8,8 @@ parameters :math:`u \in [0, 1]^d` to space,
 the trivariate (bivariate in 2D) spline volume of the grid.  Embedding a point :math:`x` means
 solving :math:`X(u) = x`.  :func:`invert` does it with Newton's method,
 
-.. math:: u \leftarrow \Pi_{[0,1]^d}\big(u + J(u)^{-1} (x - X(u))\big), \qquad J = \partial X / \partial u,
+.. math:: u \leftarrow \Pi_{[0,1]^d}\big(u + J(u)^{-1} (x - X(u))\big),
+          \qquad J = \partial X / \partial u,
 
 started from the nearest sample of a pre-sampled parameter grid (a KD-tree query) and projected
 onto the parameter bounds.  A point is embedded when :math:`|X(u) - x| \le` ``tol``; every other

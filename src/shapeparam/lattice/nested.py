@@ -183,7 +183,7 @@ class NestedLattice(Deformer):
         D = self.check_parameters(D)
         Dp = D[: self._parent.n_control]
         out = []
-        for c, child in enumerate(self._children):
+        for c in range(len(self._children)):
             total = self._carry[c] @ Dp
             total[self._keep[c]] += D[self._offsets[c + 1] : self._offsets[c + 2]]
             out.append(total)
