@@ -40,6 +40,7 @@ _LAZY = {
     "Lattice": "shapeparam.lattice.lattice:Lattice",
     "CurvilinearLattice": "shapeparam.lattice.curvilinear:CurvilinearLattice",
     "NestedLattice": "shapeparam.lattice.nested:NestedLattice",
+    "MultiBlockLattice": "shapeparam.lattice.multiblock:MultiBlockLattice",
     "PilotPoint": "shapeparam.constraints.linear:PilotPoint",
     "RelativePosition": "shapeparam.constraints.linear:RelativePosition",
     "FixedRegion": "shapeparam.constraints.linear:FixedRegion",

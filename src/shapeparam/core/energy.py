@@ -33,7 +33,9 @@ class Energy(ABC):
     Subclasses implement :meth:`part_matrix` for a single (non-composite) deformer; the matrix of
     a composite deformer is the block diagonal of its parts' matrices (restricted to the controls
     of each part that act, where the composite says so in ``part_selections``: a sequence, per
-    part, of control indices or ``None`` for all).  An energy that needs
+    part, of control indices or ``None`` for all).  Parts that share controls give
+    ``part_maps`` instead (per part a sparse ``(n_part_control, n_control)`` map) and
+    ``K = Σ P_kᵀ K_k P_k``.  An energy that needs
     structure a deformer does not have (a lattice stencil on an RBF backend) raises
     :class:`~shapeparam.errors.EnergyNotApplicableError` naming both.
     """
@@ -50,6 +52,15 @@ class Energy(ABC):
         if len(parts) == 1 and parts[0] is deformer:
             return sps.csr_array(self.part_matrix(deformer))
         blocks = [self.matrix(p) for p in parts]
+        # parts that share controls: K = sum_k P_k^T K_k P_k (P_k: part control -> control)
+        maps = getattr(deformer, "part_maps", None)
+        if maps is not None:
+            d = deformer.dim
+            K = sps.csr_array((deformer.n_dof, deformer.n_dof))
+            for Kp, P in zip(blocks, maps):
+                Pd = sps.kron(sps.csr_array(P), sps.identity(d, format="csr"), format="csr")
+                K = K + Pd.T @ Kp @ Pd
+            return sps.csr_array(K)
         # a part may act through a subset of its controls (the others held at zero)
         selections = getattr(deformer, "part_selections", None)
         if selections is not None:
