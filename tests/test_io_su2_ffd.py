@@ -118,3 +118,37 @@ def test_config_keywords_define_boxes_from_corners(tmp_path):
     cfg.write_text("FFD_DEGREE= (4, 3, 1)\n")
     with pytest.raises(FileFormatError, match="missing config key FFD_DEFINITION"):
         read_su2_config_ffd(cfg)
+
+
+def test_nested_su2_boxes_become_a_nested_lattice(tmp_path):
+    from shapeparam.io.su2_ffd import su2_deformers
+    from shapeparam.lattice.nested import NestedLattice
+
+    parent = read_su2_config_ffd_text(tmp_path, "MAIN", (-1.0, -1.0, 2.0, 2.0), (3, 2))
+    child = read_su2_config_ffd_text(tmp_path, "LE", (-0.5, -0.5, 0.5, 1.0), (4, 3))
+    parent.children, child.parents, child.level = ["LE"], ["MAIN"], 1
+    path = write_su2_ffd(tmp_path / "nested.su2", [parent, child])
+    boxes = read_su2_ffd(path)
+    assert boxes[0].children == ["LE"] and boxes[1].parents == ["MAIN"]
+    (deformer,) = su2_deformers(boxes)
+    assert isinstance(deformer, NestedLattice)
+    pts = np.array([[-0.4, -0.3], [0.9, 0.5]])  # one in the child, one only in the parent
+    D = np.zeros((deformer.n_control, 2))
+    D[:, 1] = 0.1  # every control of both boxes up by 0.1
+    moved = deformer.deform(pts, D)
+    assert np.allclose(moved[:, 1] - pts[:, 1], [0.2, 0.1])  # carried + own inside the child
+    boxes[1].children = ["NOPE"]
+    with pytest.raises(Exception, match="'NOPE', which is not in the file"):
+        su2_deformers(boxes)
+
+
+def read_su2_config_ffd_text(tmp_path, tag, box, degrees):
+    x0, y0, w, h = box
+    cfg = tmp_path / f"{tag}.cfg"
+    corners = [(x0, y0), (x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h)]
+    flat = ", ".join(f"{x}, {y}, 0.0" for x, y in corners)
+    cfg.write_text(
+        f"FFD_DEFINITION= ({tag}, {flat})\nFFD_DEGREE= ({degrees[0]}, {degrees[1]}, 0)\n"
+    )
+    (b,) = read_su2_config_ffd(cfg, dim=2)
+    return b

@@ -38,7 +38,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,6 +54,7 @@ __all__ = [
     "SU2Box",
     "read_su2_config_ffd",
     "read_su2_ffd",
+    "su2_deformers",
     "su2_ffd_text",
     "write_su2_ffd",
 ]
@@ -470,3 +471,52 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
             )
         )
     return boxes
+
+
+def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
+    """Deformers of SU2 boxes: one per top-level box, a
+    :class:`~shapeparam.lattice.nested.NestedLattice` where the box has children (SU2's nested
+    FFD: the parent moves the child's control points, the child adds its own; SU2 does not hold
+    a child's boundary layer, so neither does this: ``fix_boundary=False``).
+
+    Parameters
+    ----------
+    boxes : list of SU2Box
+        As :func:`read_su2_ffd` returns them.
+    outside : {"ignore", "error"}
+        Policy of the top-level lattices for points outside them (SU2 leaves them alone).
+
+    Raises
+    ------
+    InputError
+        A child or parent tag that names no box, nesting deeper than one level.
+    """
+    from ..lattice.nested import NestedLattice
+
+    by_tag = {b.tag: b for b in boxes}
+    for b in boxes:
+        for t in (*b.parents, *b.children):
+            if t not in by_tag:
+                raise InputError(f"SU2 box {b.tag!r} names box {t!r}, which is not in the file")
+    out = []
+    for b in boxes:
+        if b.parents:
+            continue
+        if not b.children:
+            out.append(b.lattice(outside=outside))
+            continue
+        children = [by_tag[t] for t in b.children]
+        for c in children:
+            if c.children:
+                raise InputError(
+                    f"SU2 box {c.tag!r} is a child with children of its own: only one level of "
+                    "nesting is supported"
+                )
+        out.append(
+            NestedLattice(
+                b.lattice(outside=outside),
+                [c.lattice(outside="ignore") for c in children],
+                fix_boundary=False,
+            )
+        )
+    return out
