@@ -41,6 +41,10 @@ DEMOS: dict[str, tuple[str, str]] = {
         "shapeparam.demos.nonlinear:nonlinear",
         "Volume, area, angle and straightness held exactly.",
     ),
+    "nested-lattice": (
+        "shapeparam.demos.nested_lattice:nested",
+        "Paper Fig. 1b: a coarse global lattice and a fine local one at the leading edge.",
+    ),
 }
 
 
