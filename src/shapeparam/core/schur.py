@@ -37,7 +37,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from ..errors import SolveError
-from .solver import KKTFactorization
+from .kkt import KKTFactorization
 
 __all__ = ["NotDefinite", "SchurKKT"]
 

@@ -30,8 +30,6 @@ Two implementations share one interface (:class:`KKTFactorization`):
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
-
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
@@ -39,42 +37,12 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from ..errors import SolveError
+from .kkt import KKTFactorization
 
 __all__ = ["KKTFactorization", "DenseNullSpace", "SparseKKT", "factorize", "DENSE_LIMIT"]
 
 #: Above this many unknowns ``N`` the sparse KKT factorization is used by default.
 DENSE_LIMIT = 4000
-
-
-class KKTFactorization(ABC):
-    """A factorization for fixed ``K`` and ``J``; :meth:`solve` costs a back-substitution."""
-
-    n_dof: int
-    n_rows: int
-    #: rank of ``J`` (independent parameter rows)
-    rank: int
-    #: ``σ_max / σ_min`` of ``J`` over its rank: how much a target change can be amplified
-    condition: float
-
-    @abstractmethod
-    def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
-        """Step ``Δ`` ``(N,)`` minimising ``ΔᵀKΔ + 2 gᵀΔ`` subject to ``JΔ = r`` (best fit).
-
-        Parameters
-        ----------
-        r : (m,) ndarray
-            Requested change of the parameter values.
-        g : (N,) ndarray, optional
-            ``K Dᵏ − b``: the energy gradient (halved) at the current iterate; zero from rest.
-        """
-
-    @abstractmethod
-    def gain(self) -> NDArray:
-        """``dΔ/dr`` ``(N, m)`` dense: the exact sensitivity of the step to the targets."""
-
-    @abstractmethod
-    def multipliers(self, grad: NDArray) -> NDArray:
-        """Lagrange multipliers ``λ`` ``(m,)`` with ``Jᵀλ ≈ −grad`` (least squares)."""
 
 
 class DenseNullSpace(KKTFactorization):

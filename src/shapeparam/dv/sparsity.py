@@ -17,11 +17,13 @@ the matching entries at an ``x``, computed with one multi-column apply per coord
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .problem import DesignProblem
+if TYPE_CHECKING:  # typing only: problem.py imports this module lazily
+    from .problem import DesignProblem
 
 __all__ = ["PointStructure", "structure", "values"]
 
