@@ -20,6 +20,7 @@ __all__ = [
     "EnergyNotApplicableError",
     "SolveError",
     "FileFormatError",
+    "MeshQualityError",
 ]
 
 
@@ -85,3 +86,17 @@ class FileFormatError(InputError):
         super().__init__(f"{where}: {message}")
         self.path = path
         self.line = line
+
+
+class MeshQualityError(InputError):
+    """A deformed volume mesh would have inverted cells (or a folded map); nothing was written.
+
+    Attributes
+    ----------
+    report : Any
+        The quality report (before/after numbers, where the inverted cells are).
+    """
+
+    def __init__(self, message: str, *, report: Any = None) -> None:
+        super().__init__(message)
+        self.report = report

@@ -101,29 +101,57 @@ def _print_survey(info: dict) -> None:
 # ---------------------------------------------------------------------------------- deform
 @click.command()
 @click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
-@output_option("Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...).")
+@click.option("--output", "--out", "-o", "output", required=True,
+              type=click.Path(path_type=Path),
+              help="Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...); "
+                   "with --mesh, the deformed volume mesh (.su2 .vtu .cgns, or an OpenFOAM case "
+                   "directory).")
 @set_option()
 @click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the deformed lattice as a Plot3D FFD file.")
+@click.option("--mesh", "mesh_path", type=click.Path(exists=True, path_type=Path),
+              help="A volume mesh to deform with the same deformation (.su2 .vtu .cgns, or an "
+                   "OpenFOAM case / polyMesh directory).")
+@click.option("--freeze-layers", default=2, show_default=True, type=click.IntRange(0, 3),
+              help="With --mesh: outer control layers held still (2: motion C1 across the "
+                   "lattice boundary).")
+@click.option("--allow-inverted", is_flag=True,
+              help="With --mesh: write the mesh even if the deformation inverts cells.")
+@click.option("--chunk", type=click.IntRange(min=1000), default=None,
+              help="With --mesh: move the mesh points this many at a time (large meshes).")
 @force_option()
 @json_option()
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
+           mesh_path: Path | None, freeze_layers: int, allow_inverted: bool, chunk: int | None,
            force: bool, as_json: bool) -> None:
-    """Solve a parameterization file and write the deformed geometry.
+    """Solve a parameterization file and write the deformed geometry (or volume mesh).
 
     Targets come from the file; --set changes some of them for this run.  Prints the residual
-    table: every parameter's target, achieved value and residual.
+    table: every parameter's target, achieved value and residual.  With --mesh the volume mesh
+    is moved by the same deformation, its quality checked before writing (a deformation that
+    inverts cells is refused unless --allow-inverted), and written with only its coordinates
+    changed.
     """
     from ..io import write_geometry, write_lattice
 
+    quality = None
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
         support.check_outputs([output, lattice_out], case, force)
+        if mesh_path is not None and output.resolve() == mesh_path.resolve():
+            from ..errors import InputError
+
+            raise InputError(f"refusing to overwrite the input mesh `{mesh_path}`")
         result = support.solve(case)
-        deformed = case.model.deformed_geometry()
-        write_geometry(output, deformed)
-        written = [str(output)]
+        written = []
+        if mesh_path is None:
+            deformed = case.model.deformed_geometry()
+            write_geometry(output, deformed)
+        else:
+            quality = _deform_mesh(case, result, mesh_path, output, freeze_layers,
+                                   allow_inverted, chunk, force)
+        written.append(str(output))
         if lattice_out is not None:
             lattices, disps = _lattices(case.model, result.D)
             write_lattice(lattice_out, lattices, disps)
@@ -137,6 +165,8 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
                                                  axis=1).max(initial=0.0)),
         "timings": result.timings, "parameters": rows,
     }
+    if quality is not None:
+        summary["mesh_quality"] = quality.as_dict()
     if as_json:
         support.emit_json(summary)
         return
@@ -145,7 +175,54 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     console.print(f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
                   f"{result.iterations} iteration(s), max displacement "
                   f"{summary['max_displacement']:.4g}")
+    if quality is not None:
+        console.print(_quality_table(quality))
     console.print(f"wrote {', '.join(written)}")
+
+
+def _deform_mesh(case, result, mesh_path: Path, output: Path, freeze_layers: int,
+                 allow_inverted: bool, chunk: int | None, force: bool):
+    """Move a volume mesh by the solved deformation; check it; write it."""
+    from ..io.volume_mesh import read_volume_mesh, write_volume_mesh
+    from ..volume.check import deform_checked
+    from ..volume.deform import MeshDeformation
+
+    with support.status(f"reading {mesh_path.name}"):
+        mesh = read_volume_mesh(mesh_path)
+    d = case.model.deformer.dim
+    coords = tuple(range(d)) if mesh.dim > d else None
+    with support.status(f"embedding {mesh.n_points} mesh points"):
+        md = MeshDeformation(case.model.deformer, mesh, freeze_layers=freeze_layers,
+                             coordinates=coords, chunk=chunk)
+        md.check_surface(case.model.geometry.points)
+    with support.status("deforming and checking the mesh"):
+        deformed, report = deform_checked(md, result.D, allow_inverted=allow_inverted)
+    with support.status(f"writing {output}"):
+        write_volume_mesh(output, deformed, overwrite=force)
+    return report
+
+
+def _quality_table(report):
+    from rich.table import Table
+
+    table = Table(title="volume mesh quality")
+    table.add_column("")
+    table.add_column("before", justify="right")
+    table.add_column("after", justify="right")
+    b, a = report.before, report.after
+    for label, x, y in [
+        ("cells", b.n_cells, a.n_cells),
+        ("inverted cells", b.n_inverted, a.n_inverted),
+        ("min volume", f"{b.min_volume:.4g}", f"{a.min_volume:.4g}"),
+        ("max skewness", f"{b.max_skewness:.4g}", f"{a.max_skewness:.4g}"),
+        ("max non-orthogonality", f"{b.max_non_orthogonality:.3f}", f"{a.max_non_orthogonality:.3f}"),
+        ("min scaled Jacobian", "-" if b.min_scaled_jacobian is None else f"{b.min_scaled_jacobian:.4g}",
+         "-" if a.min_scaled_jacobian is None else f"{a.min_scaled_jacobian:.4g}"),
+    ]:
+        table.add_row(label, str(x), str(y))
+    if report.fold is not None:
+        table.add_row("lattice map min det J", "1", f"{report.fold.min_det:.4g}")
+    return table
 
 
 def _lattices(model, D):

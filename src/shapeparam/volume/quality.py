@@ -173,6 +173,28 @@ def scaled_jacobians(mesh: VolumeMesh) -> NDArray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
+def _face_mean(topo: PolyTopology, fc: NDArray, cells: NDArray) -> NDArray:
+    """Mean of the face centres of some cells ``(k, 3)`` (a location that stays inside an
+    inverted cell, unlike its volume-weighted centre)."""
+    out = np.zeros((cells.size, 3))
+    if not cells.size:
+        return out
+    pos = {int(c): i for i, c in enumerate(cells)}
+    count = np.zeros(cells.size)
+    ni = topo.n_internal_faces
+    for f, c in enumerate(topo.owner):
+        i = pos.get(int(c))
+        if i is not None:
+            out[i] += fc[f]
+            count[i] += 1
+    for f, c in enumerate(topo.neighbour[:ni]):
+        i = pos.get(int(c))
+        if i is not None:
+            out[i] += fc[f]
+            count[i] += 1
+    return out / np.maximum(count, 1)[:, None]
+
+
 def _mean_angle(angles: NDArray) -> float:
     """OpenFOAM's "average" non-orthogonality: the angle of the mean cosine (faces with a
     positive cosine)."""
@@ -257,6 +279,7 @@ def mesh_quality(mesh: VolumeMesh, *, topology: PolyTopology | None = None) -> M
     nonorth = non_orthogonality(topo, cc, fa)
     skew = skewness(pts, topo, cc, fc, fa)
     inv = np.flatnonzero(bad)
+    where = _face_mean(topo, fc, inv[:20])
     return MeshQuality(
         n_cells=int(vol.shape[0]),
         min_volume=float(vol.min(initial=np.inf)),
@@ -264,7 +287,7 @@ def mesh_quality(mesh: VolumeMesh, *, topology: PolyTopology | None = None) -> M
         total_volume=float(vol.sum()),
         n_inverted=int(inv.size),
         inverted=tuple(int(i) for i in inv[:20]),
-        inverted_centres=tuple(tuple(float(v) for v in cc[i]) for i in inv[:20]),
+        inverted_centres=tuple(tuple(float(v) for v in row) for row in where),
         min_scaled_jacobian=sj,
         max_skewness=float(skew.max(initial=0.0)),
         max_non_orthogonality=float(nonorth.max(initial=0.0)),
