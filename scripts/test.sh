@@ -16,6 +16,22 @@ if ! command -v gfortran >/dev/null 2>&1; then
   fi
 fi
 
+# --- OpenFOAM (shapeparam-openfoam plugin) -------------------------------------------------
+# The plugin's flow tests run OpenFOAM's adjointOptimisationFoam on its NACA 0012 tutorial case;
+# install Debian's openfoam + openfoam-examples when root and missing.  Once installed here the
+# tests must not skip (SHAPEPARAM_EXPECT_OPENFOAM=1 turns a skip into a failure under CI=true).
+if ! command -v adjointOptimisationFoam >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openfoam openfoam-examples >/dev/null \
+      && export SHAPEPARAM_EXPECT_OPENFOAM=1
+  else
+    echo "note: OpenFOAM is missing, so the OpenFOAM flow tests will be skipped" >&2
+  fi
+else
+  export SHAPEPARAM_EXPECT_OPENFOAM=1
+fi
+# --- end OpenFOAM -------------------------------------------------------------------------------
+
 plugins=()
 for p in plugins/*/; do
   [ -f "$p/pyproject.toml" ] && plugins+=(-e "$p")

@@ -1,0 +1,239 @@
+"""The OpenFOAM plugin: registration, dictionaries, errors, and real runs on a small O-grid.
+
+The runs need OpenFOAM (``adjointOptimisationFoam``) and its tutorials (``openfoam-examples``).
+They are skipped with the reason where those are absent — and fail instead when ``CI=true`` and
+``SHAPEPARAM_EXPECT_OPENFOAM=1`` (set by ``scripts/test.sh`` once it installed OpenFOAM), so a
+broken installation cannot pass as a skip.
+
+Measured agreement of the chained adjoint gradient with central finite differences of two
+flow solves on the 1,472-cell O-grid below (step 2e-3 chord on one pilot point): the lift
+objective within ~1-2 %, the drag objective within ~20 % (drag is the smaller, harder
+derivative for a continuous adjoint on a coarse mesh; on the 2,976-cell grid it was 1.0 % and
+17 %).  The assertions are 5 % and 35 %.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from shapeparam_openfoam import dicts
+from shapeparam_openfoam.solver import OpenFOAMSolver
+
+from shapeparam.errors import InputError
+from shapeparam.flow import FlowSolverError, FlowSolverUnavailableError
+from shapeparam.registry import build_registry
+
+
+def _openfoam_or_skip():
+    from shapeparam_openfoam.env import tutorials_dir
+
+    reason = OpenFOAMSolver.unavailable_reason()
+    if reason is None and tutorials_dir() is None:
+        reason = "OpenFOAM's tutorials (openfoam-examples) are not installed"
+    if reason is None:
+        return
+    if os.environ.get("CI") == "true" and os.environ.get("SHAPEPARAM_EXPECT_OPENFOAM") == "1":
+        pytest.fail(f"OpenFOAM was to be installed for this CI run but: {reason}")
+    pytest.skip(reason)
+
+
+# ----------------------------------------------------------------------------------- no OpenFOAM
+def test_plugin_is_installed():
+    reg = build_registry()
+    assert reg.flow_solver("openfoam") is OpenFOAMSolver
+    names = [e.command_name for e in reg.commands("demo")]
+    assert "openfoam-naca0012" in names
+
+
+def test_optimisation_dict_has_every_objective_and_point_sensitivities():
+    text = dicts.optimisation_dict(
+        {
+            "lift": {"type": "force", "direction": [0, -1, 0], "patches": ["a", "b"]},
+            "drag": {"type": "force", "direction": [1, 0, 0], "patches": ["a", "b"]},
+        },
+        wall_patches=["a", "b"],
+        primal_iterations=10,
+        adjoint_iterations=20,
+    )
+    assert text.count("adjointSimple") == 2 and "liftAdj" in text and "dragAdj" in text
+    assert "includeSurfaceArea true;" in text and "patches         (a b);" in text
+    assert "nIters 10;" in text and text.count("nIters 20;") == 2
+    assert text.count("{") == text.count("}")
+    ctrl = dicts.with_function(
+        "application x;\n",
+        dicts.forces_function(["a"], lift_dir=(0, 1, 0), drag_dir=(1, 0, 0), mag_u=6.0),
+    )
+    assert "functions\n{" in ctrl and "forceCoeffs" in ctrl and ctrl.count("{") == ctrl.count("}")
+
+
+def test_missing_openfoam_is_a_clear_error(monkeypatch, tmp_path):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    reason = OpenFOAMSolver.unavailable_reason()
+    assert reason is not None and "apt-get install openfoam" in reason
+    from shapeparam_openfoam.env import run_program
+
+    with pytest.raises(
+        FlowSolverUnavailableError, match="adjointOptimisationFoam is not installed"
+    ):
+        run_program(["adjointOptimisationFoam"], tmp_path, tmp_path / "log")
+
+
+def _template(tmp_path: Path) -> Path:
+    from shapeparam_openfoam.mesh import write_ogrid_case_mesh
+
+    t = tmp_path / "template"
+    for sub in ("0", "constant", "system"):
+        (t / sub).mkdir(parents=True)
+    (t / "system" / "controlDict").write_text("application adjointOptimisationFoam;\n")
+    write_ogrid_case_mesh(t, n_around=32, n_radial=12)
+    return t
+
+
+def test_bad_template_and_patch_are_named(tmp_path):
+    t = _template(tmp_path)
+    with pytest.raises(InputError, match="has no 0/ directory"):
+        OpenFOAMSolver(tmp_path / "nowhere", objectives={"x": {}}, wall_patches=["w"])
+    solver = OpenFOAMSolver(t, objectives={"lift": {"type": "force"}}, wall_patches=["airfoil"])
+    with pytest.raises(InputError, match="no wall patch 'airfoil'.*pressure, suction"):
+        solver.setup(tmp_path / "run")
+    solver = OpenFOAMSolver(t, objectives={"lift": {"type": "force"}}, wall_patches=["suction"])
+    with pytest.raises(InputError, match="must have shape"):
+        solver.setup(tmp_path / "run", np.zeros((5, 3)))
+    with pytest.raises(InputError, match="unknown run conditions: mach"):
+        solver.setup(tmp_path / "run", mach=0.5)
+
+
+def test_setup_writes_whole_case_and_keeps_the_mesh_topology(tmp_path):
+    t = _template(tmp_path)
+    solver = OpenFOAMSolver(t, objectives={"lift": {"type": "force"}}, wall_patches=["suction"])
+    base = solver.baseline_mesh
+    run = solver.setup(tmp_path / "run", np.asarray(base.points) * [1.0, 1.01, 1.0])
+    pm = run.run_dir / "constant" / "polyMesh"
+    for f in ("faces", "owner", "neighbour", "boundary"):
+        assert (pm / f).read_bytes() == (t / "constant" / "polyMesh" / f).read_bytes()
+    assert "liftAdj" in (run.run_dir / "system" / "optimisationDict").read_text()
+    assert (run.run_dir / "run.json").is_file()
+
+
+def test_ogrid_is_valid_and_agrees_with_checkmesh():
+    from shapeparam_openfoam.mesh import naca0012_ogrid
+
+    from shapeparam.volume.quality import mesh_quality
+
+    m = naca0012_ogrid(n_around=64, n_radial=24)
+    q = mesh_quality(m)
+    assert q.n_inverted == 0 and q.max_non_orthogonality < 40
+    assert sorted(m.markers) == ["frontBack", "inlet", "pressure", "suction"]
+
+
+# ----------------------------------------------------------------------------------- with OpenFOAM
+@pytest.fixture(scope="module")
+def coarse(tmp_path_factory):
+    _openfoam_or_skip()
+    from shapeparam_openfoam.chain import AirfoilMeshParameterization
+    from shapeparam_openfoam.mesh import write_ogrid_case_mesh
+    from shapeparam_openfoam.naca import WALLS, naca_solver
+
+    root = tmp_path_factory.mktemp("openfoam")
+    write_ogrid_case_mesh(root / "mesh", n_around=64, n_radial=24)
+    solver = naca_solver(
+        root / "mesh",
+        primal_iterations=2000,
+        adjoint_iterations=3000,
+        tolerance=1e-8,
+        adjoint_tolerance=1e-6,
+        timeout=1200,
+    )
+    par = AirfoilMeshParameterization(solver.baseline_mesh, list(WALLS))
+    mesh0, _, _ = par.solve(np.zeros(par.n_design))
+    base = solver.evaluate(root / "base", mesh0)
+    grads = {k: par.gradient(v, base.info["surface_points"]) for k, v in base.sensitivities.items()}
+    return {"root": root, "solver": solver, "par": par, "base": base, "grads": grads}
+
+
+def test_primal_and_adjoint_run_converge_and_write_sensitivities(coarse):
+    base = coarse["base"]
+    assert base.converged, base.info  # primal to 1e-8, both adjoints to 1e-6
+    assert set(base.sensitivities) == {"lift", "drag"}
+    assert base.values["lift"] < 0 < base.values["drag"]  # the tutorial's sign: lift along -y
+    assert base.values["Cl"] > 0 and base.values["Cd"] > 0
+    s = base.sensitivities["lift"]
+    assert s.shape == (len(base.info["surface_points"]), 3)
+    assert np.abs(s[:, 2]).max() <= 1e-12 * np.abs(s).max()  # a 2D case: in-plane gradients
+    assert (coarse["root"] / "base" / "log.adjointOptimisationFoam").is_file()
+
+
+def test_chained_gradient_matches_finite_differences_of_two_flow_solves(coarse):
+    solver, par = coarse["solver"], coarse["par"]
+    k, eps = par.labels.index("upper-0.3"), 2e-3
+    vals = []
+    for sgn in (1, -1):
+        x = np.zeros(par.n_design)
+        x[k] = sgn * eps
+        mesh, _, _ = par.solve(x)
+        vals.append(solver.evaluate(coarse["root"] / f"fd{sgn:+d}", mesh, adjoint=False).values)
+    for name, tol in (("lift", 0.05), ("drag", 0.35)):
+        fd = (vals[0][name] - vals[1][name]) / (2 * eps)
+        adj = coarse["grads"][name][k]
+        assert adj == pytest.approx(fd, rel=tol), (name, adj, fd)
+
+
+def test_finished_run_is_resumed_not_rerun(coarse):
+    solver, par = coarse["solver"], coarse["par"]
+    mesh0, _, _ = par.solve(np.zeros(par.n_design))
+    log = coarse["root"] / "base" / "log.adjointOptimisationFoam"
+    stamp = log.stat().st_mtime_ns
+    again = solver.evaluate(coarse["root"] / "base", mesh0)
+    assert again.info.get("resumed") and log.stat().st_mtime_ns == stamp
+    assert again.values == coarse["base"].values
+    np.testing.assert_array_equal(again.sensitivities["lift"], coarse["base"].sensitivities["lift"])
+
+
+def test_failed_run_reports_the_log_tail(coarse, tmp_path):
+    solver = coarse["solver"]
+    bad = tmp_path / "bad-template"
+    shutil.copytree(solver.template, bad)
+    schemes = bad / "system" / "fvSchemes"
+    for f in list((bad / "system").glob("fvSchemes*")):
+        f.unlink()
+    schemes.write_text(
+        "FoamFile { version 2.0; format ascii; class dictionary; object fvSchemes; }\n"
+    )
+    broken = OpenFOAMSolver(
+        bad,
+        mesh=solver.mesh_dir,
+        objectives=solver.objectives,
+        wall_patches=solver.wall_patches,
+        primal_iterations=5,
+        adjoint_iterations=5,
+    )
+    run = broken.setup(tmp_path / "run")
+    with pytest.raises(FlowSolverError, match="failed .*last lines of the log.*FOAM FATAL") as info:
+        broken.run(run)
+    assert (
+        info.value.run_dir == tmp_path / "run" and not (tmp_path / "run" / "result.json").exists()
+    )
+
+
+def test_parallel_run_agrees_with_serial(coarse, tmp_path):
+    if shutil.which("mpirun") is None:
+        pytest.skip("mpirun is not installed")
+    solver = coarse["solver"]
+    short = OpenFOAMSolver(
+        solver.template,
+        mesh=solver.mesh_dir,
+        objectives={"lift": solver.objectives["lift"]},
+        wall_patches=solver.wall_patches,
+        primal_iterations=60,
+        adjoint_iterations=60,
+    )
+    serial = short.evaluate(tmp_path / "serial", None)
+    par2 = short.evaluate(tmp_path / "mpi", None, nprocs=2)
+    assert (tmp_path / "mpi" / "processor1").is_dir()
+    assert par2.values["lift"] == pytest.approx(serial.values["lift"], rel=2e-2)
+    a, b = serial.sensitivities["lift"], par2.sensitivities["lift"]
+    assert np.corrcoef(a[:, :2].ravel(), b[:, :2].ravel())[0, 1] > 0.95
