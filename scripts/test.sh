@@ -36,8 +36,11 @@ fi
 # tests must not skip (SHAPEPARAM_EXPECT_OPENFOAM=1 turns a skip into a failure under CI=true).
 if ! command -v adjointOptimisationFoam >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openfoam openfoam-examples >/dev/null \
-      && export SHAPEPARAM_EXPECT_OPENFOAM=1
+    if apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openfoam openfoam-examples >/dev/null; then
+      export SHAPEPARAM_EXPECT_OPENFOAM=1
+    else
+      missing "OpenFOAM" "apt-get install openfoam openfoam-examples failed"
+    fi
   else
     echo "note: OpenFOAM is missing, so the OpenFOAM flow tests will be skipped" >&2
   fi

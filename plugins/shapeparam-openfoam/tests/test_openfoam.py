@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import shutil
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -91,6 +92,18 @@ def _template(tmp_path: Path) -> Path:
     (t / "system" / "controlDict").write_text("application adjointOptimisationFoam;\n")
     write_ogrid_case_mesh(t, n_around=32, n_radial=12)
     return t
+
+
+def test_diverged_run_is_an_error_not_a_result(tmp_path):
+    from shapeparam_openfoam import results
+
+    log = tmp_path / "log"
+    log.write_text("Time = 1\nlift : nan\n")
+    with pytest.raises(FlowSolverError, match="(?s)diverged: lift not finite.*lift : nan"):
+        results.check_finite(tmp_path, log, {"lift": float("nan"), "drag": 1.0})
+    (tmp_path / "optimisation" / "objective" / "0").mkdir(parents=True)
+    with pytest.raises(FlowSolverError, match="objective 'drag' was not written"):
+        results.read_objective(tmp_path, "drag", "dragAdj")
 
 
 def test_bad_template_and_patch_are_named(tmp_path):
@@ -212,7 +225,9 @@ def test_failed_run_reports_the_log_tail(coarse, tmp_path):
         adjoint_iterations=5,
     )
     run = broken.setup(tmp_path / "run")
-    with pytest.raises(FlowSolverError, match="failed .*last lines of the log.*FOAM FATAL") as info:
+    with pytest.raises(
+        FlowSolverError, match="(?s)failed .*last lines of the log.*FOAM FATAL.*divSchemes"
+    ) as info:
         broken.run(run)
     assert (
         info.value.run_dir == tmp_path / "run" and not (tmp_path / "run" / "result.json").exists()
@@ -237,3 +252,68 @@ def test_parallel_run_agrees_with_serial(coarse, tmp_path):
     assert par2.values["lift"] == pytest.approx(serial.values["lift"], rel=2e-2)
     a, b = serial.sensitivities["lift"], par2.sensitivities["lift"]
     assert np.corrcoef(a[:, :2].ravel(), b[:, :2].ravel())[0, 1] > 0.95
+
+
+# ----------------------------------------------------------------------------------- the chain
+class _AnalyticSolver:
+    """A stand-in flow solver: J = Σ over wall points of y² + 0.3 x y (exact dJ/dx)."""
+
+    objectives: ClassVar[dict] = {"j": {}}
+
+    def __init__(self, mesh):
+        self.wall = np.unique(
+            np.concatenate([mesh.marker_points(p) for p in ("pressure", "suction")])
+        )
+
+    def evaluate(self, run_dir, mesh, nprocs=1, **kw):
+        from shapeparam.flow import FlowResult
+
+        p = np.asarray(mesh.points)[self.wall]
+        x, y = p[:, 0], p[:, 1]
+        g = np.column_stack([0.3 * y, 2 * y + 0.3 * x, np.zeros_like(x)])
+        return FlowResult(
+            {"j": float(np.sum(y**2 + 0.3 * x * y))},
+            {"j": g},
+            True,
+            None,
+            {"surface_points": self.wall.tolist()},
+        )
+
+
+def test_chain_is_exact_for_an_analytic_objective():
+    """The design gradient from wall sensitivities equals central differences of J(x) to 1e-7
+    (lattice basis, elastic energy, area held through the implicit-function theorem)."""
+    from shapeparam_openfoam.chain import AirfoilMeshParameterization
+    from shapeparam_openfoam.mesh import naca0012_ogrid
+
+    mesh = naca0012_ogrid(n_around=48, n_radial=12)
+    par = AirfoilMeshParameterization(mesh, ["pressure", "suction"])
+    fake = _AnalyticSolver(mesh)
+    x0 = np.linspace(-0.004, 0.004, par.n_design)
+    m0, _, _ = par.solve(x0)
+    r0 = fake.evaluate(None, m0)
+    g = par.gradient(r0.sensitivities["j"], r0.info["surface_points"])
+    eps = 1e-6
+    for k in range(par.n_design):
+        vals = []
+        for sgn in (1, -1):
+            x = x0.copy()
+            x[k] += sgn * eps
+            vals.append(fake.evaluate(None, par.solve(x)[0]).values["j"])
+        fd = (vals[0] - vals[1]) / (2 * eps)
+        assert g[k] == pytest.approx(fd, rel=1e-6, abs=1e-9), (k, g[k], fd)
+    # the area stays at its baseline through the whole solve
+    _, res, _ = par.solve(x0)
+    assert par.area_value(res.points) == pytest.approx(par.baseline_area, rel=1e-10)
+
+
+def test_best_point_is_the_lowest_feasible_one():
+    from shapeparam_openfoam.optimize import Evaluation, _best
+
+    def ev(lift, drag):
+        return Evaluation(np.zeros(1), {"lift": lift, "drag": drag}, {}, Path("."), 0.0, True, 1.0)
+
+    base, a, b, c = ev(-2.0, 1.0), ev(-3.0, 1.2), ev(-1.5, 0.5), ev(-2.5, 0.9)
+    hist = [base, a, b, c]
+    assert _best(hist, "lift", base) is a
+    assert _best(hist, "drag", base) is c  # b has less drag but less lift than the baseline

@@ -50,6 +50,14 @@ __all__ = ["openfoam_naca0012"]
     help="SLSQP iterations (default 8, --quick 4).",
 )
 @click.option(
+    "--bound",
+    type=click.FloatRange(min=1e-4, max=0.05),
+    default=0.005,
+    show_default=True,
+    help="Largest pilot-point offset from the baseline (chord units); the tutorial moves its "
+    "control points by at most 5e-3 per cycle.",
+)
+@click.option(
     "--nprocs",
     type=click.IntRange(min=1),
     default=1,
@@ -68,6 +76,7 @@ def openfoam_naca0012(
     quick: bool,
     iterations: int | None,
     maxiter: int | None,
+    bound: float,
     nprocs: int,
     reference: bool,
 ) -> None:
@@ -98,7 +107,12 @@ def openfoam_naca0012(
         mesh_dir = None
     names = ["lift"] if variant == "lift" else ["lift", "drag"]
     solver = naca_solver(
-        mesh_dir, objectives=names, primal_iterations=iterations, adjoint_iterations=iterations
+        mesh_dir,
+        objectives=names,
+        primal_iterations=iterations,
+        adjoint_iterations=iterations,
+        tolerance=1e-7,
+        adjoint_tolerance=1e-6,
     )
     par = AirfoilMeshParameterization(solver.baseline_mesh, list(WALLS))
 
@@ -111,7 +125,7 @@ def openfoam_naca0012(
         f"{solver.baseline_mesh.n_cells} cells, {par.n_design} design variables"
     )
     problem = AdjointProblem(solver, par, out / f"runs-{variant}", nprocs=nprocs, progress=progress)
-    opt = run_slsqp(problem, variant, bound=0.02, maxiter=maxiter)
+    opt = run_slsqp(problem, variant, bound=bound, maxiter=maxiter)
     ref = None
     if reference and variant == "lift":
         from .reference import run_tutorial

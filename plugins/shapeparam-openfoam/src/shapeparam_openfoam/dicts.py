@@ -203,7 +203,12 @@ def with_function(control_dict: str, function: str) -> str:
 
 
 def decompose_par_dict(n: int) -> str:
-    """``system/decomposeParDict`` for ``n`` subdomains (scotch)."""
+    """``system/decomposeParDict`` for ``n`` subdomains.
+
+    ``hierarchical`` with ``n`` slabs along x (as the tutorial does): it needs no graph
+    partitioner (Debian's v1912 ships scotch only as a stub).
+    """
     return _HEADER.format(obj="decomposeParDict") + (
-        f"numberOfSubdomains {int(n)};\n\nmethod          scotch;\n"
+        f"numberOfSubdomains {int(n)};\n\nmethod          hierarchical;\n\n"
+        f"coeffs\n{{\n    n               ({int(n)} 1 1);\n}}\n"
     )

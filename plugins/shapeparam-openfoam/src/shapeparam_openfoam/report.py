@@ -98,19 +98,34 @@ def _fig_sensitivity(out: Path, base, name: str, problem) -> Path:
     ax.plot(np.r_[xy[:, 0], xy[0, 0]], np.r_[xy[:, 1], xy[0, 1]], "k-", lw=0.6)
     mag = np.linalg.norm(g[front, :2], axis=1)
     s = np.sign(np.einsum("ij,ij->i", g[front, :2], pts[front, :2] - [0.5, 0.0]))
+    cap = float(np.percentile(mag, 90)) or 1.0
     sc = ax.scatter(
         pts[front, 0],
         pts[front, 1],
         c=s * mag,
         cmap="coolwarm",
-        s=10,
-        vmin=-np.percentile(mag, 95),
-        vmax=np.percentile(mag, 95),
+        s=12,
+        vmin=-cap,
+        vmax=cap,
+        zorder=3,
     )
-    ax.quiver(pts[front, 0], pts[front, 1], -g[front, 0], -g[front, 1], color="0.3", width=0.002)
-    fig.colorbar(sc, ax=ax, label=f"d{name}/dn (signed |dJ/dx|)")
+    arrows = -g[front, :2] * (np.minimum(mag, cap) / np.maximum(mag, 1e-300))[:, None] / cap
+    ax.quiver(
+        pts[front, 0],
+        pts[front, 1],
+        arrows[:, 0],
+        arrows[:, 1],
+        color="0.35",
+        angles="xy",
+        scale_units="xy",
+        scale=12.0,
+        width=0.002,
+    )
+    fig.colorbar(sc, ax=ax, label=f"signed |d{name}/dx| (outward +)", shrink=0.8)
     ax.set_aspect("equal")
-    ax.set_title(f"OpenFOAM adjoint sensitivity of '{name}' (arrows: descent direction)")
+    ax.set_xlim(-0.1, 1.15)
+    ax.set_ylim(-0.2, 0.2)
+    ax.set_title(f"OpenFOAM adjoint sensitivity of '{name}' (arrows: descent, capped)")
     save_figure(fig, out / "sensitivity.png")
     return out / "sensitivity.png"
 
@@ -157,7 +172,7 @@ def write_report(out: Path, opt: dict[str, Any], problem, ref: dict | None) -> d
             "",
             f"{100 * (best.values[name] - base.values[name]) / abs(base.values[name]):+.2f} %",
         ),
-        ("area violation |A-A0|/A0", "0", f"{abs(best.area - a0) / a0:.2e}"),
+        ("relative area violation", "0", f"{abs(best.area - a0) / a0:.2e}"),
         (
             "mesh: inverted cells, max non-orth.",
             _quality(base.quality.get("after", {})),
@@ -191,7 +206,7 @@ def write_report(out: Path, opt: dict[str, Any], problem, ref: dict | None) -> d
         ref_cols = {
             "objective lift": f"{l1:.6g}",
             "gain": f"{100 * (l1 - l0) / abs(l0):+.2f} %",
-            "area violation |A-A0|/A0": f"vol constraint {ref['vol'][-1]:.2e}",
+            "relative area violation": f"vol constraint {ref['vol'][-1]:.2e}",
             "flow solves": str(ref["flow_solves"]),
             "adjoint solves": str(ref["adjoint_solves"]),
             "wall time": f"{ref['wall_time']:.0f} s",

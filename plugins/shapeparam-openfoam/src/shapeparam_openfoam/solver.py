@@ -8,8 +8,10 @@ One run is one directory::
       system/optimisationDict    generated: one primal, one adjoint solve per objective
       run.json                   what was asked (objectives, iterations, wall patches)
       log.adjointOptimisationFoam, log.decomposePar, ...
+      points.npy                 the run's mesh points
       result.json, result.npz    what was read (values, wall-point sensitivities); a run
-                                 directory holding them is not run again (resume)
+                                 directory holding them for the same inputs and points (to
+                                 1e-12) is not run again (resume)
 
 The sensitivities returned are ``dJ/dx`` on the wall points (``info["surface_points"]`` are
 their mesh indices, sorted): :math:`\partial J/\partial x_p = s_p\, n_p` with OpenFOAM's
@@ -184,11 +186,10 @@ class OpenFOAMSolver(FlowSolver):
             "template": str(self.template),
             "mesh": str(self.mesh_dir),
         }
-        digest = hashlib.sha256(np.ascontiguousarray(points).tobytes())
-        digest.update(json.dumps(spec, sort_keys=True, default=str).encode())
+        digest = hashlib.sha256(json.dumps(spec, sort_keys=True, default=str).encode())
         spec["key"] = digest.hexdigest()
         run = FlowRun(run_dir, self.name, spec)
-        if (run_dir / "result.json").is_file() and _stored_key(run_dir) == spec["key"]:
+        if (run_dir / "result.json").is_file() and _same_run(run_dir, spec["key"], points):
             return run  # the same run finished before: resumed as is
         if run_dir.exists():
             shutil.rmtree(run_dir)  # an unfinished run starts over
@@ -217,6 +218,7 @@ class OpenFOAMSolver(FlowSolver):
         control.write_text(text)
         for gz in (run_dir / "system").glob("controlDict.gz"):
             gz.unlink()
+        np.save(run_dir / "points.npy", points)
         run.write_spec()
         return run
 
@@ -309,11 +311,17 @@ class OpenFOAMSolver(FlowSolver):
         return result
 
 
-def _stored_key(run_dir: Path) -> str | None:
+def _same_run(run_dir: Path, key: str, points: np.ndarray) -> bool:
+    """Whether ``run_dir`` holds a run of the same spec on the same points (to rounding)."""
     try:
-        return json.loads((run_dir / "run.json").read_text())["spec"]["key"]
+        stored = json.loads((run_dir / "run.json").read_text())["spec"]["key"]
+        old = np.load(run_dir / "points.npy")
     except (OSError, ValueError, KeyError, TypeError):
-        return None
+        return False
+    if stored != key or old.shape != points.shape:
+        return False
+    scale = max(1.0, float(np.abs(points).max(initial=0.0)))
+    return bool(np.allclose(old, points, rtol=0.0, atol=1e-12 * scale))
 
 
 def _plain_text(path: Path) -> str:
