@@ -23,6 +23,7 @@ __all__ = [
     "FileFormatError",
     "TargetsNotMetError",
     "SizeLimitError",
+    "MeshQualityError",
 ]
 
 
@@ -131,3 +132,17 @@ class TargetsNotMetError(SolveError):
 class SizeLimitError(InputError):
     """A problem would need more memory (or time) than allowed; the message names the limit
     and how to lift it."""
+
+
+class MeshQualityError(InputError):
+    """A deformed volume mesh would have inverted cells (or a folded map); nothing was written.
+
+    Attributes
+    ----------
+    report : Any
+        The quality report (before/after numbers, where the inverted cells are).
+    """
+
+    def __init__(self, message: str, *, report: Any = None) -> None:
+        super().__init__(message)
+        self.report = report
