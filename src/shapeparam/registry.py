@@ -44,6 +44,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "shapeparam.core.plugin",
     "shapeparam.lattice.plugin",
     "shapeparam.constraints.plugin",
+    "shapeparam.studio.plugin",
 )
 
 _KINDS = ("deformer", "energy", "constraint", "flow_solver", "command")
