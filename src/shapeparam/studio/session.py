@@ -291,10 +291,12 @@ class Session:
             old = {q.label: q.value for q in case.quantities()}
             try:
                 case.set(assign)
+                _check_bounds(case, assign)
                 result = case.solve()
             except ShapeParamError as exc:
                 case.set({k: v for k, v in old.items() if k in _labels(case)})
-                raise ActionError(str(exc), _culprit(str(exc), self.doc, culprit)) from None
+                raise ActionError(str(exc), getattr(exc, "culprit", None)
+                                  or _culprit(str(exc), self.doc, culprit)) from None
             doc = self._record_targets(case)
             try:
                 self._commit(generation, doc, case, result, gesture=gesture)
@@ -306,9 +308,11 @@ class Session:
             case = docs.to_case(self.doc, self.scratch)
             try:
                 case.set(assign)
+                _check_bounds(case, assign)
                 result = case.solve()
             except ShapeParamError as exc:
-                raise ActionError(str(exc), _culprit(str(exc), self.doc, culprit)) from None
+                raise ActionError(str(exc), getattr(exc, "culprit", None)
+                                  or _culprit(str(exc), self.doc, culprit)) from None
             doc = self._record_targets(case)
             self._commit(generation, doc, case, result, gesture=gesture)
         reply = self.update()
@@ -524,6 +528,15 @@ class Session:
             return None
         return {"by": by, "label": self.colour.get("label"), "values": _b64(field),
                 "max": float(field.max(initial=0.0))}
+
+
+def _check_bounds(case: Case, assign: dict[str, Any]) -> None:
+    """Refuse a target outside its bounds (a case file holding it would not load)."""
+    touched = set(assign)
+    for q in case.quantities():
+        if (q.label in touched or q.parameter in touched) and not q.in_bounds:
+            raise ActionError(f"`{q.label}` = {q.value:g} lies outside its bounds "
+                              f"[{q.lower:g}, {q.upper:g}]", q.label)
 
 
 def _labels(case: Case) -> set[str]:
