@@ -16,11 +16,22 @@ if ! command -v gfortran >/dev/null 2>&1; then
   fi
 fi
 
+# ---- studio browser tests: Debian's chromium + chromedriver (tests/test_studio_browser.py drives
+# ---- it headless through Playwright; they skip without it, and fail when CI=true)
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+  else
+    echo "note: chromium is missing, so the studio's browser tests will be skipped" >&2
+  fi
+fi
+# ---- end of the studio browser block
+
 plugins=()
 for p in plugins/*/; do
   [ -f "$p/pyproject.toml" ] && plugins+=(-e "$p")
 done
-"$PY" -m pip install -q --disable-pip-version-check -e ".[test]" "${plugins[@]}"
+"$PY" -m pip install -q --disable-pip-version-check -e ".[test,studio,browser-test]" "${plugins[@]}"
 if command -v gfortran >/dev/null 2>&1; then
   "$PY" -m pip install -q --disable-pip-version-check -e ".[test,aero]"
   # pytsfoil builds its Fortran core on first import: do it once, outside the timed tests

@@ -354,5 +354,6 @@ $('upload').onchange = async () => {
 };
 
 // ------------------------------------------------------------------ start
+app.act = act;
 channel.ready.then(() => act({ action: 'state' })).then(() => { app.ready = true; })
   .catch((e) => showError({ message: String(e.message || e), culprit: '*' }));
