@@ -109,6 +109,7 @@ def test_airfoil_pick_drag_undo_save_reload(tmp_path, executable):
             assert state2["max_residual"] < 1e-9  # every other parameter still met
             assert np.linalg.norm(moved) > 0.02
             not_blank(canvas_pixels(page, shots / "studio-airfoil-dragged.png"), base * 0.5)
+            page.screenshot(path=str(shots / "studio-page-airfoil.png"))
 
             # one drag is one undo step; a second undo removes the pilot point
             page.click("#undo")
@@ -169,6 +170,7 @@ def test_wing_surface_and_sensitivity_colours(tmp_path, executable):
             tz = next(p for p in state["parameters"] if p["name"] == "tip")
             assert tz["targets"][tz["labels"].index("tip.tz")] == pytest.approx(0.3)
             coloured = canvas_pixels(page, shots / "studio-wing-sensitivity.png")
+            page.screenshot(path=str(shots / "studio-page-wing.png"))
             # the colour ramp replaces the plain grey-blue surface: its warm end (large
             # dT/d(tip.tz), at the tip) and its cool end (the pinned root) are both drawn
             def warm(img):

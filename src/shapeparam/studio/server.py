@@ -295,7 +295,7 @@ class StudioServer:
         self.port = self.socket.getsockname()[1]
         self.app = StudioApp(session, port=self.port, token=token, max_upload=max_upload)
         config = uvicorn.Config(self.app, log_level="warning", lifespan="off", ws="auto",
-                                ws_max_size=16 * 1024 * 1024)
+                                ws_max_size=16 * 1024 * 1024, ws_per_message_deflate=False)
         self.server = uvicorn.Server(config)
         self._thread: threading.Thread | None = None
 

@@ -410,7 +410,8 @@ class Session:
 
     def _record_targets(self, case: Case) -> dict[str, Any]:
         """The document with the case's current targets and group inputs written in."""
-        doc = copy.deepcopy(self.doc)
+        doc = dict(self.doc)  # only the parameter tables change: copy those
+        doc["parameter"] = [dict(e) for e in self.doc.get("parameter", [])]
         targets = case.model.targets
         values = case.design.values if case.design is not None else {}
         for entry in doc.get("parameter", []):
@@ -499,11 +500,22 @@ class Session:
         """The solved surface ``(n, d)``."""
         return self.case.model.points.copy()
 
+    def _control_points(self) -> NDArray | None:
+        """Rest control points of the current case's deformer (cached per case)."""
+        cached = getattr(self, "_ctrl_cache", None)
+        if cached is not None and cached[0] is self.case:
+            return cached[1]
+        try:
+            ctrl = np.asarray(self.case.model.deformer.control_points, dtype=np.float64)
+        except Exception:  # noqa: BLE001 - a deformer without control points shows none
+            ctrl = None
+        self._ctrl_cache = (self.case, ctrl)
+        return ctrl
+
     def _lattice(self, *, rest: bool) -> dict[str, Any] | None:
         deformer = self.case.model.deformer
-        try:
-            ctrl = np.asarray(deformer.control_points, dtype=np.float64)
-        except Exception:  # noqa: BLE001 - a deformer without control points shows none
+        ctrl = self._control_points()
+        if ctrl is None:
             return None
         if not rest:
             ctrl = ctrl + self.case.model.D

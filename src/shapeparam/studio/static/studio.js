@@ -149,13 +149,23 @@ function showKind() {
 }
 $('kind').onchange = showKind;
 
+// Selected vertices, in picking order, fill the kind's vertex arguments one after the other
+// (vertex_i gets the first, vertex_j the second; a list argument takes what is left).
 function fillArg(arg) {
   const k = kindInfo();
-  const count = k.vertex_args[arg];
   const sel = [...view.selection];
-  const input = $('kind-args').querySelector(`[data-arg="${arg}"]`);
-  if (!input || !sel.length) return;
-  input.value = count === 1 ? String(sel[0]) : JSON.stringify(count > 0 ? sel.slice(0, count) : sel);
+  let offset = 0;
+  for (const [name, count] of Object.entries(k.vertex_args)) {
+    const take = count > 0 ? count : Math.max(sel.length - offset, 0);
+    if (name === arg) {
+      const input = $('kind-args').querySelector(`[data-arg="${arg}"]`);
+      const part = sel.slice(offset, offset + take);
+      if (!input || !part.length) return;
+      input.value = count === 1 ? String(part[0]) : JSON.stringify(part);
+      return;
+    }
+    offset += take;
+  }
 }
 
 function parseArg(text) {
