@@ -27,9 +27,9 @@ import pytest
 
 pytest.importorskip("starlette")
 
-from shapeparam.studio import document as docs  # noqa: E402
-from shapeparam.studio.server import StudioServer  # noqa: E402
-from shapeparam.studio.session import Session  # noqa: E402
+from shapeparam.studio import document as docs
+from shapeparam.studio.server import StudioServer
+from shapeparam.studio.session import Session
 
 N_PILOTS = 8
 
@@ -43,8 +43,9 @@ def session():
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-studio-"))
     ball = trimesh.creation.icosphere(subdivisions=5)  # 10,242 vertices
-    path = write_geometry(tmp / "ball.tri", Geometry(np.asarray(ball.vertices, float),
-                                                     np.asarray(ball.faces)))
+    path = write_geometry(
+        tmp / "ball.tri", Geometry(np.asarray(ball.vertices, float), np.asarray(ball.faces))
+    )
     doc = docs.from_geometry(path, shape=[6, 6, 6])
     rng = np.random.default_rng(0)
     for k, v in enumerate(rng.choice(len(ball.vertices), N_PILOTS, replace=False)):
@@ -57,14 +58,21 @@ def session():
 
 def moves():
     for t in itertools.count():
-        yield {"action": "set_target", "targets": {"p0.z": 0.05 * np.sin(0.1 * t)},
-               "gesture": "bench"}
+        yield {
+            "action": "set_target",
+            "targets": {"p0.z": 0.05 * np.sin(0.1 * t)},
+            "gesture": "bench",
+        }
 
 
 def _info(benchmark, session):
-    benchmark.extra_info.update({"n_points": session.case.model.geometry.n_points,
-                                 "n_control": session.case.model.deformer.n_control,
-                                 "n_values": session.case.model.n_values})
+    benchmark.extra_info.update(
+        {
+            "n_points": session.case.model.geometry.n_points,
+            "n_control": session.case.model.deformer.n_control,
+            "n_values": session.case.model.n_values,
+        }
+    )
 
 
 @pytest.mark.benchmark(group="studio-roundtrip")
@@ -82,8 +90,7 @@ def test_roundtrip_websocket(benchmark, session):
     server = StudioServer(session).start()
     try:
         url = f"ws://127.0.0.1:{server.port}/ws?token={server.app.token}"
-        with connect(url, origin=f"http://127.0.0.1:{server.port}",
-                     max_size=None) as ws:
+        with connect(url, origin=f"http://127.0.0.1:{server.port}", max_size=None) as ws:
             gen = moves()
 
             def roundtrip():
@@ -140,8 +147,9 @@ def test_roundtrip_browser(benchmark, session, tmp_path):
             roundtrip()
             benchmark(roundtrip)
             solve, total = np.median(np.array(times[1:]), axis=0)
-            benchmark.extra_info.update({"in_page_total_ms": float(total),
-                                         "server_apply_ms": float(solve)})
+            benchmark.extra_info.update(
+                {"in_page_total_ms": float(total), "server_apply_ms": float(solve)}
+            )
             ctx.close()
     finally:
         server.server.should_exit = True

@@ -17,17 +17,27 @@ import pytest
 CHROMIUM = os.environ.get("SHAPEPARAM_CHROMIUM", "/usr/bin/chromium")
 #: Launch flags: headless, no network side-traffic, WebGL through SwiftShader (software GL).
 FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
 ]
 
 
 def missing(reason: str) -> None:
     """Skip with ``reason``, or fail when running in CI."""
     if os.environ.get("CI", "").lower() == "true":
-        pytest.fail(f"{reason} (CI=true: the browser tests must run; scripts/test.sh installs "
-                    "chromium with apt when root)")
+        pytest.fail(
+            f"{reason} (CI=true: the browser tests must run; scripts/test.sh installs "
+            "chromium with apt when root)"
+        )
     pytest.skip(reason)
 
 
@@ -43,19 +53,27 @@ def chromium() -> str:
     return path
 
 
-def launch(playwright, user_data_dir: Path, executable: str, *, width: int = 1200,
-           height: int = 760):
+def launch(
+    playwright, user_data_dir: Path, executable: str, *, width: int = 1200, height: int = 760
+):
     """A fresh persistent context (its own --user-data-dir) of headless Chromium."""
     return playwright.chromium.launch_persistent_context(
-        str(user_data_dir), executable_path=executable, args=FLAGS, headless=True,
-        viewport={"width": width, "height": height}, accept_downloads=True)
+        str(user_data_dir),
+        executable_path=executable,
+        args=FLAGS,
+        headless=True,
+        viewport={"width": width, "height": height},
+        accept_downloads=True,
+    )
 
 
 def wait_idle(page, timeout: float = 30_000) -> None:
     """Until the page has no action in flight and nothing queued."""
     page.wait_for_function(
         "() => window.studio && window.studio.ready && window.studio.pending === 0"
-        " && !window.studio.inflight && !window.studio.latest", timeout=timeout)
+        " && !window.studio.inflight && !window.studio.latest",
+        timeout=timeout,
+    )
 
 
 def canvas_pixels(page, path: Path) -> np.ndarray:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-import shapeparam.studio as studio
+from shapeparam import studio
 
 ROOT = Path(__file__).parents[1]
 STATIC = Path(studio.__file__).parent / "static"
@@ -18,8 +18,8 @@ STATIC = Path(studio.__file__).parent / "static"
 
 def test_vendored_three_matches_its_recorded_checksums():
     note = (STATIC / "vendor" / "VENDOR.md").read_text()
-    recorded = dict((name, digest) for digest, name in
-                    re.findall(r"^([0-9a-f]{64})  (\S+)$", note, re.M))
+    found = re.findall(r"^([0-9a-f]{64})  (\S+)$", note, re.MULTILINE)
+    recorded = {name: digest for digest, name in found}
     assert set(recorded) == {"three.module.js", "three.core.js", "OrbitControls.js"}
     for name, digest in recorded.items():
         assert hashlib.sha256((STATIC / "vendor" / name).read_bytes()).hexdigest() == digest
@@ -39,8 +39,9 @@ def test_page_loads_nothing_from_outside():
                 continue  # the import map in index.html
             assert spec.startswith("/static/"), (path, spec)
             assert (STATIC / spec.removeprefix("/static/")).is_file(), spec
-    imports = re.search(r'<script type="importmap">(.*?)</script>',
-                        (STATIC / "index.html").read_text(), re.S).group(1)
+    imports = re.search(
+        r'<script type="importmap">(.*?)</script>', (STATIC / "index.html").read_text(), re.DOTALL
+    ).group(1)
     assert '"/static/vendor/three.module.js"' in imports
     three = (STATIC / "vendor" / "three.module.js").read_text()
     for spec in re.findall(r"""from\s+['"](\./[^'"]+)['"]""", three):
@@ -53,8 +54,9 @@ def test_package_data_ships_every_static_file():
     for path in STATIC.rglob("*"):
         if path.is_file():
             rel = path.relative_to(ROOT / "src" / "shapeparam").as_posix()
-            assert any(fnmatch.fnmatch(rel, p) and rel.count("/") == p.count("/")
-                       for p in patterns), f"{rel} is not package data"
+            assert any(
+                fnmatch.fnmatch(rel, p) and rel.count("/") == p.count("/") for p in patterns
+            ), f"{rel} is not package data"
     extra = meta["project"]["optional-dependencies"]["studio"]
     assert all(re.match(r"[a-z]+>=\d", dep) for dep in extra), extra
 
@@ -63,7 +65,8 @@ def test_missing_extra_names_it(monkeypatch):
     import importlib.util
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "uvicorn" else real(name, *a))
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "uvicorn" else real(name, *a)
+    )
     with pytest.raises(studio.MissingExtraError, match=r"shapeparam\[studio\].*|uvicorn"):
         studio.require_studio()

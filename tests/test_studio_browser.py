@@ -12,15 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from studio_browser import canvas_pixels, chromium, launch, shots_dir, wait_idle
 
 pytest.importorskip("starlette", reason="the studio extra is not installed")
 
-from shapeparam.case import load_case  # noqa: E402
-from shapeparam.studio import document as docs  # noqa: E402
-from shapeparam.studio.server import StudioServer  # noqa: E402
-from shapeparam.studio.session import Session  # noqa: E402
+from shapeparam.case import load_case
+from shapeparam.studio import document as docs
+from shapeparam.studio.server import StudioServer
+from shapeparam.studio.session import Session
 
 pytestmark = pytest.mark.browser
 EXAMPLES = Path(__file__).parents[1] / "examples" / "cases"
@@ -42,8 +41,9 @@ def serve(tmp_path: Path, case: str) -> StudioServer:
 def server_state(server: StudioServer) -> dict:
     import httpx
 
-    r = httpx.get(f"http://127.0.0.1:{server.port}/api/state",
-                  params={"points": 1, "token": server.app.token})
+    r = httpx.get(
+        f"http://127.0.0.1:{server.port}/api/state", params={"points": 1, "token": server.app.token}
+    )
     r.raise_for_status()
     return r.json()
 
@@ -81,7 +81,9 @@ def test_airfoil_pick_drag_undo_save_reload(tmp_path, executable):
             i = min(upper, key=lambda k: abs(base_pts[k, 0] - 0.5))
             x, y = page.evaluate(
                 "(i) => { const s = window.studio.view.toScreen(window.studio.view.vertex(i));"
-                " return [s.x, s.y]; }", i)
+                " return [s.x, s.y]; }",
+                i,
+            )
             page.select_option("#tool", "pilot")
             page.mouse.click(x, y)
             wait_idle(page)
@@ -94,7 +96,9 @@ def test_airfoil_pick_drag_undo_save_reload(tmp_path, executable):
             # drag the new pilot point's marker by (dx, dy) pixels
             x, y = page.evaluate(
                 "(i) => { const s = window.studio.view.toScreen(window.studio.view.vertex(i));"
-                " return [s.x, s.y]; }", i)
+                " return [s.x, s.y]; }",
+                i,
+            )
             wpp = page.evaluate("() => window.studio.view.worldPerPixel()")
             dx, dy = 40, -30
             page.mouse.move(x, y)
@@ -171,6 +175,7 @@ def test_wing_surface_and_sensitivity_colours(tmp_path, executable):
             assert tz["targets"][tz["labels"].index("tip.tz")] == pytest.approx(0.3)
             coloured = canvas_pixels(page, shots / "studio-wing-sensitivity.png")
             page.screenshot(path=str(shots / "studio-page-wing.png"))
+
             # the colour ramp replaces the plain grey-blue surface: its warm end (large
             # dT/d(tip.tz), at the tip) and its cool end (the pinned root) are both drawn
             def warm(img):
@@ -210,7 +215,8 @@ def test_errors_shown_next_to_the_culprit(tmp_path, executable):
             assert "99999" in message and "out of range" in message
             after = server_state(server)
             assert [p["name"] for p in after["parameters"]] == [
-                p["name"] for p in before["parameters"]]
+                p["name"] for p in before["parameters"]
+            ]
             # an unreachable target: a second pilot point on the pinned leading edge asked to
             # move is fitted in the least-squares sense and flagged "not met" next to it
             le = next(p for p in before["parameters"] if p["name"] == "le")["vertices"][0]

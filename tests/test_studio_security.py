@@ -13,13 +13,13 @@ import pytest
 
 pytest.importorskip("starlette", reason="the studio extra is not installed")
 
-from starlette.testclient import TestClient  # noqa: E402
-from starlette.websockets import WebSocketDisconnect  # noqa: E402
+from starlette.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
 
-from shapeparam.cli import main  # noqa: E402
-from shapeparam.studio import document as docs  # noqa: E402
-from shapeparam.studio.server import StudioApp, StudioServer  # noqa: E402
-from shapeparam.studio.session import Session  # noqa: E402
+from shapeparam.cli import main
+from shapeparam.studio import document as docs
+from shapeparam.studio.server import StudioApp, StudioServer
+from shapeparam.studio.session import Session
 
 EXAMPLES = Path(__file__).parents[1] / "examples" / "cases"
 PORT = 8765
@@ -35,8 +35,9 @@ def workdir(tmp_path):
 @pytest.fixture
 def app(workdir):
     case = workdir / "naca0012.toml"
-    session = Session(docs.from_case_file(case), workdir=workdir,
-                      sources=[case, workdir / "naca0012.dat"])
+    session = Session(
+        docs.from_case_file(case), workdir=workdir, sources=[case, workdir / "naca0012.dat"]
+    )
     app = StudioApp(session, port=PORT, max_upload=200_000)
     yield app
     app.session.close()
@@ -73,8 +74,9 @@ def test_cli_has_no_way_to_bind_elsewhere(capsys):
 
 
 # ---------------------------------------------------------------------- the token
-@pytest.mark.parametrize("path", ["/", "/api/state", "/static/studio.js",
-                                  "/static/vendor/three.module.js"])
+@pytest.mark.parametrize(
+    "path", ["/", "/api/state", "/static/studio.js", "/static/vendor/three.module.js"]
+)
 def test_every_request_needs_the_token(app, path):
     c = client(app)
     assert c.get(path).status_code == 403
@@ -96,9 +98,11 @@ def test_token_cookie_from_the_page_and_header(app):
 
 def test_websocket_needs_the_token(app):
     c = client(app)
-    with pytest.raises(WebSocketDisconnect) as exc:
-        with c.websocket_connect("/ws", headers=ORIGIN) as ws:
-            ws.receive_text()
+    with (
+        pytest.raises(WebSocketDisconnect) as exc,
+        c.websocket_connect("/ws", headers=ORIGIN) as ws,
+    ):
+        ws.receive_text()
     assert exc.value.code == 4403 and "token" in exc.value.reason
     with c.websocket_connect(f"/ws?token={app.token}", headers=ORIGIN) as ws:
         ws.send_json({"action": "set_target", "targets": {"top-fwd.y": 0.08}, "id": 7})
@@ -109,28 +113,38 @@ def test_websocket_needs_the_token(app):
 
 
 # ---------------------------------------------------------------------- Host and Origin
-@pytest.mark.parametrize("host", ["evil.example:8765", f"127.0.0.1:{PORT + 1}",
-                                  f"rebind.attacker.test:{PORT}"])
+@pytest.mark.parametrize(
+    "host", ["evil.example:8765", f"127.0.0.1:{PORT + 1}", f"rebind.attacker.test:{PORT}"]
+)
 def test_foreign_host_refused_even_with_token(app, host):
     r = client(app, host).get("/api/state", params={"token": app.token})
     assert r.status_code == 403 and "host" in r.text
 
 
 def test_localhost_name_is_accepted(app):
-    assert client(app, f"localhost:{PORT}").get(
-        "/api/state", params={"token": app.token}).status_code == 200
+    assert (
+        client(app, f"localhost:{PORT}").get("/api/state", params={"token": app.token}).status_code
+        == 200
+    )
 
 
 def test_foreign_origin_refused(app):
     c = client(app)
-    r = c.post("/api/action", json={"action": "undo"}, params={"token": app.token},
-               headers={"origin": "http://evil.example"})
+    r = c.post(
+        "/api/action",
+        json={"action": "undo"},
+        params={"token": app.token},
+        headers={"origin": "http://evil.example"},
+    )
     assert r.status_code == 403 and "origin" in r.text
     host = {"host": f"127.0.0.1:{PORT}"}
     for headers in ({"origin": "http://evil.example", **host}, host):
-        with pytest.raises(WebSocketDisconnect) as exc:
-            with c.websocket_connect(f"/ws?token={app.token}", headers=headers) as ws:
-                ws.receive_text()
+        url = f"/ws?token={app.token}"
+        with (
+            pytest.raises(WebSocketDisconnect) as exc,
+            c.websocket_connect(url, headers=headers) as ws,
+        ):
+            ws.receive_text()
         assert exc.value.code == 4403 and "rigin" in exc.value.reason
 
 
@@ -144,19 +158,36 @@ def test_page_forbids_framing_and_foreign_scripts(app):
 # ---------------------------------------------------------------------- file access
 def test_static_files_do_not_leak_other_files(app):
     c = client(app)
-    for path in ("/static/../server.py", "/static/%2e%2e/server.py", "/static/..%2fsession.py",
-                 "/static//etc/passwd"):
+    for path in (
+        "/static/../server.py",
+        "/static/%2e%2e/server.py",
+        "/static/..%2fsession.py",
+        "/static//etc/passwd",
+    ):
         r = c.get(path, params={"token": app.token})
         assert r.status_code in (403, 404), path
         assert "import" not in r.text and "root:" not in r.text
 
 
-@pytest.mark.parametrize("name", ["../escape.toml", "/tmp/escape.toml", "sub/../../escape.toml",
-                                  "naca0012.toml", "nofolder/x.toml", "case.py", ""])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "../escape.toml",
+        "/tmp/escape.toml",
+        "sub/../../escape.toml",
+        "naca0012.toml",
+        "nofolder/x.toml",
+        "case.py",
+        "",
+    ],
+)
 def test_save_refuses_names_outside_or_inputs(app, workdir, name):
     before = {p: p.read_bytes() for p in workdir.iterdir() if p.is_file()}
-    reply = client(app).post("/api/action", params={"token": app.token},
-                             json={"action": "save", "path": name}).json()
+    reply = (
+        client(app)
+        .post("/api/action", params={"token": app.token}, json={"action": "save", "path": name})
+        .json()
+    )
     assert reply["kind"] == "error" and reply["culprit"] == "save"
     assert not (workdir.parent / "escape.toml").exists()
     assert {p: p.read_bytes() for p in workdir.iterdir() if p.is_file()} == before
@@ -165,8 +196,15 @@ def test_save_refuses_names_outside_or_inputs(app, workdir, name):
 def test_save_refuses_a_symlink_out_of_the_working_directory(app, workdir, tmp_path_factory):
     outside = tmp_path_factory.mktemp("outside")
     os.symlink(outside, workdir / "link")
-    reply = client(app).post("/api/action", params={"token": app.token},
-                             json={"action": "save", "path": "link/x.toml"}).json()
+    reply = (
+        client(app)
+        .post(
+            "/api/action",
+            params={"token": app.token},
+            json={"action": "save", "path": "link/x.toml"},
+        )
+        .json()
+    )
     assert reply["kind"] == "error" and "outside" in reply["message"]
     assert list(outside.iterdir()) == []
 
@@ -174,15 +212,22 @@ def test_save_refuses_a_symlink_out_of_the_working_directory(app, workdir, tmp_p
 def test_save_never_overwrites_a_file_it_did_not_write(app, workdir):
     (workdir / "mine.toml").write_text("# someone else's\n")
     c = client(app)
-    reply = c.post("/api/action", params={"token": app.token},
-                   json={"action": "save", "path": "mine.toml", "overwrite": True}).json()
+    reply = c.post(
+        "/api/action",
+        params={"token": app.token},
+        json={"action": "save", "path": "mine.toml", "overwrite": True},
+    ).json()
     assert reply["kind"] == "error"
     assert (workdir / "mine.toml").read_text() == "# someone else's\n"
-    ok = c.post("/api/action", params={"token": app.token},
-                json={"action": "save", "path": "new.toml"}).json()
+    ok = c.post(
+        "/api/action", params={"token": app.token}, json={"action": "save", "path": "new.toml"}
+    ).json()
     assert ok["kind"] == "saved"
-    again = c.post("/api/action", params={"token": app.token},
-                   json={"action": "save", "path": "new.toml", "overwrite": True}).json()
+    again = c.post(
+        "/api/action",
+        params={"token": app.token},
+        json={"action": "save", "path": "new.toml", "overwrite": True},
+    ).json()
     assert again["kind"] == "saved"  # a file of this session may be replaced
 
 
@@ -203,16 +248,20 @@ def test_upload_size_limited(app):
 
 @pytest.mark.parametrize("name", ["../x.stl", "x.exe", "a/b.stl", ".hidden.stl"])
 def test_upload_name_checked(app, name):
-    r = client(app).post("/api/upload", params={"token": app.token, "name": name},
-                         content=b"solid x\nendsolid x\n")
+    r = client(app).post(
+        "/api/upload", params={"token": app.token, "name": name}, content=b"solid x\nendsolid x\n"
+    )
     assert r.status_code == 400
 
 
 def test_upload_parsed_by_the_cli_reader(app):
     c = client(app)
     before = c.get("/api/state", params={"token": app.token, "points": 1}).json()
-    r = c.post("/api/upload", params={"token": app.token, "name": "bad.dat"},
-               content=b"NACA\n0.0 0.0\n0.5 not-a-number\n1.0 0.0\n")
+    r = c.post(
+        "/api/upload",
+        params={"token": app.token, "name": "bad.dat"},
+        content=b"NACA\n0.0 0.0\n0.5 not-a-number\n1.0 0.0\n",
+    )
     assert r.status_code == 422
     msg = r.json()["message"]
     assert "bad.dat" in msg and "line" in msg.lower() or ":3" in msg, msg
@@ -229,3 +278,20 @@ def test_upload_parsed_by_the_cli_reader(app):
     assert state["dim"] == 3 and state["n_points"] == len(mesh.vertices)
     pts = np.frombuffer(__import__("base64").b64decode(state["baseline"]), "<f4").reshape(-1, 3)
     np.testing.assert_allclose(np.sort(pts, axis=0), np.sort(mesh.vertices, axis=0), atol=1e-6)
+
+
+def test_websocket_applies_actions_in_the_order_sent(app):
+    """Actions sent back to back are queued, not refused as busy (two quick redo clicks)."""
+    with client(app).websocket_connect(f"/ws?token={app.token}", headers=ORIGIN) as ws:
+        for k, y in enumerate([0.07, 0.075, 0.08]):
+            ws.send_json({"action": "set_target", "targets": {"top-fwd.y": y}, "id": k})
+        ws.send_json({"action": "undo", "id": 3})
+        ws.send_json({"action": "undo", "id": 4})
+        replies = []
+        while len(replies) < 5:
+            r = ws.receive_json()
+            if r["kind"] != "progress":
+                replies.append(r)
+    assert [r["id"] for r in replies] == [0, 1, 2, 3, 4]
+    assert [r["kind"] for r in replies] == ["update"] * 3 + ["state"] * 2
+    assert app.session.case.model.targets["top-fwd"][1] == pytest.approx(0.07)

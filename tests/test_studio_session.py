@@ -47,7 +47,8 @@ def test_state_matches_the_case_solved_by_the_cli_reader(foil, tmp_path):
     state = foil.state()
     np.testing.assert_allclose(floats(state["points"], 2), reference, atol=1e-6)
     assert [p["name"] for p in state["parameters"]] == load_case(
-        tmp_path / "naca0012.toml").model.names
+        tmp_path / "naca0012.toml"
+    ).model.names
     assert state["lattice_rest"]["shape"] == [18, 7]
 
 
@@ -77,12 +78,15 @@ def test_one_gesture_is_one_undo_step(foil):
     np.testing.assert_allclose(foil.points(), p0, atol=1e-13)
 
 
-@pytest.mark.parametrize("targets, culprit", [
-    ({"top-fwd.y": float("nan")}, "top-fwd"),
-    ({"top-fwd.q": 0.1}, "top-fwd"),
-    ({"t30": [0.1, 0.2]}, "t30"),
-    ({"top-aft.y": 0.0625}, "top-aft"),  # outside its bounds [0, 0.06]
-])
+@pytest.mark.parametrize(
+    "targets, culprit",
+    [
+        ({"top-fwd.y": float("nan")}, "top-fwd"),
+        ({"top-fwd.q": 0.1}, "top-fwd"),
+        ({"t30": [0.1, 0.2]}, "t30"),
+        ({"top-aft.y": 0.0625}, "top-aft"),  # outside its bounds [0, 0.06]
+    ],
+)
 def test_a_failed_action_changes_nothing(foil, targets, culprit):
     p0, doc0, undo0 = foil.points(), foil.doc, list(foil.undo_stack)
     with pytest.raises(ActionError) as exc:
@@ -96,15 +100,21 @@ def test_a_failed_action_changes_nothing(foil, targets, culprit):
 
 def test_add_parameter_from_the_palette_and_bad_entries(foil):
     n = len(foil.case.model.parameters)
-    foil.apply({"action": "add_parameter", "entry": {"kind": "pilot-point", "vertex": 40,
-                                                     "components": "y"}})
+    foil.apply(
+        {
+            "action": "add_parameter",
+            "entry": {"kind": "pilot-point", "vertex": 40, "components": "y"},
+        }
+    )
     added = foil.case.model.parameters[-1]
     assert isinstance(added, PilotPoint) and list(added.vertices) == [40]
     assert added.labels() == ["y"] and added.name == "pilot-point1"
-    for entry, words in [({"kind": "pilot-point", "vertex": 9999}, "9999"),
-                         ({"kind": "no-such-kind", "vertex": 1}, "no-such-kind"),
-                         ({"kind": "pilot-point", "vertex": 3, "name": "le"}, "exists"),
-                         ({"kind": "pilot-point", "vertex": 3, "colour": 1}, "colour")]:
+    for entry, words in [
+        ({"kind": "pilot-point", "vertex": 9999}, "9999"),
+        ({"kind": "no-such-kind", "vertex": 1}, "no-such-kind"),
+        ({"kind": "pilot-point", "vertex": 3, "name": "le"}, "exists"),
+        ({"kind": "pilot-point", "vertex": 3, "colour": 1}, "colour"),
+    ]:
         with pytest.raises(ActionError, match=words) as exc:
             foil.apply({"action": "add_parameter", "entry": entry})
         assert exc.value.culprit == "palette"
@@ -112,8 +122,13 @@ def test_add_parameter_from_the_palette_and_bad_entries(foil):
 
 
 def test_switch_lattice_resolution_and_energy(foil):
-    foil.apply({"action": "set_options", "deformer": {"name": "lattice", "shape": [10, 5]},
-                "energy": {"name": "laplacian"}})
+    foil.apply(
+        {
+            "action": "set_options",
+            "deformer": {"name": "lattice", "shape": [10, 5]},
+            "energy": {"name": "laplacian"},
+        }
+    )
     assert foil.case.model.deformer.shape == (10, 5)
     assert foil.state()["lattice_rest"]["shape"] == [10, 5]
     assert foil.result.max_residual < 1e-10 if hasattr(foil.result, "max_residual") else True
@@ -130,8 +145,7 @@ def test_save_loads_back_identically_in_shapeparam_deform(foil, tmp_path):
     again = load_case(tmp_path / "edited.toml")
     np.testing.assert_array_equal(again.solve().points, foil.points())
     assert main(["deform", str(tmp_path / "edited.toml"), "-o", str(tmp_path / "out.dat")]) == 0
-    np.testing.assert_allclose(read_geometry(tmp_path / "out.dat").points, foil.points(),
-                               atol=1e-9)
+    np.testing.assert_allclose(read_geometry(tmp_path / "out.dat").points, foil.points(), atol=1e-9)
 
 
 def test_export_deformed_surface_3d(tmp_path):
@@ -142,8 +156,9 @@ def test_export_deformed_surface_3d(tmp_path):
             wing.apply({"action": "export", "path": f"wing-up{suffix}"})
             got = read_geometry(tmp_path / f"wing-up{suffix}").points
             atol = 1e-6 if suffix == ".stl" else 1e-9
-            np.testing.assert_allclose(np.sort(got, axis=0), np.sort(wing.points(), axis=0),
-                                       atol=atol)
+            np.testing.assert_allclose(
+                np.sort(got, axis=0), np.sort(wing.points(), axis=0), atol=atol
+            )
         with pytest.raises(ActionError, match="must end in"):
             wing.apply({"action": "export", "path": "wing.dat"})
     finally:
@@ -202,8 +217,17 @@ def test_palette_lists_plugin_kinds():
     registry = build_registry([Plugin()], entry_points=False)
     kinds = {k["kind"]: k for k in palette(registry)}
     assert "my-pin" in kinds and kinds["my-pin"]["vertex_args"] == {"vertex": 1}
-    assert {"pilot-point", "relative-position", "fixed-region", "volume", "enclosed-area",
-            "angle", "collinearity", "thickness", "section-group"} <= set(kinds)
+    assert {
+        "pilot-point",
+        "relative-position",
+        "fixed-region",
+        "volume",
+        "enclosed-area",
+        "angle",
+        "collinearity",
+        "thickness",
+        "section-group",
+    } <= set(kinds)
     assert kinds["volume"]["linear"] is False and kinds["pilot-point"]["linear"] is True
 
 

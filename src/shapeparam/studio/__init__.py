@@ -41,4 +41,5 @@ def require_studio() -> None:
         if importlib.util.find_spec(module) is None:
             raise MissingExtraError(
                 f"the studio needs {module!r}: install the extra with "
-                "`pip install 'shapeparam[studio]'`")
+                "`pip install 'shapeparam[studio]'`"
+            )

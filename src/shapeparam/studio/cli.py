@@ -35,15 +35,30 @@ def _start_document(path: Path | None, shape: tuple[int, ...], scratch: Path) ->
 
 @click.command(name="studio")
 @click.argument("path", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
-              help="Port on 127.0.0.1 (0: any free port).")
+@click.option(
+    "--port",
+    type=click.IntRange(0, 65535),
+    default=0,
+    show_default=True,
+    help="Port on 127.0.0.1 (0: any free port).",
+)
 @click.option("--no-browser", is_flag=True, help="Print the URL, do not open a browser.")
-@click.option("--shape", type=int, multiple=True,
-              help="Lattice resolution for a bare geometry (repeat per axis: --shape 8 --shape 4).")
-@click.option("--max-upload", type=click.IntRange(1, None), default=64, show_default=True,
-              help="Largest geometry upload, MiB.")
-def studio(path: Path | None, port: int, no_browser: bool, shape: tuple[int, ...],
-           max_upload: int) -> None:
+@click.option(
+    "--shape",
+    type=int,
+    multiple=True,
+    help="Lattice resolution for a bare geometry (repeat per axis: --shape 8 --shape 4).",
+)
+@click.option(
+    "--max-upload",
+    type=click.IntRange(1, None),
+    default=64,
+    show_default=True,
+    help="Largest geometry upload, MiB.",
+)
+def studio(
+    path: Path | None, port: int, no_browser: bool, shape: tuple[int, ...], max_upload: int
+) -> None:
     """Build a parameterization interactively in the browser.
 
     PATH is a parameterization file (.toml) or a geometry file; without it a NACA 0012 airfoil.

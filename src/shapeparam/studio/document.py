@@ -28,9 +28,9 @@ __all__ = [
     "DEFAULT_ENERGY",
     "from_case_file",
     "from_geometry",
-    "to_case",
     "parameter_entry",
     "strip_targets",
+    "to_case",
 ]
 
 #: Deformer and energy of a document started from a bare geometry file.
@@ -133,7 +133,7 @@ def to_case(doc: dict[str, Any], scratch: Path) -> Case:
         message = str(exc)
         prefix = str(path)
         if message.startswith(prefix):
-            message = message[len(prefix):].lstrip(":0123456789 ")
+            message = message[len(prefix) :].lstrip(":0123456789 ")
         raise FileFormatError("case", message) from None
 
 

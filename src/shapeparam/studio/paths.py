@@ -38,8 +38,10 @@ def confine(name: object, workdir: Path, suffixes: tuple[str, ...]) -> Path:
         raise InputError("give a file name inside the working directory")
     rel = Path(name)
     if rel.is_absolute() or any(part in ("..", "") for part in rel.parts) or "\\" in name:
-        raise InputError(f"`{name}`: only names inside the working directory are allowed "
-                         "(no absolute paths, no '..')")
+        raise InputError(
+            f"`{name}`: only names inside the working directory are allowed "
+            "(no absolute paths, no '..')"
+        )
     if rel.suffix.lower() not in suffixes:
         raise InputError(f"`{name}`: the file name must end in {' or '.join(suffixes)}")
     path = (workdir / rel).resolve()
@@ -59,8 +61,9 @@ def safe_upload_name(name: object, suffixes: tuple[str, ...]) -> str:
         A name with folders, odd characters, or a suffix no geometry reader takes.
     """
     if not isinstance(name, str) or not _NAME.match(name):
-        raise InputError(f"upload name {name!r}: use a plain file name (letters, digits, '.', "
-                         "'_', '-')")
+        raise InputError(
+            f"upload name {name!r}: use a plain file name (letters, digits, '.', '_', '-')"
+        )
     suffix = Path(name).suffix.lower()
     if suffix not in suffixes:
         raise InputError(f"upload {name!r}: not a geometry file (use {', '.join(suffixes)})")

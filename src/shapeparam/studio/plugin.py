@@ -9,5 +9,8 @@ from ..registry import Registry
 @hookimpl
 def shapeparam_register_commands(registry: Registry) -> None:
     """Register ``shapeparam studio`` (imported only when run)."""
-    registry.add_command("studio", "shapeparam.studio.cli:studio",
-                         help="Build a parameterization interactively in the browser.")
+    registry.add_command(
+        "studio",
+        "shapeparam.studio.cli:studio",
+        help="Build a parameterization interactively in the browser.",
+    )

@@ -25,8 +25,9 @@ COOKIE = "shapeparam_studio_token"
 HEADER = "x-studio-token"
 
 Scope = MutableMapping[str, Any]
-ASGIApp = Callable[[Scope, Callable[[], Awaitable[Any]], Callable[[Any], Awaitable[None]]],
-                   Awaitable[None]]
+ASGIApp = Callable[
+    [Scope, Callable[[], Awaitable[Any]], Callable[[Any], Awaitable[None]]], Awaitable[None]
+]
 
 
 def new_token() -> str:
@@ -62,8 +63,9 @@ class Guard:
 
     def check(self, scope: Scope) -> str | None:
         """Why the request is refused, or None if it may pass."""
-        headers = {k.decode("latin-1").lower(): v.decode("latin-1")
-                   for k, v in scope.get("headers", [])}
+        headers = {
+            k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])
+        }
         host = headers.get("host", "")
         if host not in self.hosts:
             return f"host {host!r} refused: the studio only answers on 127.0.0.1:{self.port}"
@@ -105,7 +107,14 @@ class Guard:
             await send({"type": "websocket.close", "code": 4403, "reason": reason[:120]})
             return
         body = reason.encode()
-        await send({"type": "http.response.start", "status": 403,
-                    "headers": [(b"content-type", b"text/plain; charset=utf-8"),
-                                (b"content-length", str(len(body)).encode())]})
+        await send(
+            {
+                "type": "http.response.start",
+                "status": 403,
+                "headers": [
+                    (b"content-type", b"text/plain; charset=utf-8"),
+                    (b"content-length", str(len(body)).encode()),
+                ],
+            }
+        )
         await send({"type": "http.response.body", "body": body})

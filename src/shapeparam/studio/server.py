@@ -33,20 +33,20 @@ from . import require_studio
 
 require_studio()
 
-import uvicorn  # noqa: E402
-from starlette.applications import Starlette  # noqa: E402
-from starlette.requests import Request  # noqa: E402
-from starlette.responses import HTMLResponse, JSONResponse, Response  # noqa: E402
-from starlette.routing import Mount, Route, WebSocketRoute  # noqa: E402
-from starlette.staticfiles import StaticFiles  # noqa: E402
-from starlette.websockets import WebSocket, WebSocketDisconnect  # noqa: E402
+import uvicorn
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import HTMLResponse, JSONResponse, Response
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from ..errors import InputError, ShapeParamError  # noqa: E402
-from ..io import SUFFIXES  # noqa: E402
-from . import document as docs  # noqa: E402
-from .paths import safe_upload_name  # noqa: E402
-from .security import COOKIE, Guard, new_token  # noqa: E402
-from .session import ActionError, Cancelled, Session  # noqa: E402
+from ..errors import InputError, ShapeParamError
+from ..io import SUFFIXES
+from . import document as docs
+from .paths import safe_upload_name
+from .security import COOKIE, Guard, new_token
+from .session import ActionError, Cancelled, Session
 
 __all__ = ["MAX_UPLOAD", "StudioApp", "StudioServer", "bind"]
 
@@ -79,10 +79,13 @@ def _policy(html: str, port: int) -> str:
     """Content-Security-Policy of the page: its own scripts and the hash of its import map."""
     hashes = " ".join(
         "'sha256-" + base64.b64encode(hashlib.sha256(m.encode()).digest()).decode() + "'"
-        for m in re.findall(r'<script type="importmap">(.*?)</script>', html, re.S))
-    return (f"default-src 'self'; script-src 'self' {hashes}; img-src 'self' data: blob:; "
-            f"connect-src 'self' ws://127.0.0.1:{port} ws://localhost:{port}; "
-            "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'")
+        for m in re.findall(r'<script type="importmap">(.*?)</script>', html, re.DOTALL)
+    )
+    return (
+        f"default-src 'self'; script-src 'self' {hashes}; img-src 'self' data: blob:; "
+        f"connect-src 'self' ws://127.0.0.1:{port} ws://localhost:{port}; "
+        "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'"
+    )
 
 
 def _finite(value: Any) -> Any:
@@ -124,8 +127,9 @@ class StudioApp:
         Largest accepted upload, bytes.
     """
 
-    def __init__(self, session: Session, *, port: int, token: str | None = None,
-                 max_upload: int = MAX_UPLOAD) -> None:
+    def __init__(
+        self, session: Session, *, port: int, token: str | None = None, max_upload: int = MAX_UPLOAD
+    ) -> None:
         self.session = session
         self.port = port
         self.token = token or new_token()
@@ -154,10 +158,14 @@ class StudioApp:
     # ------------------------------------------------------------------ http
     async def index(self, request: Request) -> Response:
         html = (STATIC / "index.html").read_text(encoding="utf-8")
-        response = HTMLResponse(html, headers={
-            "Cache-Control": "no-store",
-            "Content-Security-Policy": _policy(html, self.port),
-            "X-Frame-Options": "DENY"})
+        response = HTMLResponse(
+            html,
+            headers={
+                "Cache-Control": "no-store",
+                "Content-Security-Policy": _policy(html, self.port),
+                "X-Frame-Options": "DENY",
+            },
+        )
         response.set_cookie(COOKIE, self.token, httponly=True, samesite="strict", path="/")
         return response
 
@@ -194,11 +202,17 @@ class StudioApp:
         path.write_bytes(body)
         try:
             new = await asyncio.to_thread(
-                Session, docs.from_geometry(path), workdir=self.session.workdir,
-                sources=self.session.sources, registry=self.session.registry)
+                Session,
+                docs.from_geometry(path),
+                workdir=self.session.workdir,
+                sources=self.session.sources,
+                registry=self.session.registry,
+            )
         except ShapeParamError as exc:
-            return _JSON(_error(ActionError(str(exc).replace(str(folder) + "/", ""),
-                                                   "upload")), status_code=422)
+            return _JSON(
+                _error(ActionError(str(exc).replace(str(folder) + "/", ""), "upload")),
+                status_code=422,
+            )
         old, self.session = self.session, new
         old.close()
         return _JSON(self.session.state())
@@ -218,8 +232,7 @@ class StudioApp:
     # ------------------------------------------------------------------ actions
     async def _run(self, action: dict[str, Any]) -> dict[str, Any]:
         if not self._busy.acquire(blocking=False):
-            return _error(ActionError("busy: another action is running (cancel it first)",
-                                      "busy"))
+            return _error(ActionError("busy: another action is running (cancel it first)", "busy"))
         try:
             reply = await asyncio.to_thread(self.session.apply, action)
         except Cancelled as exc:
@@ -247,34 +260,44 @@ class StudioApp:
                 done, _ = await asyncio.wait({task}, timeout=PROGRESS_EVERY)
                 if done:
                     break
-                await send({"kind": "progress", "id": action.get("id"),
-                            "action": action.get("action"),
-                            "elapsed": time.perf_counter() - start})
+                await send(
+                    {
+                        "kind": "progress",
+                        "id": action.get("id"),
+                        "action": action.get("action"),
+                        "elapsed": time.perf_counter() - start,
+                    }
+                )
             reply = task.result()
             reply["id"] = action.get("id")
             await send(reply)
 
-        tasks: set[asyncio.Task] = set()
+        # actions run one after the other, in the order sent; `cancel` acts at once
+        queue: asyncio.Queue = asyncio.Queue()
+
+        async def worker() -> None:
+            while True:
+                await job(await queue.get())
+
+        runner = asyncio.create_task(worker())
         try:
             while True:
                 text = await ws.receive_text()
                 try:
                     action = json.loads(text)
-                    if not isinstance(action, dict):
-                        raise ValueError("an action is a JSON object")
                 except ValueError as exc:
                     await send(_error(InputError(f"bad message: {exc}")))
+                    continue
+                if not isinstance(action, dict):
+                    await send(_error(InputError("bad message: an action is a JSON object")))
                     continue
                 if action.get("action") == "cancel":
                     self.session.cancel()
                     await send({"kind": "cancelling", "id": action.get("id")})
                     continue
-                t = asyncio.create_task(job(action))
-                tasks.add(t)
-                t.add_done_callback(tasks.discard)
+                queue.put_nowait(action)
         except WebSocketDisconnect:
-            for t in tasks:
-                t.cancel()
+            runner.cancel()
 
 
 class StudioServer:
@@ -289,13 +312,25 @@ class StudioServer:
     max_upload : int
     """
 
-    def __init__(self, session: Session, *, port: int = 0, token: str | None = None,
-                 max_upload: int = MAX_UPLOAD) -> None:
+    def __init__(
+        self,
+        session: Session,
+        *,
+        port: int = 0,
+        token: str | None = None,
+        max_upload: int = MAX_UPLOAD,
+    ) -> None:
         self.socket = bind(port)
         self.port = self.socket.getsockname()[1]
         self.app = StudioApp(session, port=self.port, token=token, max_upload=max_upload)
-        config = uvicorn.Config(self.app, log_level="warning", lifespan="off", ws="auto",
-                                ws_max_size=16 * 1024 * 1024, ws_per_message_deflate=False)
+        config = uvicorn.Config(
+            self.app,
+            log_level="warning",
+            lifespan="off",
+            ws="auto",
+            ws_max_size=16 * 1024 * 1024,
+            ws_per_message_deflate=False,
+        )
         self.server = uvicorn.Server(config)
         self._thread: threading.Thread | None = None
 

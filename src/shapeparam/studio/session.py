@@ -37,8 +37,18 @@ from .paths import confine
 __all__ = ["ActionError", "Cancelled", "Session", "palette"]
 
 #: Constructor arguments that take vertex indices (the page fills them from picked vertices).
-VERTEX_ARGS = {"vertex": 1, "vertex_i": 1, "vertex_j": 1, "before": 1, "after": 1,
-               "vertices": -1, "loop": -1, "chain": -1, "first": 2, "second": 2}
+VERTEX_ARGS = {
+    "vertex": 1,
+    "vertex_i": 1,
+    "vertex_j": 1,
+    "before": 1,
+    "after": 1,
+    "vertices": -1,
+    "loop": -1,
+    "chain": -1,
+    "first": 2,
+    "second": 2,
+}
 #: Arguments of the case file's special kinds (:data:`shapeparam.case.SPECIAL`).
 SPECIAL_ARGS = {
     "thickness": ["station", "components"],
@@ -82,8 +92,12 @@ def palette(registry: Any) -> list[dict[str, Any]]:
     """
     out = []
     for entry in registry.entries("constraint"):
-        item = {"kind": entry.name, "description": entry.description,
-                "origin": entry.distribution or entry.plugin, "available": entry.available}
+        item = {
+            "kind": entry.name,
+            "description": entry.description,
+            "origin": entry.distribution or entry.plugin,
+            "available": entry.available,
+        }
         try:
             cls = entry.load()
             args = [n for n in inspect.signature(cls).parameters if n != "name"]
@@ -95,9 +109,17 @@ def palette(registry: Any) -> list[dict[str, Any]]:
         out.append(item)
     for kind in SPECIAL:
         args = SPECIAL_ARGS.get(kind, [])
-        out.append({"kind": kind, "description": SPECIAL_HELP.get(kind, ""), "args": args,
-                    "vertex_args": {a: VERTEX_ARGS[a] for a in args if a in VERTEX_ARGS},
-                    "linear": kind != "section-group", "origin": "shapeparam", "available": True})
+        out.append(
+            {
+                "kind": kind,
+                "description": SPECIAL_HELP.get(kind, ""),
+                "args": args,
+                "vertex_args": {a: VERTEX_ARGS[a] for a in args if a in VERTEX_ARGS},
+                "linear": kind != "section-group",
+                "origin": "shapeparam",
+                "available": True,
+            }
+        )
     return out
 
 
@@ -126,8 +148,9 @@ class Session:
         The document does not load or solve.
     """
 
-    def __init__(self, doc: dict[str, Any], *, workdir: Path, sources: list[Path] = (),
-                 registry: Any = None) -> None:
+    def __init__(
+        self, doc: dict[str, Any], *, workdir: Path, sources: list[Path] = (), registry: Any = None
+    ) -> None:
         from ..registry import get_registry
 
         self.registry = registry or get_registry()
@@ -166,8 +189,9 @@ class Session:
     def linear(self) -> bool:
         """Whether target moves are one cached linear solve (linear parameters, quadratic K)."""
         model = self.case.model
-        return bool(model.energy.is_quadratic and all(
-            getattr(p, "linear", False) for p in model.parameters))
+        return bool(
+            model.energy.is_quadratic and all(getattr(p, "linear", False) for p in model.parameters)
+        )
 
     # ------------------------------------------------------------------ actions
     def apply(self, action: dict[str, Any]) -> dict[str, Any]:
@@ -213,8 +237,15 @@ class Session:
         self._generation += 1
         return self._generation
 
-    def _commit(self, generation: int, doc: dict[str, Any], case: Case, result: Any,
-                *, gesture: str | None = None) -> None:
+    def _commit(
+        self,
+        generation: int,
+        doc: dict[str, Any],
+        case: Case,
+        result: Any,
+        *,
+        gesture: str | None = None,
+    ) -> None:
         with self._lock:
             if generation != self._generation:
                 raise Cancelled("cancelled: the last good state is kept")
@@ -269,9 +300,12 @@ class Session:
         try:
             case, result = self._build(doc)
         except ActionError as exc:
-            raise ActionError(str(exc), exc.culprit if exc.culprit not in (None, "case")
-                              else next((k for k in ("deformer", "energy", "solver")
-                                         if k in action), "deformer")) from None
+            raise ActionError(
+                str(exc),
+                exc.culprit
+                if exc.culprit not in (None, "case")
+                else next((k for k in ("deformer", "energy", "solver") if k in action), "deformer"),
+            ) from None
         self._commit(generation, doc, case, result)
         return self.state()
 
@@ -295,8 +329,9 @@ class Session:
                 result = case.solve()
             except ShapeParamError as exc:
                 case.set({k: v for k, v in old.items() if k in _labels(case)})
-                raise ActionError(str(exc), getattr(exc, "culprit", None)
-                                  or _culprit(str(exc), self.doc, culprit)) from None
+                raise ActionError(
+                    str(exc), getattr(exc, "culprit", None) or _culprit(str(exc), self.doc, culprit)
+                ) from None
             doc = self._record_targets(case)
             try:
                 self._commit(generation, doc, case, result, gesture=gesture)
@@ -311,8 +346,9 @@ class Session:
                 _check_bounds(case, assign)
                 result = case.solve()
             except ShapeParamError as exc:
-                raise ActionError(str(exc), getattr(exc, "culprit", None)
-                                  or _culprit(str(exc), self.doc, culprit)) from None
+                raise ActionError(
+                    str(exc), getattr(exc, "culprit", None) or _culprit(str(exc), self.doc, culprit)
+                ) from None
             doc = self._record_targets(case)
             self._commit(generation, doc, case, result, gesture=gesture)
         reply = self.update()
@@ -392,11 +428,17 @@ class Session:
         except InputError as exc:
             raise ActionError(str(exc), culprit) from None
         if path in self.sources:
-            raise ActionError(f"`{path.name}` is a file the studio was started with; it is never "
-                              "overwritten — choose another name", culprit)
+            raise ActionError(
+                f"`{path.name}` is a file the studio was started with; it is never "
+                "overwritten — choose another name",
+                culprit,
+            )
         if path.exists() and not (action.get("overwrite") and path in self.written):
-            raise ActionError(f"`{path.name}` exists; choose another name (only files saved in "
-                              "this session may be overwritten, with `overwrite`)", culprit)
+            raise ActionError(
+                f"`{path.name}` exists; choose another name (only files saved in "
+                "this session may be overwritten, with `overwrite`)",
+                culprit,
+            )
         return path
 
     # ------------------------------------------------------------------ helpers
@@ -418,8 +460,7 @@ class Session:
             name = entry.get("name")
             if name in case.groups:
                 inputs = case.groups[name].inputs
-                entry["target"] = {label.split(".", 1)[1]: float(values[label])
-                                   for label in inputs}
+                entry["target"] = {label.split(".", 1)[1]: float(values[label]) for label in inputs}
             elif name in targets:
                 t = [float(v) for v in targets[name]]
                 entry["target"] = t[0] if len(t) == 1 else t
@@ -431,21 +472,27 @@ class Session:
         model = self.case.model
         geometry = model.geometry
         out = self.update()
-        out.update({
-            "kind": "state",
-            "dim": geometry.dim,
-            "n_points": geometry.n_points,
-            "faces": None if geometry.faces is None else np.asarray(geometry.faces).ravel().tolist(),
-            "closed": bool(getattr(geometry, "closed", False)),
-            "baseline": _b64(self.baseline),
-            "palette": palette(self.registry),
-            "deformers": self.registry.available("deformer"),
-            "energies": self.registry.available("energy"),
-            "options": {k: copy.deepcopy(self.doc.get(k)) for k in ("deformer", "energy", "solver")},
-            "entries": copy.deepcopy(self.doc.get("parameter", [])),
-            "lattice_rest": self._lattice(rest=True),
-            "name": self.doc.get("name", ""),
-        })
+        out.update(
+            {
+                "kind": "state",
+                "dim": geometry.dim,
+                "n_points": geometry.n_points,
+                "faces": None
+                if geometry.faces is None
+                else np.asarray(geometry.faces).ravel().tolist(),
+                "closed": bool(getattr(geometry, "closed", False)),
+                "baseline": _b64(self.baseline),
+                "palette": palette(self.registry),
+                "deformers": self.registry.available("deformer"),
+                "energies": self.registry.available("energy"),
+                "options": {
+                    k: copy.deepcopy(self.doc.get(k)) for k in ("deformer", "energy", "solver")
+                },
+                "entries": copy.deepcopy(self.doc.get("parameter", [])),
+                "lattice_rest": self._lattice(rest=True),
+                "name": self.doc.get("name", ""),
+            }
+        )
         return out
 
     def update(self) -> dict[str, Any]:
@@ -456,32 +503,48 @@ class Session:
         for p in model.parameters:
             if p.name in self.case.groups:
                 labels = list(self.case.groups[p.name].inputs)
-                params.append({"name": p.name, "kind": "section-group", "labels": labels,
-                               "targets": [quantities[lab].value for lab in labels],
-                               "values": [quantities[lab].value for lab in labels],
-                               "residuals": [float(np.max(np.abs(result.residuals[p.name])))]
-                               * len(labels),
-                               "bounds": [[_finite(quantities[lab].lower),
-                                           _finite(quantities[lab].upper)] for lab in labels],
-                               "role": self.case.role(p.name),
-                               "vertices": np.asarray(p.vertices).tolist(), "linear": False})
+                params.append(
+                    {
+                        "name": p.name,
+                        "kind": "section-group",
+                        "labels": labels,
+                        "targets": [quantities[lab].value for lab in labels],
+                        "values": [quantities[lab].value for lab in labels],
+                        "residuals": [float(np.max(np.abs(result.residuals[p.name])))]
+                        * len(labels),
+                        "bounds": [
+                            [_finite(quantities[lab].lower), _finite(quantities[lab].upper)]
+                            for lab in labels
+                        ],
+                        "role": self.case.role(p.name),
+                        "vertices": np.asarray(p.vertices).tolist(),
+                        "linear": False,
+                    }
+                )
                 continue
             labels = [f"{p.name}.{c}" for c in p.labels()]
-            params.append({
-                "name": p.name,
-                "kind": _kind(self.doc, p.name),
-                "labels": labels,
-                "targets": [float(v) for v in model.targets[p.name]],
-                "values": [float(v) for v in result.values[p.name]],
-                "residuals": [float(v) for v in np.abs(result.residuals[p.name])],
-                "bounds": [[_finite(quantities[lab].lower), _finite(quantities[lab].upper)]
-                           if lab in quantities else [None, None] for lab in labels],
-                "role": self.case.role(p.name),
-                "vertices": np.asarray(p.vertices).tolist(),
-                "linear": bool(getattr(p, "linear", False)),
-            })
-        max_res = max((float(np.max(np.abs(r))) for r in result.residuals.values() if r.size),
-                      default=0.0)
+            params.append(
+                {
+                    "name": p.name,
+                    "kind": _kind(self.doc, p.name),
+                    "labels": labels,
+                    "targets": [float(v) for v in model.targets[p.name]],
+                    "values": [float(v) for v in result.values[p.name]],
+                    "residuals": [float(v) for v in np.abs(result.residuals[p.name])],
+                    "bounds": [
+                        [_finite(quantities[lab].lower), _finite(quantities[lab].upper)]
+                        if lab in quantities
+                        else [None, None]
+                        for lab in labels
+                    ],
+                    "role": self.case.role(p.name),
+                    "vertices": np.asarray(p.vertices).tolist(),
+                    "linear": bool(getattr(p, "linear", False)),
+                }
+            )
+        max_res = max(
+            (float(np.max(np.abs(r))) for r in result.residuals.values() if r.size), default=0.0
+        )
         return {
             "kind": "update",
             "points": _b64(model.points),
@@ -538,8 +601,12 @@ class Session:
             field = np.linalg.norm(S[:, 0].reshape(model.points.shape), axis=1)
         else:
             return None
-        return {"by": by, "label": self.colour.get("label"), "values": _b64(field),
-                "max": float(field.max(initial=0.0))}
+        return {
+            "by": by,
+            "label": self.colour.get("label"),
+            "values": _b64(field),
+            "max": float(field.max(initial=0.0)),
+        }
 
 
 def _check_bounds(case: Case, assign: dict[str, Any]) -> None:
@@ -547,8 +614,10 @@ def _check_bounds(case: Case, assign: dict[str, Any]) -> None:
     touched = set(assign)
     for q in case.quantities():
         if (q.label in touched or q.parameter in touched) and not q.in_bounds:
-            raise ActionError(f"`{q.label}` = {q.value:g} lies outside its bounds "
-                              f"[{q.lower:g}, {q.upper:g}]", q.label)
+            raise ActionError(
+                f"`{q.label}` = {q.value:g} lies outside its bounds [{q.lower:g}, {q.upper:g}]",
+                q.label,
+            )
 
 
 def _labels(case: Case) -> set[str]:
@@ -570,8 +639,9 @@ def _culprit(message: str, doc: dict[str, Any], default: str | None = None) -> s
     """The parameter (or section) a message is about: the first name quoted in it."""
     for entry in reversed(doc.get("parameter", [])):
         name = entry.get("name")
-        if isinstance(name, str) and (f"'{name}'" in message or f"[{name}]" in message
-                                      or f"parameter {name}" in message):
+        if isinstance(name, str) and (
+            f"'{name}'" in message or f"[{name}]" in message or f"parameter {name}" in message
+        ):
             return name
     for key in ("deformer", "energy", "solver", "geometry"):
         if f"`{key}" in message or f"{key}:" in message or f"[{key}" in message:

@@ -35,7 +35,9 @@ function showError(msg) {
 async function act(action) {
   app.pending++;
   try {
+    const sent = performance.now();
     const reply = await channel.send(action);
+    app.wireMs = performance.now() - sent;
     app.lastReply = reply;
     if (reply.kind === 'error') { showError(reply); return reply; }
     if (reply.kind === 'cancelled') { $('message').textContent = reply.message; return reply; }
@@ -73,15 +75,17 @@ function applyState(state) {
 }
 
 function applyUpdate(update) {
+  const t = [performance.now()];
+  const mark = () => t.push(performance.now());
   Object.assign(app.state, update, { kind: app.state.kind });
-  view.setPoints(decodeFloats(update.points));
-  view.setLattice(update.lattice ? { ...update.lattice, points: decodeFloats(update.lattice.points) } : null);
+  view.setPoints(decodeFloats(update.points)); mark();
+  view.setLattice(update.lattice ? { ...update.lattice, points: decodeFloats(update.lattice.points) } : null); mark();
   const colour = update.colour;
   view.setColour(colour ? decodeFloats(colour.values) : null, colour ? colour.max : 0);
   view.groups.lattice.visible = $('show-lattice').checked;
   view.groups.ghost.visible = $('show-ghost').checked;
-  view.setMarkers(update.parameters);
-  fillParameters(update.parameters);
+  view.setMarkers(update.parameters); mark();
+  fillParameters(update.parameters); mark();
   fillColourChoices(update.parameters);
   $('undo').disabled = !update.can_undo;
   $('redo').disabled = !update.can_redo;
@@ -89,7 +93,10 @@ function applyUpdate(update) {
   $('stat-residual').textContent = `max residual ${update.max_residual.toExponential(1)}`
     + (update.converged ? '' : ' (not converged)');
   if (update.solve_ms !== undefined) $('stat-time').textContent = `solve ${update.solve_ms.toFixed(1)} ms`;
-  view.render();
+  mark();
+  view.render(); mark();
+  const names = ['points', 'lattice', 'markers', 'parameters', 'status', 'render'];
+  app.timings = Object.fromEntries(names.map((n, i) => [n, t[i + 1] - t[i]]));
 }
 
 function fillOptions(state) {
@@ -346,7 +353,7 @@ $('save').onclick = () => act({ action: 'save', path: $('save-name').value, over
 $('export').onclick = () => act({ action: 'export', path: $('export-name').value, overwrite: app.exportedOnce === $('export-name').value })
   .then((r) => { if (r.kind === 'exported') app.exportedOnce = $('export-name').value; });
 $('png').onclick = () => {
-  view.render();
+  view.renderNow();
   const a = document.createElement('a');
   a.href = canvas.toDataURL('image/png');
   a.download = `${app.state.name || 'studio'}.png`;

@@ -276,7 +276,15 @@ export class View {
     return (this.camera.right - this.camera.left) / this.camera.zoom / rect.width;
   }
 
+  // Draw at most once per animation frame: target moves may arrive faster than frames
+  // (software GL draws slowly), and only the newest state needs drawing.
   render() {
+    if (this.frameRequested) return;
+    this.frameRequested = true;
+    requestAnimationFrame(() => { this.frameRequested = false; this.renderNow(); });
+  }
+
+  renderNow() {
     if (!this.camera) return;
     this.light.position.copy(this.camera.position);
     this.renderer.render(this.scene, this.camera);
