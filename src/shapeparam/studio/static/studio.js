@@ -134,7 +134,7 @@ function fillPalette(state) {
   const keep = sel.value;
   sel.innerHTML = state.palette.filter((k) => k.available)
     .map((k) => `<option value="${k.kind}">${k.kind}${k.origin && k.origin !== 'shapeparam' ? ` [${k.origin}]` : ''}</option>`).join('');
-  if (keep) sel.value = keep;
+  sel.value = keep || 'pilot-point';
   showKind();
 }
 
