@@ -238,3 +238,72 @@ def test_errors_shown_next_to_the_culprit(tmp_path, executable):
             ctx.close()
     finally:
         server.stop()
+
+
+def test_box_and_brush_selection_and_png_export(tmp_path, executable):
+    import matplotlib.image as mpimg
+    from playwright.sync_api import sync_playwright
+
+    server = serve(tmp_path, "naca0012.toml")
+    try:
+        with sync_playwright() as pw:
+            ctx = launch(pw, tmp_path / "chromium-profile", executable)
+            page = ctx.new_page()
+            page.goto(server.url)
+            wait_idle(page)
+            base = np.array(server_state(server)["baseline_list"])
+            screen = np.array(
+                page.evaluate(
+                    "() => { const v = window.studio.view; const out = [];"
+                    " for (let i = 0; i < v.n; i++) { const s = v.toScreen(v.vertex(i));"
+                    " out.push([s.x, s.y]); } return out; }"
+                )
+            )
+            # box: around the upper-surface vertices between 30 % and 45 % chord
+            inside = np.flatnonzero((base[:, 0] > 0.3) & (base[:, 0] < 0.45) & (base[:, 1] > 0))
+            x0, y0 = screen[inside].min(axis=0) - 2
+            x1, y1 = screen[inside].max(axis=0) + 2
+            expect = np.flatnonzero(
+                (screen[:, 0] >= x0)
+                & (screen[:, 0] <= x1)
+                & (screen[:, 1] >= y0)
+                & (screen[:, 1] <= y1)
+            )
+            assert set(inside) <= set(expect) and not (base[expect, 1] < 0).any()
+            page.select_option("#tool", "box")
+            page.mouse.move(x0, y0)
+            page.mouse.down()
+            page.mouse.move((x0 + x1) / 2, (y0 + y1) / 2, steps=3)
+            page.mouse.move(x1, y1, steps=3)
+            page.mouse.up()
+            page.select_option("#kind", "fixed-region")
+            page.fill("#new-name", "box-region")
+            page.click("#add")
+            wait_idle(page)
+            region = next(
+                p for p in server_state(server)["parameters"] if p["name"] == "box-region"
+            )
+            assert region["kind"] == "fixed-region"
+            assert sorted(region["vertices"]) == sorted(expect.tolist())
+
+            # brush: press on one lower-surface vertex, sweep to another
+            a, b = (int(np.argmin(np.hypot(base[:, 0] - x, base[:, 1] + 0.05))) for x in (0.5, 0.6))
+            page.click("#clear-selection")
+            page.select_option("#tool", "brush")
+            page.mouse.move(*screen[a])
+            page.mouse.down()
+            page.mouse.move(*screen[b], steps=12)
+            page.mouse.up()
+            chosen = page.evaluate("() => [...window.studio.view.selection]")
+            assert a in chosen and b in chosen
+            assert all(base[i, 1] < 0 and 0.45 < base[i, 0] < 0.65 for i in chosen), chosen
+
+            with page.expect_download() as info:
+                page.click("#png")
+            png = tmp_path / "view.png"
+            info.value.save_as(png)
+            img = (np.asarray(mpimg.imread(png))[..., :3] * 255).astype(np.uint8)
+            not_blank(img, 0.005)
+            ctx.close()
+    finally:
+        server.stop()

@@ -284,7 +284,21 @@ canvas.addEventListener('pointerdown', (ev) => {
     return;
   }
   down = { x: ev.clientX, y: ev.clientY, shift: ev.shiftKey };
+  if ($('tool').value === 'brush') {
+    view.controls.enabled = false;
+    down.brushed = new Set(ev.shiftKey ? view.selection : []);
+    brush(ev);
+  }
 });
+
+// Brush: every vertex passed over (within the pick radius) joins the selection.
+function brush(ev) {
+  const v = view.pick(ev.clientX, ev.clientY, 18);
+  if (v !== null && !down.brushed.has(v)) {
+    down.brushed.add(v);
+    setSelection([...down.brushed]);
+  }
+}
 
 canvas.addEventListener('pointermove', (ev) => {
   if (app.drag) {
@@ -301,6 +315,7 @@ canvas.addEventListener('pointermove', (ev) => {
     moveTargets(targets, d.gesture, false);
     return;
   }
+  if (down && down.brushed) { brush(ev); return; }
   if (down && $('tool').value === 'box') {
     const r = canvas.getBoundingClientRect(), box = $('boxsel');
     box.style.display = 'block';
@@ -320,6 +335,11 @@ canvas.addEventListener('pointerup', (ev) => {
   if (!down) return;
   const moved = Math.hypot(ev.clientX - down.x, ev.clientY - down.y);
   const tool = $('tool').value;
+  if (down.brushed) {
+    view.controls.enabled = true;
+    down = null;
+    return;
+  }
   if (tool === 'box' && moved > 4) {
     $('boxsel').style.display = 'none';
     const inside = view.inBox(down.x, down.y, ev.clientX, ev.clientY);
