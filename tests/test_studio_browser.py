@@ -189,6 +189,26 @@ def test_wing_surface_and_sensitivity_colours(tmp_path, executable):
             assert warm(plain) == 0.0
             assert warm(coloured) > 0.005, f"no warm colours drawn ({warm(coloured):.4f})"
             assert cool(coloured) > 0.005
+
+            # a section from a picked vertex: the plane through it, normal to the span
+            base = np.array(server_state(server)["baseline_list"])
+            i = int(np.argmin(np.hypot(base[:, 1] - 1.5, base[:, 0] - 0.3) + (base[:, 2] < 0)))
+            page.select_option("#tool", "select")
+            x, y = page.evaluate(
+                "(i) => { const s = window.studio.view.toScreen(window.studio.view.vertex(i));"
+                " return [s.x, s.y]; }",
+                i,
+            )
+            page.mouse.click(x, y)
+            picked = page.evaluate("() => [...window.studio.view.selection]")
+            assert len(picked) == 1
+            page.select_option("#kind", "section-group")
+            page.fill("#new-name", "mid")
+            page.click("#add")
+            wait_idle(page)
+            mid = next(p for p in server_state(server)["parameters"] if p["name"] == "mid")
+            assert mid["kind"] == "section-group" and len(mid["vertices"]) == 10
+            np.testing.assert_allclose(base[mid["vertices"], 1], base[picked[0], 1], atol=1e-9)
             ctx.close()
     finally:
         server.stop()

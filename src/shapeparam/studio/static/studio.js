@@ -65,6 +65,7 @@ $('cancel').onclick = () => channel.cancel();
 function applyState(state) {
   app.state = state;
   const baseline = decodeFloats(state.baseline);
+  app.baseline = baseline;
   view.setGeometry(state, baseline);
   $('title').textContent = `shapeparam studio — ${state.name || 'case'}`;
   fillOptions(state);
@@ -153,8 +154,18 @@ function showKind() {
     b.onclick = () => fillArg(b.dataset.fill);
   }
   for (const a of Object.keys(k.vertex_args)) fillArg(a);
+  fillPlane();
 }
 $('kind').onchange = showKind;
+
+// A section's plane through the first picked vertex (on the baseline), normal to the span (y).
+function fillPlane() {
+  const input = $('kind-args').querySelector('[data-arg="plane"]');
+  const v = [...view.selection][0];
+  if (!input || v === undefined || app.state.dim !== 3) return;
+  const origin = [0, 1, 2].map((j) => +app.baseline[3 * v + j].toPrecision(7));
+  input.value = JSON.stringify({ origin, normal: [0, 1, 0] });
+}
 
 // Selected vertices, in picking order, fill the kind's vertex arguments one after the other
 // (vertex_i gets the first, vertex_j the second; a list argument takes what is left).
@@ -198,6 +209,7 @@ function setSelection(vertices) {
     view.setMarkers(app.state.parameters);
     const k = kindInfo();
     if (k) for (const a of Object.keys(k.vertex_args)) fillArg(a);
+    fillPlane();
     view.render();
   }
 }
