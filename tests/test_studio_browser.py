@@ -318,6 +318,24 @@ def test_box_and_brush_selection_and_png_export(tmp_path, executable):
             assert a in chosen and b in chosen
             assert all(base[i, 1] < 0 and 0.45 < base[i, 0] < 0.65 for i in chosen), chosen
 
+            # a relative-position (thickness) pair: two picks fill vertex_i, vertex_j in order
+            page.click("#clear-selection")
+            page.select_option("#tool", "select")
+            up, low = (
+                int(np.argmin(np.hypot(base[:, 0] - 0.7, base[:, 1] - s * 0.04))) for s in (1, -1)
+            )
+            page.mouse.click(*screen[up])
+            page.keyboard.down("Shift")
+            page.mouse.click(*screen[low])
+            page.keyboard.up("Shift")
+            page.select_option("#kind", "relative-position")
+            page.fill("#new-name", "t70")
+            page.click("#add")
+            wait_idle(page)
+            pair = next(p for p in server_state(server)["parameters"] if p["name"] == "t70")
+            assert pair["vertices"] == [up, low] and pair["labels"] == ["t70.dx", "t70.dy"]
+            np.testing.assert_allclose(pair["values"], base[up] - base[low], atol=1e-12)
+
             with page.expect_download() as info:
                 page.click("#png")
             png = tmp_path / "view.png"
