@@ -16,6 +16,7 @@ pytest.importorskip("starlette", reason="the studio extra is not installed")
 from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
+from shapeparam.case import load_case
 from shapeparam.cli import main
 from shapeparam.studio import document as docs
 from shapeparam.studio.server import StudioApp, StudioServer
@@ -40,7 +41,7 @@ def app(workdir):
     )
     app = StudioApp(session, port=PORT, max_upload=200_000)
     yield app
-    app.session.close()
+    app.close()
 
 
 def client(app, host=f"127.0.0.1:{PORT}") -> TestClient:
@@ -254,7 +255,7 @@ def test_upload_name_checked(app, name):
     assert r.status_code == 400
 
 
-def test_upload_parsed_by_the_cli_reader(app):
+def test_upload_parsed_by_the_cli_reader(app, workdir):
     c = client(app)
     before = c.get("/api/state", params={"token": app.token, "points": 1}).json()
     r = c.post(
@@ -264,7 +265,7 @@ def test_upload_parsed_by_the_cli_reader(app):
     )
     assert r.status_code == 422
     msg = r.json()["message"]
-    assert "bad.dat" in msg and "line" in msg.lower() or ":3" in msg, msg
+    assert ("bad.dat" in msg and "line" in msg.lower()) or ":3" in msg, msg
     after = c.get("/api/state", params={"token": app.token, "points": 1}).json()
     assert after["points_list"] == before["points_list"]  # the last good state stays
 
@@ -278,6 +279,20 @@ def test_upload_parsed_by_the_cli_reader(app):
     assert state["dim"] == 3 and state["n_points"] == len(mesh.vertices)
     pts = np.frombuffer(__import__("base64").b64decode(state["baseline"]), "<f4").reshape(-1, 3)
     np.testing.assert_allclose(np.sort(pts, axis=0), np.sort(mesh.vertices, axis=0), atol=1e-6)
+    # the uploaded surface stays usable: rebuild (add, undo), then save with its geometry
+    token = {"token": app.token}
+    for action in (
+        {"action": "add_parameter", "entry": {"kind": "pilot-point", "vertex": 3}},
+        {"action": "set_target", "targets": {"pilot-point1.z": 0.1}},
+        {"action": "undo"},
+        {"action": "redo"},
+        {"action": "save", "path": "ball.toml"},
+    ):
+        reply = c.post("/api/action", params=token, json=action).json()
+        assert reply["kind"] != "error", reply
+    saved = load_case(workdir / "ball.toml")
+    assert saved.geometry_path == (workdir / "ball.tri").resolve()
+    np.testing.assert_allclose(saved.solve().points, app.session.points(), atol=1e-12)
 
 
 def test_websocket_applies_actions_in_the_order_sent(app):

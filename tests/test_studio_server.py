@@ -1,4 +1,4 @@
-"""The studio's websocket: progress of a slow action, and cancelling it keeps the last good state."""
+"""The studio's websocket: progress of a slow action; cancelling keeps the last good state."""
 
 from __future__ import annotations
 

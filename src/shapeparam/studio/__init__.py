@@ -5,7 +5,7 @@ sections and nonlinear parameters from the palette of installed kinds, drags tar
 the constrained deformation, its residuals, energy and sensitivities at once; then saves the
 case file the optimizer reads.  ``shapeparam studio [CASE.toml | GEOMETRY]`` starts it.
 
-* :mod:`.document` — the case file's tables held in memory, read by :func:`~shapeparam.case.load_case`
+* :mod:`.document` — the case file's tables in memory, read by :func:`~shapeparam.case.load_case`
 * :mod:`.session` — one designer's state: actions, undo/redo, save and export
 * :mod:`.paths` — which files may be written (names inside the working directory)
 * :mod:`.security` — token, Host and Origin checks

@@ -1,4 +1,4 @@
-"""Which files the studio may write: names chosen in its save dialog, inside the working directory."""
+"""Which files the studio may write: names from its save dialog, inside the working directory."""
 
 from __future__ import annotations
 

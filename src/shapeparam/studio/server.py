@@ -24,22 +24,26 @@ import json
 import math
 import re
 import socket
+import tempfile
 import threading
 import time
 from pathlib import Path
 from typing import Any
 
-from . import require_studio
+try:
+    import uvicorn
+    from starlette.applications import Starlette
+    from starlette.requests import Request
+    from starlette.responses import HTMLResponse, JSONResponse, Response
+    from starlette.routing import Mount, Route, WebSocketRoute
+    from starlette.staticfiles import StaticFiles
+    from starlette.websockets import WebSocket, WebSocketDisconnect
+except ImportError as _exc:  # the optional extra is missing: say which one
+    from . import MissingExtraError
 
-require_studio()
-
-import uvicorn
-from starlette.applications import Starlette
-from starlette.requests import Request
-from starlette.responses import HTMLResponse, JSONResponse, Response
-from starlette.routing import Mount, Route, WebSocketRoute
-from starlette.staticfiles import StaticFiles
-from starlette.websockets import WebSocket, WebSocketDisconnect
+    raise MissingExtraError(
+        f"the studio needs {_exc.name!r}: install the extra with `pip install 'shapeparam[studio]'`"
+    ) from _exc
 
 from ..errors import InputError, ShapeParamError
 from ..io import SUFFIXES
@@ -70,7 +74,9 @@ def bind(port: int = 0) -> socket.socket:
         sock.bind(("127.0.0.1", int(port)))
     except OSError as exc:
         sock.close()
-        raise InputError(f"`--port` {port}: cannot listen on 127.0.0.1:{port} ({exc.strerror})")
+        raise InputError(
+            f"`--port` {port}: cannot listen on 127.0.0.1:{port} ({exc.strerror})"
+        ) from None
     sock.listen(64)
     return sock
 
@@ -135,6 +141,8 @@ class StudioApp:
         self.token = token or new_token()
         self.max_upload = int(max_upload)
         self._busy = threading.Lock()
+        # uploaded geometry files live as long as the application, not one session
+        self._uploads = tempfile.TemporaryDirectory(prefix="shapeparam-studio-uploads-")
         routes = [
             Route("/", self.index),
             Route("/favicon.ico", lambda request: Response(status_code=204)),
@@ -146,6 +154,11 @@ class StudioApp:
         ]
         self.starlette = Starlette(routes=routes)
         self.asgi = Guard(self.starlette, self.token, port)
+
+    def close(self) -> None:
+        """Remove the session's scratch files and the uploads."""
+        self.session.close()
+        self._uploads.cleanup()
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         await self.asgi(scope, receive, send)
@@ -196,8 +209,7 @@ class StudioApp:
         except ShapeParamError as exc:
             status = 413 if "too large" in str(exc) else 400
             return _JSON(_error(exc), status_code=status)
-        folder = self.session.scratch / "uploads"
-        folder.mkdir(exist_ok=True)
+        folder = Path(tempfile.mkdtemp(dir=self._uploads.name))  # one folder per upload
         path = folder / name
         path.write_bytes(body)
         try:
@@ -207,6 +219,7 @@ class StudioApp:
                 workdir=self.session.workdir,
                 sources=self.session.sources,
                 registry=self.session.registry,
+                temporary_geometry=True,
             )
         except ShapeParamError as exc:
             return _JSON(
@@ -365,4 +378,4 @@ class StudioServer:
         if self._thread is not None:
             self._thread.join(timeout=10)
         self.socket.close()
-        self.app.session.close()
+        self.app.close()

@@ -141,6 +141,8 @@ class Session:
         Files the session was started with: never overwritten.
     registry : Registry, optional
         For the palette, deformers and energies; default the process-wide one.
+    temporary_geometry : bool
+        The geometry file is temporary (an upload): a save writes the geometry next to the case.
 
     Raises
     ------
@@ -149,10 +151,17 @@ class Session:
     """
 
     def __init__(
-        self, doc: dict[str, Any], *, workdir: Path, sources: list[Path] = (), registry: Any = None
+        self,
+        doc: dict[str, Any],
+        *,
+        workdir: Path,
+        sources: list[Path] = (),
+        registry: Any = None,
+        temporary_geometry: bool = False,
     ) -> None:
         from ..registry import get_registry
 
+        self.temporary_geometry = bool(temporary_geometry)
         self.registry = registry or get_registry()
         self.workdir = Path(workdir).resolve()
         self.sources = [Path(p).resolve() for p in sources]
@@ -396,7 +405,7 @@ class Session:
         """Save the case ``{"path": "name.toml", "overwrite": bool}`` inside the working dir."""
         path = self._output(action, (".toml",), "save")
         geometry = None
-        if self.case.geometry_path is not None and self.scratch in self.case.geometry_path.parents:
+        if self.temporary_geometry:
             geometry = path.with_suffix(".tri" if self.case.model.geometry.dim == 3 else ".dat")
             if geometry.exists() and geometry.resolve() not in self.written:
                 raise ActionError(f"`{geometry.name}` exists; choose another name", "save")
@@ -410,7 +419,7 @@ class Session:
         return {"kind": "saved", "path": str(path.relative_to(self.workdir))}
 
     def do_export(self, action: dict[str, Any], generation: int) -> dict[str, Any]:
-        """Write the deformed surface ``{"path": "name.stl|obj|vtu|dat"}`` inside the working dir."""
+        """Write the deformed surface ``{"path": "name.stl|obj|vtu|dat"}`` in the working dir."""
         from ..io import write_geometry
 
         dim = self.case.model.geometry.dim
