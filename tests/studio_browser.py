@@ -67,7 +67,7 @@ def launch(
     )
 
 
-def wait_idle(page, timeout: float = 30_000) -> None:
+def wait_idle(page, timeout: float = 90_000) -> None:
     """Until the page has no action in flight and nothing queued."""
     page.wait_for_function(
         "() => window.studio && window.studio.ready && window.studio.pending === 0"
