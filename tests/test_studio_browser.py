@@ -237,6 +237,21 @@ def test_errors_shown_next_to_the_culprit(tmp_path, executable):
             assert [p["name"] for p in after["parameters"]] == [
                 p["name"] for p in before["parameters"]
             ]
+            # another lattice resolution, then a deformer the energy cannot work with
+            page.fill("#lattice-shape", "12,5")
+            page.click("#apply-options")
+            wait_idle(page)
+            assert server_state(server)["lattice_rest"]["shape"] == [12, 5]
+            deformers = page.evaluate("() => window.studio.state.deformers")
+            if "rbf" in deformers:
+                page.select_option("#deformer", "rbf")
+                page.select_option("#energy", "elastic")
+                page.click("#apply-options")
+                wait_idle(page)
+                message = page.text_content('[data-error-for="deformer energy solver"]')
+                assert "elastic" in message and "lattice" in message, message
+                assert server_state(server)["lattice_rest"]["shape"] == [12, 5]  # unchanged
+                page.select_option("#deformer", "lattice")
             # an unreachable target: a second pilot point on the pinned leading edge asked to
             # move is fitted in the least-squares sense and flagged "not met" next to it
             le = next(p for p in before["parameters"] if p["name"] == "le")["vertices"][0]
