@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 pytest.importorskip("starlette", reason="the studio extra is not installed")
 
@@ -18,7 +20,9 @@ from starlette.websockets import WebSocketDisconnect
 
 from shapeparam.case import load_case
 from shapeparam.cli import main
+from shapeparam.errors import InputError
 from shapeparam.studio import document as docs
+from shapeparam.studio.paths import confine
 from shapeparam.studio.server import StudioApp, StudioServer
 from shapeparam.studio.session import Session
 
@@ -310,3 +314,27 @@ def test_websocket_applies_actions_in_the_order_sent(app):
     assert [r["id"] for r in replies] == [0, 1, 2, 3, 4]
     assert [r["kind"] for r in replies] == ["update"] * 3 + ["state"] * 2
     assert app.session.case.model.targets["top-fwd"][1] == pytest.approx(0.07)
+
+
+@given(
+    st.lists(
+        st.sampled_from(["..", ".", "a", "b", "link", "", "/", "x.toml", "~", "%2e%2e"]),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_confine_never_leaves_the_working_directory(tmp_path_factory, parts):
+    """Any name built from risky pieces is refused or lands inside the working directory."""
+    root = tmp_path_factory.mktemp("confine")
+    work = (root / "work").resolve()
+    (work / "a").mkdir(parents=True, exist_ok=True)
+    (root / "outside").mkdir(exist_ok=True)
+    if not (work / "link").exists():
+        os.symlink(root / "outside", work / "link")
+    name = "/".join(parts) + ".toml"
+    try:
+        path = confine(name, work, (".toml",))
+    except InputError:
+        return
+    assert work in path.parents and path.suffix == ".toml"
+    assert (root / "outside") not in path.parents
