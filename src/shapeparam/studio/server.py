@@ -368,7 +368,7 @@ class StudioServer:
         deadline = time.monotonic() + 30
         while not self.server.started:
             if time.monotonic() > deadline or not self._thread.is_alive():
-                raise RuntimeError("the studio server did not start")
+                raise ShapeParamError("the studio server did not start within 30 s")
             time.sleep(0.02)
         return self
 
