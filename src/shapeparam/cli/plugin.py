@@ -24,6 +24,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sensitivities": ("shapeparam.cli.workflow:sensitivities", "Write exact sensitivity fields."),
     "plot": ("shapeparam.cli.workflow:plot", "Picture of a parameterization."),
     "bench": ("shapeparam.cli.bench:bench", "Compare the installed backends on the same problems."),
+    "batch": (
+        "shapeparam.cli.batch:batch",
+        "Evaluate many designs of a case (process pool or Dask).",
+    ),
 }
 
 #: ``shapeparam demo NAME``: name -> (import path, one-line help)
@@ -36,6 +40,10 @@ DEMOS: dict[str, tuple[str, str]] = {
     "nonlinear": (
         "shapeparam.demos.nonlinear:nonlinear",
         "Volume, area, angle and straightness held exactly.",
+    ),
+    "nested-lattice": (
+        "shapeparam.demos.nested_lattice:nested",
+        "Paper Fig. 1b: a coarse global lattice and a fine local one at the leading edge.",
     ),
 }
 

@@ -25,6 +25,7 @@ at a converged nonlinear solution the implicit-function theorem on the KKT condi
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -33,17 +34,58 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError, ShapeParamError
+from ..errors import InputError, ShapeParamError, SolveError
 from ..geometry import Geometry
 from .deformer import Deformer, Embedding, expand_basis
 from .energy import Energy
-from .newton import NewtonKKT, NonlinearProblem
+from .newton import NewtonKKT, NewtonOutcome, NonlinearProblem
+from .orientation import FoldCheck
 from .parameter import ShapeParameter
 from .result import SolveResult
-from .solver import KKTFactorization, factorize
+from .limits import check_factorization_size
+from .sanity import DISPLACEMENT_LIMIT, check_solution
+from .solver import DENSE_LIMIT, KKTFactorization, factorize
 from .stacked import ParameterStack, StackedParameters
 
-__all__ = ["ShapeModel"]
+__all__ = ["ShapeModel", "check_solve_controls"]
+
+
+def check_solve_controls(
+    *, tol: Any, max_iter: Any, max_total_iter: Any = None, max_time: Any = None
+) -> tuple[float, int, int, float | None]:
+    """Validate the controls of a nonlinear solve; returns them as ``(tol, max_iter,
+    max_total_iter, max_time)`` with the default ``max_total_iter = 4 * max_iter`` filled in.
+
+    Raises
+    ------
+    InputError
+        Naming the control: ``tol`` not a positive finite number, ``max_iter`` or
+        ``max_total_iter`` not a positive integer, ``max_time`` not positive (or None).
+    """
+
+    def positive_int(name: str, v: Any) -> int:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise InputError(f"`{name}` must be a positive integer, got {v!r}")
+        return int(v)
+
+    try:
+        t = float(tol)
+    except (TypeError, ValueError):
+        t = float("nan")
+    if not (np.isfinite(t) and t > 0):
+        raise InputError(f"`tol` must be a positive finite number, got {tol!r}")
+    mi = positive_int("max_iter", max_iter)
+    mt = 4 * mi if max_total_iter is None else positive_int("max_total_iter", max_total_iter)
+    if max_time is not None:
+        try:
+            s = float(max_time)
+        except (TypeError, ValueError):
+            s = float("nan")
+        if not s > 0:  # NaN fails too
+            raise InputError(f"`max_time` must be a positive number of seconds or None, "
+                             f"got {max_time!r}")
+        max_time = s
+    return t, mi, mt, max_time
 
 Handle = ShapeParameter | str
 
@@ -91,9 +133,22 @@ class ShapeModel:
         Factorization (see :mod:`shapeparam.core.solver`).
     tol : float
         Nonlinear solves stop when the step and the residual are below ``tol`` times the
-        geometry's size.
+        geometry's size; a solve that stops where the energy is flat must moreover be
+        stationary, the energy gradient in the row space of ``dF/dD`` to ``max(tol, 1e-9)``
+        relative.  A positive finite number.
     max_iter : int
-        Iteration cap of nonlinear solves.
+        Iteration cap of each stage of a nonlinear solve (a positive integer).
+    max_total_iter : int, optional
+        Hard cap on the iterations of one nonlinear solve over all its continuation stages;
+        default ``4 * max_iter``.
+    max_time : float or None
+        Hard cap on the wall time of one nonlinear solve, in seconds (checked before each
+        iteration); default 300, None for no limit.
+    flips : {"report", "raise"}
+        What a solve does when elements (3D triangles, 2D segments) of the surface turn over
+        against their neighbours (a fold, see :mod:`shapeparam.core.orientation`): report them
+        in :attr:`SolveResult.flipped <shapeparam.core.result.SolveResult.flipped>` (the
+        default), or raise :class:`SolveError` naming them and leave the model unchanged.
     registry : Registry, optional
         Where names are looked up; default the process-wide registry.
 
@@ -109,6 +164,10 @@ class ShapeModel:
     (0.08, True)
     """
 
+    #: A solve whose largest control displacement exceeds this many times the geometry's size
+    #: raises :class:`SolveError` instead of returning (``float("inf")`` lifts the check).
+    displacement_limit: float = DISPLACEMENT_LIMIT
+
     def __init__(
         self,
         geometry: Geometry,
@@ -120,6 +179,9 @@ class ShapeModel:
         solver: str = "auto",
         tol: float = 1e-11,
         max_iter: int = 50,
+        max_total_iter: int | None = None,
+        max_time: float | None = 300.0,
+        flips: str = "report",
         registry: Any = None,
     ) -> None:
         if not isinstance(geometry, Geometry):
@@ -132,9 +194,15 @@ class ShapeModel:
             raise InputError(
                 f"deformer is {self._deformer.dim}D but the geometry is {geometry.dim}D"
             )
+        if solver not in ("auto", "dense", "sparse"):
+            raise InputError(f"`solver` must be 'auto', 'dense' or 'sparse', got {solver!r}")
         self.solver = solver
-        self.tol = float(tol)
-        self.max_iter = int(max_iter)
+        self.tol, self.max_iter, self.max_total_iter, self.max_time = check_solve_controls(
+            tol=tol, max_iter=max_iter, max_total_iter=max_total_iter, max_time=max_time
+        )
+        if flips not in ("raise", "report"):
+            raise InputError(f"`flips` must be 'raise' or 'report', got {flips!r}")
+        self.flips = flips
         self._embedding = self._deformer.embed(geometry.points)
         self._K: sps.csr_array | None = None
         self._params: list[ShapeParameter] = []
@@ -144,6 +212,7 @@ class ShapeModel:
         self._system: _System | None = None
         self._gain: NDArray | None = None
         self._newton_state: Any = None  # last converged nonlinear solve, reused by gain()
+        self._folds: FoldCheck | None = None  # neighbouring elements of the baseline
         self._counter = 0
         self.result: SolveResult | None = None
 
@@ -281,6 +350,12 @@ class ShapeModel:
             raise InputError(f"expected a ShapeParameter, got {type(parameter)!r}")
         if any(p is parameter for p in self._params):
             raise InputError(f"{parameter.label} is already in the model")
+        owner = getattr(parameter, "_shapeparam_owner", None)
+        if owner is not None and owner() is not None and owner() is not self:
+            raise InputError(
+                f"{parameter.label} already belongs to another model; create a new parameter "
+                "(or remove it from the other model first)"
+            )
         final = name or parameter.name
         if final is None:
             self._counter += 1
@@ -301,6 +376,7 @@ class ShapeModel:
             raise
         self._params.append(parameter)
         self._targets[id(parameter)] = tgt
+        parameter._shapeparam_owner = weakref.ref(self)
         self._invalidate()
         return parameter
 
@@ -309,6 +385,7 @@ class ShapeModel:
         p = self[handle]
         self._params = [q for q in self._params if q is not p]
         del self._targets[id(p)]
+        p._shapeparam_owner = None
         self._invalidate()
         return p
 
@@ -382,6 +459,9 @@ class ShapeModel:
         if self._system is not None:
             return self._system
         d = self._deformer.dim
+        N = self._deformer.n_dof
+        method = self.solver if self.solver != "auto" else ("dense" if N <= DENSE_LIMIT else "sparse")
+        check_factorization_size(N, self.n_values, d, method)  # before any assembly
         stack = ParameterStack.of(self._params, d)
         verts = stack.vertices
         W = self._embedding.rows(verts) if verts.size else sps.csr_array((0, self._deformer.n_control))
@@ -391,7 +471,7 @@ class ShapeModel:
         if linear:
             sys.F0 = stack.values(sys.P0)
             sys.J = sps.csr_array(stack.jacobian(sys.P0) @ Wx)
-            sys.fac = factorize(self.K, sys.J, method=self.solver)
+            sys.fac = factorize(self.K, sys.J, method=self.solver, semidefinite=True)
         self._system = sys
         return sys
 
@@ -438,6 +518,8 @@ class ShapeModel:
         *,
         tol: float | None = None,
         max_iter: int | None = None,
+        max_total_iter: int | None = None,
+        max_time: float | None = None,
     ) -> SolveResult:
         """Deform the baseline so the parameters meet their targets, with minimal energy.
 
@@ -445,8 +527,9 @@ class ShapeModel:
         ----------
         targets : mapping of parameter (or name) to value, optional
             New targets; the other parameters keep theirs.
-        tol, max_iter : optional
-            Override the model's nonlinear tolerance and iteration cap for this call.
+        tol, max_iter, max_total_iter, max_time : optional
+            Override the model's nonlinear tolerance and caps for this call (validated as in
+            the constructor).
 
         Returns
         -------
@@ -455,17 +538,27 @@ class ShapeModel:
         Raises
         ------
         InputError
-            A bad target (NaN, wrong size, unknown parameter).
+            A bad target (NaN, wrong size, outside the parameter's domain, unknown
+            parameter) or a bad control (``tol``, ``max_iter``, ...).
         SolveError
-            No convergence; the residuals are attached.  In every error case the model —
-            targets, deformation, surface — is left exactly as it was.
+            No convergence within the caps, or faces turned over (with ``flips="raise"``);
+            the residuals are attached.  In every error case the model — targets,
+            deformation, surface — is left exactly as it was.
         """
         new_targets = self._checked_targets(targets)
+        mi = self.max_iter if max_iter is None else max_iter
+        controls = check_solve_controls(
+            tol=self.tol if tol is None else tol,
+            max_iter=mi,
+            max_total_iter=(max_total_iter if max_total_iter is not None
+                            else self.max_total_iter if max_iter is None else None),
+            max_time=self.max_time if max_time is None else max_time,
+        )
         saved = dict(self._targets)
         self._targets.update(new_targets)
         try:
-            result = self._solve(tol=self.tol if tol is None else tol,
-                                 max_iter=self.max_iter if max_iter is None else max_iter)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                result = self._solve(*controls)
         except BaseException:
             self._targets = saved
             raise
@@ -475,7 +568,8 @@ class ShapeModel:
         self.result = result
         return result
 
-    def _solve(self, *, tol: float, max_iter: int) -> SolveResult:
+    def _solve(self, tol: float, max_iter: int, max_total_iter: int,
+               max_time: float | None) -> SolveResult:
         t0 = time.perf_counter()
         sys = self._build_system()
         t1 = time.perf_counter()
@@ -483,9 +577,11 @@ class ShapeModel:
         if sys.linear:
             flat = sys.fac.solve(X - sys.F0)
             D = flat.reshape(self._D.shape)
-            iterations, history, converged = 1, [], True
+            iterations, history = 1, []
         else:
-            D, iterations, history, converged = self._newton(sys, X, tol=tol, max_iter=max_iter)
+            out = self._newton(sys, X, tol=tol, max_iter=max_iter,
+                               max_total_iter=max_total_iter, max_time=max_time)
+            D, iterations, history = out.D.reshape(self._D.shape), out.iterations, out.history
         t2 = time.perf_counter()
         points = self._embedding.apply(D)
         t3 = time.perf_counter()
@@ -495,8 +591,25 @@ class ShapeModel:
             history = [float(np.abs(X - vals).max()) if X.size else 0.0]
         flat = D.reshape(-1)
         energy = float(flat @ (self.K @ flat))
+        check_solution(D, points, energy, size=self._scale(), limit=self.displacement_limit,
+                       condition=getattr(sys.fac, "condition", None))
         names = self.names
         sl = [slice(a, b) for a, b in zip(sys.offsets[:-1], sys.offsets[1:])]
+        if self._folds is None:
+            self._folds = FoldCheck.of(self._geometry)
+        flipped = self._folds.folded(points)
+        if flipped.size and self.flips == "raise":
+            word = self._folds.word
+            shown = ", ".join(map(str, flipped[:8].tolist())) + (", ..." if flipped.size > 8
+                                                                 else "")
+            raise SolveError(
+                f"the solve turned {flipped.size} of {len(self._folds.elements)} {word}s over "
+                f"({word}s {shown}): the targets ask for a surface that folds onto itself; "
+                "change the targets, or pass flips='report' to keep such shapes; model left "
+                "unchanged",
+                residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
+                history=history,
+            )
         return SolveResult(
             points=points,
             D=D,
@@ -505,9 +618,10 @@ class ShapeModel:
             residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
             energy=energy,
             iterations=iterations,
-            converged=converged,
+            converged=True,  # a solve that does not converge raises
             history=history,
             timings={"factorize": t1 - t0, "solve": t2 - t1, "apply": t3 - t2},
+            flipped=flipped,
         )
 
     def _scale(self) -> float:
@@ -515,20 +629,23 @@ class ShapeModel:
         return max(float(np.max(b[1] - b[0])), 1e-300)
 
     def _newton(
-        self, sys: _System, X: NDArray, *, tol: float, max_iter: int
-    ) -> tuple[NDArray, int, list[float], bool]:
-        """Newton–KKT iteration of Eq. 8 from the current deformation (see :class:`_NewtonKKT`).
+        self, sys: _System, X: NDArray, *, tol: float, max_iter: int, max_total_iter: int,
+        max_time: float | None,
+    ) -> NewtonOutcome:
+        """Newton–KKT iteration of Eq. 8 from the current deformation (see
+        :class:`~shapeparam.core.newton.NewtonKKT`).
 
         The full target change is tried first; if that stage fails, the targets are reached by
-        continuation (:meth:`_NewtonKKT.run`).  ``history`` holds the max residual after each
+        continuation (:meth:`NewtonKKT.run <shapeparam.core.newton.NewtonKKT.run>`).  ``history`` holds the max residual after each
         iteration (against the targets of the stage it belongs to).  Raises
         :class:`SolveError` with the residuals; nothing of the model is changed here.
         """
         newton = NewtonKKT(self._nonlinear_problem(sys), tol=tol, max_iter=max_iter,
-                           method=self.solver)
+                           method=self.solver, max_total_iter=max_total_iter,
+                           max_time=max_time)
         out = newton.run(self._D.reshape(-1).copy(), X)
         self._newton_state = newton  # its curvature cache serves gain() at this solution
-        return out.D.reshape(self._D.shape), out.iterations, out.history, True
+        return out
 
     # ------------------------------------------------------------------ sensitivities
     def gain(self) -> NDArray:
@@ -541,6 +658,9 @@ class ShapeModel:
         """
         if self._gain is not None:
             return self._gain
+        if not self._params:
+            raise InputError("the model has no shape parameters: add one before asking for "
+                             "sensitivities")
         sys = self._build_system()
         if sys.linear:
             self._gain = sys.fac.gain()
@@ -620,8 +740,31 @@ class ShapeModel:
         G = np.asarray(dJ_dT, dtype=np.float64)
         if G.shape != self._points.shape:
             raise InputError(f"`dJ_dT` must have shape {self._points.shape}, got {G.shape}")
+        bad = ~np.isfinite(G).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(f"`dJ_dT` is not finite at vertex {i}: {G[i].tolist()}")
         gD = self._embedding.apply_transpose(G).reshape(-1)
         return self.gain()[:, self._columns(params)].T @ gD
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the caches (factorization, gain, Newton state): they are rebuilt on
+        first use, so a model can be sent to parallel workers."""
+        state = dict(self.__dict__)
+        state.update(_system=None, _gain=None, _newton_state=None)
+        return state
+
+    def reset(self) -> None:
+        """Return the shape to the baseline (``D = 0``), keeping parameters and targets.
+
+        A nonlinear solve starts from the current deformation; callers that need a result
+        independent of earlier solves (an optimizer's stateless ``evaluate(x)``) reset first.
+        """
+        self._D = np.zeros_like(self._D)
+        self._points = np.array(self._geometry.points)
+        self._gain = None
+        self._newton_state = None
+        self.result = None
 
     # ------------------------------------------------------------------ design-time changes
     def rebase(self, *, reset_deformer: bool = True) -> None:
@@ -640,6 +783,7 @@ class ShapeModel:
         self._deformer = deformer
         self._embedding = embedding
         self._K = None
+        self._folds = None
         self._D = np.zeros((deformer.n_control, deformer.dim))
         self._points = np.array(geometry.points)
         self._targets = targets
@@ -647,13 +791,22 @@ class ShapeModel:
         self.result = None
 
     def save(self, path: Any, **options: Any) -> Any:
-        """Write this parameterization as a TOML case file (see :func:`shapeparam.case.save_case`).
+        """Deprecated: use :func:`shapeparam.case.save_case` ``(model, path)``.
 
-        ``shapeparam.case.load_case(path).model`` loads it back into an identical model.
+        Writing case files is the case layer's job; the core does not import it.  This thin
+        delegation is kept for one release and warns.
         """
-        from ..case import save_case
+        import importlib
+        import warnings
 
-        return save_case(self, path, **options)
+        warnings.warn(
+            "ShapeModel.save(path) is deprecated and will be removed in the next release; "
+            "use shapeparam.case.save_case(model, path)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        # resolved at call time by name: the core keeps no import of the case layer
+        return importlib.import_module("shapeparam.case").save_case(self, path, **options)
 
     def describe(self) -> dict[str, Any]:
         """A JSON-able summary (deformer, energy, parameters)."""
