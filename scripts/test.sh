@@ -48,6 +48,15 @@ else
   export SHAPEPARAM_EXPECT_OPENFOAM=1
 fi
 # --- end OpenFOAM -------------------------------------------------------------------------------
+# ---- studio browser tests: Debian's chromium + chromedriver (tests/test_studio_browser.py drives
+# ---- it headless through Playwright; they skip without it, and fail when CI=true)
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+  fi
+fi
+command -v chromium >/dev/null 2>&1 || missing "chromium" "needed by the studio's browser tests"
+# ---- end of the studio browser block
 
 plugins=()
 for p in plugins/*/; do
@@ -55,7 +64,7 @@ for p in plugins/*/; do
   [ "$p" = "plugins/shapeparam-aero/" ] && continue   # below, where gfortran is
   plugins+=(-e "$p")
 done
-"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao]" "${plugins[@]}"
+"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao,studio,browser-test]" "${plugins[@]}"
 if command -v gfortran >/dev/null 2>&1; then
   "$PY" -m pip install -q --disable-pip-version-check -e plugins/shapeparam-aero
   # `import pytsfoil` succeeds even when its Fortran build failed: run one tiny analysis (this
