@@ -68,12 +68,21 @@ def ocp() -> SimpleNamespace:
             mod = importlib.import_module(f"OCP.{module}")
             for name in names:
                 setattr(ns, name, getattr(mod, name))
+        _silence()
     except (ImportError, AttributeError) as exc:
         raise CadUnavailableError(
             "CAD support needs OpenCASCADE's Python bindings (cadquery-ocp >= 8.0): "
             f"pip install 'shapeparam[cad]' ({type(exc).__name__}: {exc})"
         ) from exc
     return ns
+
+
+def _silence() -> None:
+    """Keep OpenCASCADE's reader/writer chatter off stdout: the library never prints."""
+    from OCP.Message import Message, Message_Gravity
+
+    for printer in Message.DefaultMessenger_s().Printers():
+        printer.SetTraceLevel(Message_Gravity.Message_Fail)
 
 
 def from_array1(arr: object, *, kind: str = "double") -> NDArray:

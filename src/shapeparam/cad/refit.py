@@ -161,6 +161,7 @@ def refit(
     *,
     degree: int = 3,
     max_rounds: int = 10,
+    max_spans: int = 256,
 ) -> DeformedCad:
     """Least-squares refit of every face to its deformed sampling, watertight along shared edges.
 
@@ -176,6 +177,9 @@ def refit(
         Lowest degree of the fitted splines in each direction (the original degree if higher).
     max_rounds : int
         Refinement rounds at most.
+    max_spans : int
+        Knot spans per parameter direction at most; refinement stops there (the report then
+        says ``converged=False``).
 
     Returns
     -------
@@ -230,7 +234,10 @@ def refit(
     converged = False
     surfaces: list[BSplineSurface] = []
     curves: list[BSplineCurve | None] = []
+    capped = False
     for rounds in range(1, max_rounds + 1):
+        if capped:
+            break
         marks: dict[tuple[int, int], set[float]] = {}
         curves = [None] * len(model.edges)
         fixed: dict[int, dict[tuple[str, int], NDArray]] = {i: {} for i in range(len(faces))}
@@ -283,8 +290,9 @@ def refit(
                     vals = np.unique(kt)
                     spans = np.searchsorted(vals, tm[bad], side="right") - 1
                     mids = {0.5 * (vals[s] + vals[s + 1]) for s in spans}
-                    free_edges[e.index] = np.sort(np.concatenate([kt, sorted(mids)]))
-                    inserted += len(mids)
+                    if len(np.unique(kt)) + len(mids) <= max_spans:
+                        free_edges[e.index] = np.sort(np.concatenate([kt, sorted(mids)]))
+                        inserted += len(mids)
         # 2. faces, boundary rows fixed to their edges
         surfaces = []
         for fi, face in enumerate(faces):
@@ -318,6 +326,9 @@ def refit(
                             len(edges) - 2)
             for sp in set(spans.tolist()):
                 mid = round(0.5 * (edges[sp] + edges[sp + 1]), 12)
+                if len(c.breaks) + 1 >= max_spans:
+                    capped = True
+                    break
                 if mid not in c.breaks:
                     c.breaks[mid] = 1
                     inserted += 1

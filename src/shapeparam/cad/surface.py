@@ -137,23 +137,37 @@ class BSplineSurface:
 
     def evaluate(self, u: ArrayLike, v: ArrayLike) -> NDArray:
         """Points ``(m, 3)`` at the parameter pairs ``(u[k], v[k])``."""
-        Bu = basis_matrix(self.knots_u, self.degree_u, u).toarray()
-        Bv = basis_matrix(self.knots_v, self.degree_v, v).toarray()
+        Bu = basis_matrix(self.knots_u, self.degree_u, u)
+        Bv = basis_matrix(self.knots_v, self.degree_v, v)
+        nu, nv = self.shape
         if self.weights is None:
-            return np.einsum("ki,kj,ijc->kc", Bu, Bv, self.poles)
-        w = np.einsum("ki,kj,ij->k", Bu, Bv, self.weights)
-        num = np.einsum("ki,kj,ijc->kc", Bu, Bv, self.poles * self.weights[..., None])
-        return num / w[:, None]
+            H = self._homogeneous_free()
+        else:
+            H = np.concatenate([self.poles * self.weights[..., None], self.weights[..., None]],
+                               axis=2)
+        c = H.shape[2]
+        # rows of (Bu H) at each sample, then the Bv row of the same sample: (m, nv, c)
+        BuH = (Bu @ H.reshape(nu, nv * c)).reshape(-1, nv, c)
+        out = np.einsum("kjc,kj->kc", BuH, Bv.toarray())
+        return out if self.weights is None else out[:, :3] / out[:, 3:]
 
     def evaluate_grid(self, u: ArrayLike, v: ArrayLike) -> NDArray:
         """Points ``(len(u), len(v), 3)`` on the tensor grid of ``u`` and ``v``."""
-        Bu = basis_matrix(self.knots_u, self.degree_u, u).toarray()
-        Bv = basis_matrix(self.knots_v, self.degree_v, v).toarray()
+        Bu = basis_matrix(self.knots_u, self.degree_u, u)
+        Bv = basis_matrix(self.knots_v, self.degree_v, v)
+        nu, nv = self.shape
         if self.weights is None:
-            return np.einsum("ai,bj,ijc->abc", Bu, Bv, self.poles)
-        w = np.einsum("ai,bj,ij->ab", Bu, Bv, self.weights)
-        num = np.einsum("ai,bj,ijc->abc", Bu, Bv, self.poles * self.weights[..., None])
-        return num / w[..., None]
+            H = self._homogeneous_free()
+        else:
+            H = np.concatenate([self.poles * self.weights[..., None], self.weights[..., None]],
+                               axis=2)
+        c = H.shape[2]
+        BuH = (Bu @ H.reshape(nu, nv * c)).reshape(-1, nv, c)  # (a, nv, c)
+        G = np.stack([(Bv @ BuH[:, :, k].T).T for k in range(c)], axis=2)  # (a, b, c)
+        return G if self.weights is None else G[..., :3] / G[..., 3:]
+
+    def _homogeneous_free(self) -> NDArray:
+        return self.poles
 
     def with_poles(self, poles: ArrayLike) -> BSplineSurface:
         """The same surface (knots, degrees, weights) with other poles."""

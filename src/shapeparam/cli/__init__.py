@@ -29,6 +29,7 @@ DEMOS: dict[str, tuple[str, str]] = {
     "wingtip": ("shapeparam.cli.demo_wingtip:wingtip", "Paper Fig. 9-12: parametric wingtips."),
     "nonlinear": ("shapeparam.cli.demo_nonlinear:nonlinear", "Volume, area, angle and straightness held exactly."),
     "airfoil-opt": ("shapeparam.cli.demo_airfoil_opt:airfoil_opt", "Paper §5.B: two-phase airfoil optimization."),
+    "cad": ("shapeparam.demos.cad:cad", "Paper §7 / Fig. 17: a CAD wing deformed and written back to STEP."),
 }
 
 

@@ -1,0 +1,1 @@
+"""Demonstrations: short scripts over public library calls, with figures and reports."""
