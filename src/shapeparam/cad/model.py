@@ -234,9 +234,7 @@ def _face(o: Any, k: int, fshape: Any, name: str) -> CadFace:
             f"{name}: face {k} has a {type(surf).__name__} surface that could not be converted "
             "to a B-spline"
         )
-    loc = fshape.Location()
-    if not loc.IsIdentity():
-        raise InputError(f"{name}: face {k} carries a location transform; not supported")
+    # a located face (STEP assemblies) gets its surface as a transformed copy: global coordinates
     return CadFace(k, _surface_arrays(o, surf.Copy()), tuple(o.BRepTools.UVBounds_s(fshape)),
                    [], fshape)
 

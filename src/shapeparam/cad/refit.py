@@ -91,7 +91,7 @@ def _normalized(use: EdgeUse, surface: BSplineSurface, t: NDArray) -> NDArray:
 
 def _structured(edge: CadEdge, model: CadModel) -> bool:
     """Whether every use is an iso-parametric boundary spanning the face's whole range."""
-    if len(edge.uses) < 2 or any(u.axis is None for u in edge.uses):
+    if not edge.uses or any(u.axis is None for u in edge.uses):
         return False
     t = np.array(edge.bounds)
     for u in edge.uses:

@@ -56,6 +56,8 @@ def basis_matrix(knots: NDArray, degree: int, x: ArrayLike) -> sps.csr_array:
     """
     t = np.asarray(knots, dtype=np.float64)
     xx = np.clip(np.asarray(x, dtype=np.float64).ravel(), t[degree], t[-degree - 1])
+    if xx.size == 0:
+        return sps.csr_array((0, len(t) - degree - 1))
     return sps.csr_array(BSpline.design_matrix(xx, t, degree))
 
 

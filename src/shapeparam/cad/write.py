@@ -33,6 +33,7 @@ def write_cad(
     *,
     overwrite: bool = True,
     protect: tuple[str | os.PathLike[str], ...] = (),
+    max_gap: float | None = None,
 ) -> Path:
     """Write a model as STEP (``.step``/``.stp``) or IGES (``.iges``/``.igs``).
 
@@ -45,6 +46,12 @@ def write_cad(
         Whether an existing file may be replaced.
     protect : tuple of paths
         Input files that must never be overwritten (the model's own file is always protected).
+    max_gap : float, optional
+        For a :class:`DeformedCad`: the largest gap allowed between faces along a shared edge
+        (default ``1e-6`` of the model's size plus the gaps the model had before deformation,
+        or a refit's own tolerance if larger).
+        OpenCASCADE would accept larger gaps by enlarging edge tolerances; a model whose faces
+        came apart is refused instead.
 
     Returns
     -------
@@ -70,6 +77,21 @@ def write_cad(
         if dest.exists() and p.exists() and dest.resolve() == p.resolve():
             raise FileFormatError(dest, "refusing to overwrite an input file")
     if isinstance(model, DeformedCad):
+        gaps = model.edge_gaps()
+        worst = max(gaps.values(), default=0.0)
+        if max_gap is None:
+            lo, hi = model.model.bounding_box()
+            own = DeformedCad(model.model, [f.surface for f in model.model.faces],
+                              [e.curve for e in model.model.edges], lambda P: P).edge_gaps()
+            max_gap = max(1e-6 * float(max(hi - lo)) + max(own.values(), default=0.0),
+                          float(model.info.get("tolerance", 0.0)))
+        if worst > max_gap:
+            edge = max(gaps, key=gaps.get)
+            raise InputError(
+                f"not writing {dest}: after {model.method or 'deformation'} the faces leave "
+                f"edge {edge} by {worst:.3g} (more than max_gap={max_gap:.3g}); refit instead "
+                "or allow a larger max_gap"
+            )
         shape = model.to_shape()
     elif isinstance(model, CadModel):
         shape = model.shape
