@@ -277,3 +277,63 @@ def test_study_case_meets_the_refit_target():
     assert case.refit["max_gap"] <= 1e-6
     assert case.transfer["max_deviation"] > case.refit["max_deviation"]
     assert len(extra["wing"].faces) == 20
+
+
+# ------------------------------------------------------------------ the command line
+CASE = """
+version = 1
+geometry = "model.step"
+
+[deformer]
+name = "lattice"
+shape = [5, 4, 4]
+padding = 0.2
+
+[energy]
+name = "laplacian"
+
+[[parameter]]
+name = "corner"
+kind = "pilot-point"
+at = [-10.0, 10.0, 10.0]
+components = "z"
+target = 11.0
+"""
+
+
+def test_cli_inspect_and_deform_cad(tmp_path):
+    import json
+
+    from shapeparam.cli import main
+
+    step = tmp_path / "model.step"
+    step.write_bytes(SAMPLE.read_bytes())
+    (tmp_path / "case.toml").write_text(CASE)
+    out = tmp_path / "deformed.step"
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["inspect", str(step), "--json"])
+    assert rc == 0
+    info = json.loads(buf.getvalue())
+    assert info["cad"]["faces"] == 9 and info["faces"] > 0
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["deform", str(tmp_path / "case.toml"), "--cad", str(step), "-o", str(out),
+                   "--json"])
+    assert rc == 0, buf.getvalue()
+    doc = json.loads(buf.getvalue())
+    assert doc["cad"]["max_deviation"] <= 1e-4 * 25 and doc["cad"]["faces"] == 9
+    back = read_cad(out)
+    assert len(back.faces) == 9 and check_shape(back.shape)
+    assert step.read_bytes() == SAMPLE.read_bytes()  # the input is untouched
+    # the moved corner: the CAD vertex nearest (-10, 10, 10) went up by one
+    pts = np.concatenate([f.surface.poles.reshape(-1, 3) for f in back.faces])
+    assert np.min(np.linalg.norm(pts - [-10.0, 10.0, 11.0], axis=1)) < 1e-3
+    # a surface output with --cad is refused before anything is written
+    with contextlib.redirect_stdout(io.StringIO()):
+        rc = main(["deform", str(tmp_path / "case.toml"), "--cad", str(step), "-o",
+                   str(tmp_path / "x.stl")])
+    assert rc != 0 and not (tmp_path / "x.stl").exists()

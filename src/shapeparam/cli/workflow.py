@@ -33,19 +33,47 @@ _EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
 def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
     """Describe a geometry file: size, bounds, watertightness, components, a lattice to start.
 
-    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk).
+    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk, and
+    .step .stp .iges .igs with the cad extra: faces, surface types and the tessellation).
     """
     from ..case.survey import survey
     from ..io import read_geometry
 
+    cad_info = None
     with support.json_errors(as_json), support.status(f"reading {geometry.name}"):
+        if geometry.suffix.lower() in (".step", ".stp", ".iges", ".igs"):
+            from ..cad.model import read_cad
+
+            cad_info = read_cad(geometry).summary()
         geo = read_geometry(geometry)
         info = survey(geo, points=points, padding=padding)
     info = {"file": str(geometry), **info}
+    if cad_info is not None:
+        info["cad"] = {k: v for k, v in cad_info.items() if k != "file"}
     if as_json:
         support.emit_json(info)
         return
+    if cad_info is not None:
+        _print_cad(info)
     _print_survey(info)
+
+
+def _print_cad(info: dict) -> None:
+    from rich.table import Table
+
+    cad = info["cad"]
+    table = Table(title=f"{info['file']}: CAD model", show_header=False)
+    table.add_column("property")
+    table.add_column("value")
+    lo, hi = cad["bounding_box"]
+    for key, value in (("faces", str(cad["faces"])), ("edges", str(cad["edges"])),
+                       ("shared edges", str(cad["shared_edges"])),
+                       ("surface types", ", ".join(cad["surface_types"])),
+                       ("poles", str(cad["poles"])),
+                       ("pole box min", "(" + ", ".join(f"{x:.6g}" for x in lo) + ")"),
+                       ("pole box max", "(" + ", ".join(f"{x:.6g}" for x in hi) + ")")):
+        table.add_row(key, value)
+    support.stdout_console().print(table)
 
 
 def _print_survey(info: dict) -> None:
@@ -105,14 +133,22 @@ def _print_survey(info: dict) -> None:
 @set_option()
 @click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the deformed lattice as a Plot3D FFD file.")
+@click.option("--cad", "cad_in", type=_EXISTING, default=None, metavar="IN.step",
+              help="Deform this STEP/IGES model too; --output then names the deformed CAD file.")
+@click.option("--cad-method", type=click.Choice(["refit", "transfer"]), default="refit",
+              show_default=True, help="Back to CAD by refitting the faces or by moving their poles.")
+@click.option("--cad-tolerance", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Refit tolerance in model units [default: 1e-4 of the model's size].")
 @force_option()
 @json_option()
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
+           cad_in: Path | None, cad_method: str, cad_tolerance: float | None,
            force: bool, as_json: bool) -> None:
     """Solve a parameterization file and write the deformed geometry.
 
     Targets come from the file; --set changes some of them for this run.  Prints the residual
-    table: every parameter's target, achieved value and residual.
+    table: every parameter's target, achieved value and residual.  With --cad, the solved
+    deformation is taken back to the CAD model (paper §7) and --output is a STEP/IGES file.
     """
     from ..io import write_geometry, write_lattice
 
@@ -121,8 +157,11 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         support.apply_assignments(case, assignments)
         support.check_outputs([output, lattice_out], case, force)
         result = support.solve(case)
-        deformed = case.model.deformed_geometry()
-        write_geometry(output, deformed)
+        if cad_in is not None:
+            cad_report = _deform_cad(case, cad_in, output, cad_method, cad_tolerance, force)
+        else:
+            cad_report = None
+            write_geometry(output, case.model.deformed_geometry())
         written = [str(output)]
         if lattice_out is not None:
             lattices, disps = _lattices(case.model, result.D)
@@ -137,6 +176,8 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
                                                  axis=1).max(initial=0.0)),
         "timings": result.timings, "parameters": rows,
     }
+    if cad_report is not None:
+        summary["cad"] = cad_report
     if as_json:
         support.emit_json(summary)
         return
@@ -146,6 +187,33 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
                   f"{result.iterations} iteration(s), max displacement "
                   f"{summary['max_displacement']:.4g}")
     console.print(f"wrote {', '.join(written)}")
+
+
+def _deform_cad(case, cad_in: Path, output: Path, method: str, tolerance: float | None,
+               force: bool) -> dict:
+    """Take the solved deformation back to a CAD model; write it whole or not at all."""
+    from ..cad.model import CAD_SUFFIXES, read_cad
+    from ..cad.refit import refit
+    from ..cad.transfer import pole_transfer
+    from ..cad.write import write_cad
+    from ..errors import InputError
+
+    if output.suffix.lower() not in CAD_SUFFIXES:
+        raise InputError(f"with --cad, --output must be a CAD file ({', '.join(CAD_SUFFIXES)}), "
+                         f"got {output.name!r}")
+    model = read_cad(cad_in)
+    if method == "refit":
+        if tolerance is None:
+            lo, hi = model.bounding_box()
+            tolerance = 1e-4 * float(max(hi - lo))
+        deformed = refit(model, case.model, tolerance)
+    else:
+        deformed = pole_transfer(model, case.model)
+    rep = deformed.report()
+    write_cad(deformed, output, overwrite=True, protect=(cad_in, *case.sources))
+    return {"method": deformed.method, "max_deviation": rep["max_deviation"],
+            "rms_deviation": rep["rms_deviation"], "max_gap": rep["max_gap"],
+            "faces": len(model.faces), "poles": rep["poles"]}
 
 
 def _lattices(model, D):

@@ -264,8 +264,26 @@ def write_trimesh(
     return p
 
 
+def read_cad_surface(path: PathLike, tolerance: float | None = None) -> Geometry:
+    """A STEP/IGES model as its tessellation (needs the ``cad`` extra).
+
+    The triangulation's linear deflection defaults to ``1e-3`` of the model's largest extent;
+    each vertex knows its CAD face and ``(u, v)`` (see :func:`shapeparam.cad.tessellate.tessellate`).
+    """
+    from ..cad.model import read_cad
+    from ..cad.tessellate import tessellate
+
+    model = read_cad(path)
+    if tolerance is None:
+        lo, hi = model.bounding_box()
+        tolerance = 1e-3 * float(max(hi - lo)) or 1e-3
+    geo = tessellate(model, tolerance)
+    return Geometry(geo.points, geo.faces, name=Path(path).stem, metadata=dict(geo.metadata))
+
+
 # ---------------------------------------------------------------------------------------- dispatch
 _READERS: dict[str, Callable[..., Geometry]] = {
+    **{s: read_cad_surface for s in (".step", ".stp", ".iges", ".igs")},
     ".tri": read_tri,
     ".dat": read_airfoil,
     **{s: read_trimesh for s in _TRIMESH},
@@ -299,7 +317,8 @@ def read_geometry(path: PathLike) -> Geometry:
     Parameters
     ----------
     path : str or os.PathLike
-        ``.tri``, ``.dat``, ``.stl``, ``.obj``, ``.off``, ``.ply``, ``.glb``, ``.vtu``, ``.vtk``.
+        ``.tri``, ``.dat``, ``.stl``, ``.obj``, ``.off``, ``.ply``, ``.glb``, ``.vtu``, ``.vtk``;
+        ``.step``/``.stp``/``.iges``/``.igs`` are tessellated (extra ``shapeparam[cad]``).
 
     Returns
     -------
