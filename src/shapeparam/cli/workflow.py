@@ -42,19 +42,47 @@ _EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
 def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
     """Describe a geometry file: size, bounds, watertightness, components, a lattice to start.
 
-    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk).
+    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk, and
+    .step .stp .iges .igs with the cad extra: faces, surface types and the tessellation).
     """
     from ..case.survey import survey
     from ..io import read_geometry
 
+    cad_info = None
     with support.json_errors(as_json), support.status(f"reading {geometry.name}"):
+        if geometry.suffix.lower() in (".step", ".stp", ".iges", ".igs"):
+            from ..cad.model import read_cad
+
+            cad_info = read_cad(geometry).summary()
         geo = read_geometry(geometry)
         info = survey(geo, points=points, padding=padding)
     info = {"file": str(geometry), **info}
+    if cad_info is not None:
+        info["cad"] = {k: v for k, v in cad_info.items() if k != "file"}
     if as_json:
         support.emit_json(info)
         return
+    if cad_info is not None:
+        _print_cad(info)
     _print_survey(info)
+
+
+def _print_cad(info: dict) -> None:
+    from rich.table import Table
+
+    cad = info["cad"]
+    table = Table(title=f"{info['file']}: CAD model", show_header=False)
+    table.add_column("property")
+    table.add_column("value")
+    lo, hi = cad["bounding_box"]
+    for key, value in (("faces", str(cad["faces"])), ("edges", str(cad["edges"])),
+                       ("shared edges", str(cad["shared_edges"])),
+                       ("surface types", ", ".join(cad["surface_types"])),
+                       ("poles", str(cad["poles"])),
+                       ("pole box min", "(" + ", ".join(f"{x:.6g}" for x in lo) + ")"),
+                       ("pole box max", "(" + ", ".join(f"{x:.6g}" for x in hi) + ")")):
+        table.add_row(key, value)
+    support.stdout_console().print(table)
 
 
 def _print_survey(info: dict) -> None:
@@ -133,6 +161,12 @@ def _print_survey(info: dict) -> None:
 @click.option("--chunk", type=click.IntRange(min=1000), default=None,
               help="Points moved at a time for --points and --mesh (bounds the memory) "
                    "[default: 1,000,000 for --points, all at once for --mesh].")
+@click.option("--cad", "cad_in", type=_EXISTING, default=None, metavar="IN.step",
+              help="A STEP/IGES model to deform too; --output then names the deformed CAD file.")
+@click.option("--cad-method", type=click.Choice(["refit", "transfer"]), default="refit",
+              show_default=True, help="Back to CAD by refitting the faces or by moving their poles.")
+@click.option("--cad-tolerance", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Refit tolerance in model units [default: 1e-4 of the model's size].")
 @best_fit_option()
 @ignore_bounds_option()
 @force_option()
@@ -140,6 +174,7 @@ def _print_survey(info: dict) -> None:
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
            points_in: Path | None, points_out: Path | None, mesh_path: Path | None,
            freeze_layers: int, allow_inverted: bool, chunk: int | None,
+           cad_in: Path | None, cad_method: str, cad_tolerance: float | None,
            best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
     """Solve a parameterization file and write the deformed geometry (or volume mesh).
 
@@ -170,7 +205,10 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         result = support.solve(case)
         rows = support.parameter_rows(case, result)
         missed = support.check_targets_met(case, rows, best_fit)
-        if mesh_path is None:
+        cad_report = None
+        if cad_in is not None and mesh_path is not None:
+            raise click.UsageError("--cad and --mesh each take --output; give one of them")
+        if mesh_path is None and cad_in is None:
             deformed = case.model.deformed_geometry()
             writers = [(output, lambda: write_geometry(output, deformed))]
         else:
@@ -181,8 +219,11 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         if mesh_path is not None:  # quality checked before anything is written
             quality = _deform_mesh(case, result, mesh_path, output, freeze_layers,
                                    allow_inverted, chunk, force)
+        if cad_in is not None:  # checked (deviation, gaps, validity) before it is written
+            cad_report = _deform_cad(case, cad_in, output, cad_method, cad_tolerance)
         support.write_all(writers)  # every output, or none of them
-        written = ([str(output)] if mesh_path is not None else []) + [str(p) for p, _ in writers]
+        written = ([str(output)] if mesh_path is not None or cad_in is not None else []) + [
+            str(p) for p, _ in writers]
         if points_in is not None:  # streamed: its own file, written whole or not at all
             from ._stream import stream_points
 
@@ -200,6 +241,8 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     }
     if quality is not None:
         summary["mesh_quality"] = quality.as_dict()
+    if cad_report is not None:
+        summary["cad"] = cad_report
     if as_json:
         support.emit_json(summary)
         return
@@ -260,6 +303,32 @@ def _quality_table(report):
     if report.fold is not None:
         table.add_row("lattice map min det J", "1", f"{report.fold.min_det:.4g}")
     return table
+
+
+def _deform_cad(case, cad_in: Path, output: Path, method: str, tolerance: float | None) -> dict:
+    """Take the solved deformation back to a CAD model; write it whole or not at all."""
+    from ..cad.model import CAD_SUFFIXES, read_cad
+    from ..cad.refit import refit
+    from ..cad.transfer import pole_transfer
+    from ..cad.write import write_cad
+    from ..errors import InputError
+
+    if output.suffix.lower() not in CAD_SUFFIXES:
+        raise InputError(f"with --cad, --output must be a CAD file ({', '.join(CAD_SUFFIXES)}), "
+                         f"got {output.name!r}")
+    model = read_cad(cad_in)
+    if method == "refit":
+        if tolerance is None:
+            lo, hi = model.bounding_box()
+            tolerance = 1e-4 * float(max(hi - lo))
+        deformed = refit(model, case.model, tolerance)
+    else:
+        deformed = pole_transfer(model, case.model)
+    rep = deformed.report()
+    write_cad(deformed, output, overwrite=True, protect=(cad_in, *case.sources))
+    return {"method": deformed.method, "max_deviation": rep["max_deviation"],
+            "rms_deviation": rep["rms_deviation"], "max_gap": rep["max_gap"],
+            "faces": len(model.faces), "poles": rep["poles"]}
 
 
 def _lattices(model, D):
