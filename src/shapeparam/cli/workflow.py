@@ -158,7 +158,7 @@ def _print_survey(info: dict) -> None:
                    "lattice boundary).")
 @click.option("--allow-inverted", is_flag=True,
               help="With --mesh: write the mesh even if the deformation inverts cells.")
-@click.option("--chunk", type=click.IntRange(min=1000), default=None,
+@click.option("--chunk", type=click.IntRange(min=1), default=None,
               help="Points moved at a time for --points and --mesh (bounds the memory) "
                    "[default: 1,000,000 for --points, all at once for --mesh].")
 @click.option("--cad", "cad_in", type=_EXISTING, default=None, metavar="IN.step",
