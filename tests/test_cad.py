@@ -178,6 +178,27 @@ def test_refit_of_trimmed_faces_made_elsewhere():
     assert check_shape(d.to_shape())
 
 
+def test_faces_outside_the_lattice_are_named():
+    import shapeparam as sp
+    from shapeparam.errors import EmbeddingError
+
+    m = wing()
+    g = tessellate(m, 1e-3)
+    lo, hi = g.points.min(axis=0), g.points.max(axis=0)
+    half = hi.copy()
+    half[1] = lo[1] + 0.5 * (hi[1] - lo[1])  # a lattice around the inner half of the span only
+    model = sp.ShapeModel(g, sp.Lattice(lo - 0.1, half - lo + 0.2, (4, 4, 3), outside="ignore"))
+    strict = sp.Lattice(lo - 0.1, half - lo + 0.2, (4, 4, 3))
+
+    def deform(P):
+        return strict.deform(P, model.D)
+
+    with pytest.raises(EmbeddingError, match="face"):
+        refit(m, deform, 1e-3)
+    with pytest.raises(EmbeddingError, match="poles"):
+        pole_transfer(m, deform)
+
+
 def test_refit_refuses_bad_arguments():
     with pytest.raises(InputError, match="tolerance"):
         refit(wing(), bend, -1.0)

@@ -28,7 +28,7 @@ from ._ocp import ocp, to_array1, to_array2
 from .model import CadModel
 from .surface import BSplineCurve, BSplineSurface
 
-__all__ = ["DeformedCad", "FaceDeviation", "PointMap", "as_point_map", "face_samples"]
+__all__ = ["DeformedCad", "FaceDeviation", "PointMap", "apply_to", "as_point_map", "face_samples"]
 
 #: A deformation of space: ``(m, 3)`` points in, ``(m, 3)`` deformed points out.
 PointMap = Callable[[NDArray], NDArray]
@@ -53,6 +53,16 @@ def as_point_map(deformation: Any) -> PointMap:
         "`deformation` must be a callable (m, 3) -> (m, 3) or a ShapeModel, got "
         f"{type(deformation).__name__}"
     )
+
+
+def apply_to(f: PointMap, points: NDArray, what: str) -> NDArray:
+    """``f(points)``, with an embedding failure (points outside the lattice) naming ``what``."""
+    from ..errors import EmbeddingError
+
+    try:
+        return np.asarray(f(points), dtype=np.float64)
+    except EmbeddingError as exc:
+        raise EmbeddingError(f"{what} leaves the deformation's domain: {exc}") from exc
 
 
 def face_samples(face_bounds: tuple[float, float, float, float], n: int = 41

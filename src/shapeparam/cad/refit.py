@@ -29,7 +29,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from ..errors import InputError
-from .deformed import DeformedCad, as_point_map
+from .deformed import DeformedCad, apply_to, as_point_map
 from .model import CadEdge, CadModel, EdgeUse
 from .surface import BSplineCurve, BSplineSurface, basis_matrix, fit_curve
 
@@ -254,7 +254,8 @@ def refit(
                 p = classes[root].degree
                 sa = _samples(ks)
                 t = (sa - a.offset) / a.scale
-                X = f(fa.surface.evaluate(*e.pcurve_uv(fa, t).T))
+                X = apply_to(f, fa.surface.evaluate(*e.pcurve_uv(fa, t).T),
+                             f"edge {e.index} (trim of face {a.face})")
                 fit = fit_curve(sa, X, ks, p)
                 # the edge's own 3D curve, in its parameter t = (s - offset) / scale
                 kt = (ks - a.offset) / a.scale
@@ -279,7 +280,7 @@ def refit(
                 t = _samples(kt)
                 X = old_edge_pts.get((e.index, len(t)))
                 if X is None:
-                    X = f(e.curve.evaluate(t))
+                    X = apply_to(f, e.curve.evaluate(t), f"edge {e.index}")
                     old_edge_pts[(e.index, len(t))] = X
                 fit = fit_curve(t, X, kt, p)
                 curves[e.index] = fit
@@ -304,7 +305,8 @@ def refit(
                 degs.append(classes[root].degree)
                 roots.append((root, par))
             u, v = _samples(knots[0]), _samples(knots[1])
-            X = f(s.evaluate_grid(u, v).reshape(-1, 3)).reshape(len(u), len(v), 3)
+            X = apply_to(f, s.evaluate_grid(u, v).reshape(-1, 3), f"face {fi}").reshape(
+                len(u), len(v), 3)
             new = _fit_face(u, v, X, knots[0], knots[1], degs[0], degs[1], fixed[fi])
             surfaces.append(new)
             um, vm = _midpoints(u), _midpoints(v)

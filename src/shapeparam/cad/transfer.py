@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .deformed import DeformedCad, as_point_map
+from .deformed import DeformedCad, apply_to, as_point_map
 from .model import CadModel
 from .surface import BSplineCurve
 
@@ -38,12 +38,12 @@ def pole_transfer(model: CadModel, deformation: Any) -> DeformedCad:
     surfaces = []
     for face in model.faces:
         s = face.surface
-        P = f(s.poles.reshape(-1, 3)).reshape(s.poles.shape)
+        P = apply_to(f, s.poles.reshape(-1, 3), f"face {face.index}'s poles").reshape(s.poles.shape)
         surfaces.append(s.with_poles(P))
     curves = []
     for edge in model.edges:
         c = edge.curve
         curves.append(None if c is None else
-                      BSplineCurve(np.asarray(f(c.poles), dtype=np.float64), c.knots, c.degree,
-                                   c.weights))
+                      BSplineCurve(apply_to(f, c.poles, f"edge {edge.index}'s poles"), c.knots,
+                                   c.degree, c.weights))
     return DeformedCad(model, surfaces, curves, f, method="pole transfer")

@@ -233,7 +233,7 @@ def cad(out: Path, quick: bool, tolerance: float) -> None:
 
     from shapeparam.io.atomic import atomic_write
 
-    console = Console(stderr=True)
+    console = Console(stderr=True, width=140)
     out.mkdir(parents=True, exist_ok=True)
     lattices = [(6, 8, 4)] if quick else [(4, 6, 3), (6, 8, 4), (8, 12, 5), (12, 16, 6)]
     poles = [21] if quick else [11, 21, 41]
