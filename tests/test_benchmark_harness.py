@@ -56,8 +56,11 @@ def test_builtin_lattice_registers_its_own_configuration(fresh_registry):
 
 def test_a_plugin_adds_configurations_that_run_only_where_its_deformer_is():
     reg = build_registry([TwinPlugin()], entry_points=False)
-    labels = [c.label for c in bm.configs_for(reg)]
-    assert labels == ["lattice-elastic", "twin-laplacian"]  # "ghost": deformer not available
+    configs = {c.label: c for c in bm.configs_for(reg)}
+    assert {"lattice-elastic", "twin-laplacian"} <= set(configs)
+    assert "ghost" not in configs  # its deformer is not available
+    # every available deformer appears once at least: its own configurations or the default
+    assert {c.deformer for c in configs.values()} == set(reg.available("deformer"))
     assert [c.label for c in bm.configs_for(reg, ["twin-lattice"])] == ["twin-laplacian"]
     cfg = bm.configs_for(reg, ["twin-laplacian"])[0]
     assert cfg.problems == ("airfoil",)

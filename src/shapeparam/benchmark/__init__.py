@@ -12,9 +12,10 @@ Examples
 >>> from shapeparam.benchmark import configs_for, run_case, scaled_problem
 >>> from shapeparam.registry import build_registry
 >>> reg = build_registry(entry_points=False)
->>> [c.label for c in configs_for(reg)]
+>>> [c.label for c in configs_for(reg, ["lattice"])]
 ['lattice-elastic']
->>> r = run_case(scaled_problem("airfoil", 0.1, repeat=2), configs_for(reg)[0], registry=reg)
+>>> r = run_case(scaled_problem("airfoil", 0.1, repeat=2), configs_for(reg, ["lattice"])[0],
+...              registry=reg)
 >>> r.error is None and r.residual < 1e-10
 True
 """
