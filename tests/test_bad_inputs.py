@@ -160,7 +160,7 @@ FILE_CASES = [
     ("shuffled dat", _shuffled, FileFormatError, "crosses itself"),
     ("truncated binary stl", _truncated_stl, FileFormatError, "truncated or damaged binary STL"),
     ("fifo", _fifo, FileFormatError, "not a regular file"),
-    ("coordinates 1e300", _huge_coordinates, InputError, "beyond"),
+    ("coordinates 1e300", _huge_coordinates, FileFormatError, "beyond"),
 ]
 
 

@@ -334,7 +334,13 @@ def read_geometry(path: PathLike) -> Geometry:
         Unreadable or malformed file (the message names the file and, where known, the line).
     """
     p = Path(path)
-    return _lookup(_READERS, p, "read")(p)
+    reader = _lookup(_READERS, p, "read")
+    try:
+        return reader(p)
+    except FileFormatError:
+        raise
+    except InputError as exc:  # a geometry the file holds but shapeparam refuses: name the file
+        raise FileFormatError(p, str(exc)) from exc
 
 
 def write_geometry(
