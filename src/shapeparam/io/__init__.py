@@ -23,13 +23,24 @@ from .plot3d import (
     block_from_lattice,
     displacement_from_block,
     lattice_from_block,
-    read_lattice,
-    read_lattices,
     read_plot3d,
     write_lattice,
     write_plot3d,
 )
+from .pygem_prm import read_prm, write_prm
+from .su2_ffd import read_su2_config_ffd, read_su2_ffd, write_su2_ffd
 from .vtk import read_vtk, write_vtk
+
+
+def __getattr__(name: str):  # PEP 562
+    """``read_lattice``/``read_lattices``: building lattices from Plot3D files is the lattice
+    backend's job; they are re-exported here on first use (the lattice imports this package's
+    format module, so an eager import would run in a circle)."""
+    if name in ("read_lattice", "read_lattices"):
+        from ..lattice import lattice
+
+        return getattr(lattice, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "SUFFIXES",
@@ -42,6 +53,9 @@ __all__ = [
     "read_lattice",
     "read_lattices",
     "read_plot3d",
+    "read_prm",
+    "read_su2_config_ffd",
+    "read_su2_ffd",
     "read_tri",
     "read_trimesh",
     "read_vtk",
@@ -50,6 +64,8 @@ __all__ = [
     "write_geometry",
     "write_lattice",
     "write_plot3d",
+    "write_prm",
+    "write_su2_ffd",
     "write_tri",
     "write_trimesh",
     "write_vtk",
