@@ -1,4 +1,4 @@
-"""Both factorizations give the same least-squares best fit; nonsense is reported, not returned.
+"""All factorizations give the same least-squares best fit; nonsense is reported, not returned.
 
 The fit is checked against an independent reference: the lexicographic least-squares problem
 solved directly with a pseudo-inverse and a null-space projection in dense linear algebra.
@@ -14,6 +14,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 import shapeparam as sp
+from shapeparam.core.schur import SchurKKT
 from shapeparam.core.solver import DenseNullSpace, SparseKKT
 from shapeparam.errors import SolveError
 
@@ -57,14 +58,19 @@ def test_sparse_equals_dense_on_overconstrained_problems(seed, n_dof, extra, def
     ref = reference_step(K, J, r)
     dense = DenseNullSpace(sps.csr_array(K), sps.csr_array(J))
     sparse = SparseKKT(sps.csr_array(K), sps.csr_array(J))
+    schur = SchurKKT(sps.csr_array(K), sps.csr_array(J))
     scale = max(1.0, np.abs(ref).max())
-    for fac in (dense, sparse):
+    for fac in (dense, sparse, schur):
         step = fac.solve(r)
         np.testing.assert_allclose(step, ref, atol=1e-10 * scale, rtol=0)
         # the fit is the projection of r on the range of J
         np.testing.assert_allclose(J @ step, J @ (sla.pinv(J) @ r), atol=1e-10 * scale)
     np.testing.assert_allclose(sparse.gain(), dense.gain(), atol=1e-9 * scale)
-    assert sparse.rank == dense.rank == np.linalg.matrix_rank(J)
+    np.testing.assert_allclose(schur.gain(), dense.gain(), atol=1e-9 * scale)
+    assert sparse.rank == dense.rank == schur.rank == np.linalg.matrix_rank(J)
+    g = np.random.default_rng(seed).normal(size=n_dof)  # a step away from rest, too
+    np.testing.assert_allclose(schur.solve(r, g), dense.solve(r, g), atol=1e-9 * scale)
+    np.testing.assert_allclose(sparse.solve(r, g), dense.solve(r, g), atol=1e-9 * scale)
 
 
 def test_sparse_merges_repeats_with_least_squares_weights():

@@ -37,7 +37,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from ..errors import SolveError
-from .solver import KKTFactorization
+from .solver import KKTFactorization, _row_space
 
 __all__ = ["NotDefinite", "SchurKKT"]
 
@@ -109,14 +109,23 @@ class SchurKKT(KKTFactorization):
         self._lu = lu
         self._M = M
         self._rcond = rcond
-        gain = self._solve_many(J.T)  # Y = M⁻¹ Jᵀ, (N, m)
-        S = np.asarray(J @ gain)
+        # the rank of J decided on J itself, as the dense solver does (not on S, whose
+        # eigenvalues square J's condition): the Schur complement is taken on the orthonormal
+        # row space C = V_kᵀ with right-hand side T r = Σ_k⁻¹ U_kᵀ r (solver._row_space)
+        reduction = _row_space(J, rcond) if m else None
+        self._C, self._T = (J, None) if reduction is None else reduction[:2]
+        #: ``σ_max / σ_min`` of ``J`` over its rank (``nan`` when too large to check)
+        self.condition = np.nan if reduction is None else reduction[2]
+        self.rank = self._C.shape[0]
+        gain = self._solve_many(self._C.T)  # Y = M⁻¹ Cᵀ, (N, k)
+        S = np.asarray(self._C @ gain)
         S = 0.5 * (S + S.T)
         self._Spinv = _pinv_sym(S, rcond)
-        # gain = Y S⁺, in place by row blocks (one (N, m) array alive)
+        # gain = Y S⁺ (T), in place by row blocks (one (N, k) array alive)
         for a in range(0, N, 8192):
             gain[a : a + 8192] = gain[a : a + 8192] @ self._Spinv
-        self._gain = gain
+        self._gain_rows = gain
+        self._gain = gain if self._T is None else np.asarray(gain @ self._T.toarray())
 
     def _solve_many(self, B) -> NDArray:
         """``M⁻¹ B`` ``(N, k)`` for a sparse or dense ``B``, in column blocks, refined once."""
@@ -138,14 +147,16 @@ class SchurKKT(KKTFactorization):
         if g is None:
             return self._gain @ r
         Mg = self._refined(np.asarray(g, dtype=np.float64))
-        return self._gain @ (r + self._J @ Mg) - Mg
+        rc = r if self._T is None else self._T @ r
+        return self._gain_rows @ (rc + self._C @ Mg) - Mg
 
     def gain(self) -> NDArray:
         return self._gain
 
     def multipliers(self, grad: NDArray) -> NDArray:
         Mg = self._refined(np.asarray(grad, dtype=np.float64))
-        return -(self._Spinv @ (self._J @ Mg))
+        mu = -(self._Spinv @ (self._C @ Mg))
+        return mu if self._T is None else self._T.T @ mu
 
 
 def _pinv_sym(S: NDArray, rcond: float) -> NDArray:
