@@ -46,6 +46,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "shapeparam.lattice.plugin",
     "shapeparam.constraints.plugin",
     "shapeparam.cli.plugin",
+    "shapeparam.studio.plugin",
 )
 
 _KINDS = ("deformer", "energy", "parameter", "flow_solver", "command", "benchmark")

@@ -42,19 +42,47 @@ _EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
 def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
     """Describe a geometry file: size, bounds, watertightness, components, a lattice to start.
 
-    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk).
+    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk, and
+    .step .stp .iges .igs with the cad extra: faces, surface types and the tessellation).
     """
     from ..case.survey import survey
     from ..io import read_geometry
 
+    cad_info = None
     with support.json_errors(as_json), support.status(f"reading {geometry.name}"):
+        if geometry.suffix.lower() in (".step", ".stp", ".iges", ".igs"):
+            from ..cad.model import read_cad
+
+            cad_info = read_cad(geometry).summary()
         geo = read_geometry(geometry)
         info = survey(geo, points=points, padding=padding)
     info = {"file": str(geometry), **info}
+    if cad_info is not None:
+        info["cad"] = {k: v for k, v in cad_info.items() if k != "file"}
     if as_json:
         support.emit_json(info)
         return
+    if cad_info is not None:
+        _print_cad(info)
     _print_survey(info)
+
+
+def _print_cad(info: dict) -> None:
+    from rich.table import Table
+
+    cad = info["cad"]
+    table = Table(title=f"{info['file']}: CAD model", show_header=False)
+    table.add_column("property")
+    table.add_column("value")
+    lo, hi = cad["bounding_box"]
+    for key, value in (("faces", str(cad["faces"])), ("edges", str(cad["edges"])),
+                       ("shared edges", str(cad["shared_edges"])),
+                       ("surface types", ", ".join(cad["surface_types"])),
+                       ("poles", str(cad["poles"])),
+                       ("pole box min", "(" + ", ".join(f"{x:.6g}" for x in lo) + ")"),
+                       ("pole box max", "(" + ", ".join(f"{x:.6g}" for x in hi) + ")")):
+        table.add_row(key, value)
+    support.stdout_console().print(table)
 
 
 def _print_survey(info: dict) -> None:
@@ -110,7 +138,11 @@ def _print_survey(info: dict) -> None:
 # ---------------------------------------------------------------------------------- deform
 @click.command()
 @click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
-@output_option("Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...).")
+@click.option("--output", "--out", "-o", "output", required=True,
+              type=click.Path(path_type=Path),
+              help="Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...); "
+                   "with --mesh, the deformed volume mesh (.su2 .vtu .cgns, or an OpenFOAM case "
+                   "directory).")
 @set_option()
 @click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the deformed lattice as a Plot3D FFD file.")
@@ -118,22 +150,43 @@ def _print_survey(info: dict) -> None:
               help="Also deform this point set (.npy, .zarr, .h5), streamed in chunks.")
 @click.option("--points-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Where the deformed --points go (.npy, written whole or not at all).")
-@click.option("--chunk", type=click.IntRange(min=1), default=1_000_000, show_default=True,
-              help="Points per chunk of --points (bounds the memory).")
+@click.option("--mesh", "mesh_path", type=click.Path(exists=True, path_type=Path),
+              help="A volume mesh to deform with the same deformation (.su2 .vtu .cgns, or an "
+                   "OpenFOAM case / polyMesh directory); --output names the deformed mesh.")
+@click.option("--freeze-layers", default=2, show_default=True, type=click.IntRange(0, 3),
+              help="With --mesh: outer control layers held still (2: motion C1 across the "
+                   "lattice boundary).")
+@click.option("--allow-inverted", is_flag=True,
+              help="With --mesh: write the mesh even if the deformation inverts cells.")
+@click.option("--chunk", type=click.IntRange(min=1), default=None,
+              help="Points moved at a time for --points and --mesh (bounds the memory) "
+                   "[default: 1,000,000 for --points, all at once for --mesh].")
+@click.option("--cad", "cad_in", type=_EXISTING, default=None, metavar="IN.step",
+              help="A STEP/IGES model to deform too; --output then names the deformed CAD file.")
+@click.option("--cad-method", type=click.Choice(["refit", "transfer"]), default="refit",
+              show_default=True, help="Back to CAD by refitting the faces or by moving their poles.")
+@click.option("--cad-tolerance", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Refit tolerance in model units [default: 1e-4 of the model's size].")
 @best_fit_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
-           points_in: Path | None, points_out: Path | None, chunk: int,
+           points_in: Path | None, points_out: Path | None, mesh_path: Path | None,
+           freeze_layers: int, allow_inverted: bool, chunk: int | None,
+           cad_in: Path | None, cad_method: str, cad_tolerance: float | None,
            best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
-    """Solve a parameterization file and write the deformed geometry.
+    """Solve a parameterization file and write the deformed geometry (or volume mesh).
 
     Targets come from the file; --set changes some of them for this run.  Prints the residual
-    table: every parameter's target, achieved value and residual.
+    table: every parameter's target, achieved value and residual.  With --mesh the volume mesh
+    is moved by the same deformation, its quality checked before writing (a deformation that
+    inverts cells is refused unless --allow-inverted), and written with only its coordinates
+    changed.
     """
     from ..io import write_geometry, write_lattice
 
+    quality = None
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
@@ -143,23 +196,39 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         support.check_outputs([output, lattice_out, points_out], case, force)
         if points_out is not None and points_out.suffix.lower() != ".npy":
             raise click.BadParameter("must be a .npy file", param_hint="'--points-out'")
+        if mesh_path is not None and output.resolve() == mesh_path.resolve():
+            from ..errors import InputError
+
+            raise InputError(f"refusing to overwrite the input mesh `{mesh_path}`")
         if lattice_out is not None:
             _lattices(case.model, case.model.D)  # refuse before solving or writing anything
         result = support.solve(case)
         rows = support.parameter_rows(case, result)
         missed = support.check_targets_met(case, rows, best_fit)
-        deformed = case.model.deformed_geometry()
-        writers = [(output, lambda: write_geometry(output, deformed))]
+        cad_report = None
+        if cad_in is not None and mesh_path is not None:
+            raise click.UsageError("--cad and --mesh each take --output; give one of them")
+        if mesh_path is None and cad_in is None:
+            deformed = case.model.deformed_geometry()
+            writers = [(output, lambda: write_geometry(output, deformed))]
+        else:
+            writers = []
         if lattice_out is not None:
             lattices, disps = _lattices(case.model, result.D)
             writers.append((lattice_out, lambda: write_lattice(lattice_out, lattices, disps)))
+        if mesh_path is not None:  # quality checked before anything is written
+            quality = _deform_mesh(case, result, mesh_path, output, freeze_layers,
+                                   allow_inverted, chunk, force)
+        if cad_in is not None:  # checked (deviation, gaps, validity) before it is written
+            cad_report = _deform_cad(case, cad_in, output, cad_method, cad_tolerance)
         support.write_all(writers)  # every output, or none of them
-        written = [str(path) for path, _ in writers]
+        written = ([str(output)] if mesh_path is not None or cad_in is not None else []) + [
+            str(p) for p, _ in writers]
         if points_in is not None:  # streamed: its own file, written whole or not at all
             from ._stream import stream_points
 
-            stream_points(case.model, result.D, points_in, points_out, chunk=chunk,
-                          force=force, show=not as_json)
+            stream_points(case.model, result.D, points_in, points_out,
+                          chunk=chunk or 1_000_000, force=force, show=not as_json)
             written.append(str(points_out))
     support.warn_out_of_bounds(rows)
     summary = {
@@ -170,6 +239,10 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         "timings": result.timings, "parameters": rows,
         "targets_met": not missed, "missed": [m["name"] for m in missed],
     }
+    if quality is not None:
+        summary["mesh_quality"] = quality.as_dict()
+    if cad_report is not None:
+        summary["cad"] = cad_report
     if as_json:
         support.emit_json(summary)
         return
@@ -182,7 +255,80 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         support.stderr_console().print(
             f"[yellow]best fit[/yellow]: {len(missed)} target(s) not met: "
             + ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed))
+    if quality is not None:
+        console.print(_quality_table(quality))
     console.print(f"wrote {', '.join(written)}")
+
+
+def _deform_mesh(case, result, mesh_path: Path, output: Path, freeze_layers: int,
+                 allow_inverted: bool, chunk: int | None, force: bool):
+    """Move a volume mesh by the solved deformation; check it; write it."""
+    from ..io.volume_mesh import read_volume_mesh, write_volume_mesh
+    from ..volume.check import deform_checked
+    from ..volume.deform import MeshDeformation
+
+    with support.status(f"reading {mesh_path.name}"):
+        mesh = read_volume_mesh(mesh_path)
+    d = case.model.deformer.dim
+    coords = tuple(range(d)) if mesh.dim > d else None
+    with support.status(f"embedding {mesh.n_points} mesh points"):
+        md = MeshDeformation(case.model.deformer, mesh, freeze_layers=freeze_layers,
+                             coordinates=coords, chunk=chunk)
+        md.check_surface(case.model.geometry.points)
+    with support.status("deforming and checking the mesh"):
+        deformed, report = deform_checked(md, result.D, allow_inverted=allow_inverted)
+    with support.status(f"writing {output}"):
+        write_volume_mesh(output, deformed, overwrite=force)
+    return report
+
+
+def _quality_table(report):
+    from rich.table import Table
+
+    table = Table(title="volume mesh quality")
+    table.add_column("")
+    table.add_column("before", justify="right")
+    table.add_column("after", justify="right")
+    b, a = report.before, report.after
+    for label, x, y in [
+        ("cells", b.n_cells, a.n_cells),
+        ("inverted cells", b.n_inverted, a.n_inverted),
+        ("min volume", f"{b.min_volume:.4g}", f"{a.min_volume:.4g}"),
+        ("max skewness", f"{b.max_skewness:.4g}", f"{a.max_skewness:.4g}"),
+        ("max non-orthogonality", f"{b.max_non_orthogonality:.3f}", f"{a.max_non_orthogonality:.3f}"),
+        ("min scaled Jacobian", "-" if b.min_scaled_jacobian is None else f"{b.min_scaled_jacobian:.4g}",
+         "-" if a.min_scaled_jacobian is None else f"{a.min_scaled_jacobian:.4g}"),
+    ]:
+        table.add_row(label, str(x), str(y))
+    if report.fold is not None:
+        table.add_row("lattice map min det J", "1", f"{report.fold.min_det:.4g}")
+    return table
+
+
+def _deform_cad(case, cad_in: Path, output: Path, method: str, tolerance: float | None) -> dict:
+    """Take the solved deformation back to a CAD model; write it whole or not at all."""
+    from ..cad.model import CAD_SUFFIXES, read_cad
+    from ..cad.refit import refit
+    from ..cad.transfer import pole_transfer
+    from ..cad.write import write_cad
+    from ..errors import InputError
+
+    if output.suffix.lower() not in CAD_SUFFIXES:
+        raise InputError(f"with --cad, --output must be a CAD file ({', '.join(CAD_SUFFIXES)}), "
+                         f"got {output.name!r}")
+    model = read_cad(cad_in)
+    if method == "refit":
+        if tolerance is None:
+            lo, hi = model.bounding_box()
+            tolerance = 1e-4 * float(max(hi - lo))
+        deformed = refit(model, case.model, tolerance)
+    else:
+        deformed = pole_transfer(model, case.model)
+    rep = deformed.report()
+    write_cad(deformed, output, overwrite=True, protect=(cad_in, *case.sources))
+    return {"method": deformed.method, "max_deviation": rep["max_deviation"],
+            "rms_deviation": rep["rms_deviation"], "max_gap": rep["max_gap"],
+            "faces": len(model.faces), "poles": rep["poles"]}
 
 
 def _lattices(model, D):
