@@ -60,14 +60,14 @@ MUTANTS = [
     ),
     Mutant(
         "rowspace-scale",
-        "core/solver.py",
+        "core/rowspace.py",
         "U[:, :k].T / s[:k, None]",
         "U[:, :k].T * s[:k, None]",
         ("tests/test_solver_least_squares.py",),
     ),
     Mutant(
         "rowspace-rank",
-        "core/solver.py",
+        "core/rowspace.py",
         "k = int(np.sum(s > rcond * s[0]))",
         "k = int(np.sum(s > 0))",
         ("tests/test_solver_least_squares.py",),

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from ..errors import SolveError
 from .kkt import KKTFactorization
+from .rowspace import _row_space
 
 __all__ = ["NotDefinite", "SchurKKT"]
 
@@ -112,8 +113,6 @@ class SchurKKT(KKTFactorization):
         # the rank of J decided on J itself, as the dense solver does (not on S, whose
         # eigenvalues square J's condition): the Schur complement is taken on the orthonormal
         # row space C = V_kᵀ with right-hand side T r = Σ_k⁻¹ U_kᵀ r (solver._row_space)
-        from .solver import _row_space  # solver imports this module lazily: no circle
-
         reduction = _row_space(J, rcond) if m else None
         self._C, self._T = (J, None) if reduction is None else reduction[:2]
         #: ``σ_max / σ_min`` of ``J`` over its rank (``nan`` when too large to check)

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from ..errors import SolveError
 from .kkt import KKTFactorization
+from .rowspace import ROW_SPACE_LIMIT, _row_space  # noqa: F401 - ROW_SPACE_LIMIT re-exported
 
 __all__ = ["KKTFactorization", "DenseNullSpace", "SparseKKT", "factorize", "DENSE_LIMIT"]
 
@@ -240,34 +241,6 @@ class SparseKKT(KKTFactorization):
         sol = self._refined(np.concatenate([-np.asarray(grad, dtype=np.float64),
                                             np.zeros(self._mu)]))
         return self._merge.T @ sol[self._N :]
-
-
-#: Largest dense block ``m × (columns J touches)`` the sparse solver's rank check decomposes.
-ROW_SPACE_LIMIT = 25_000_000
-
-
-def _row_space(
-    J: sps.csr_array, rcond: float
-) -> tuple[sps.csr_array, sps.csr_array, float] | None:
-    """The orthonormal row space of ``J`` ``(m, N)``: ``V_kᵀ (k, N)``, ``Σ_k⁻¹ U_kᵀ (k, m)`` and
-    the condition number ``σ_1 / σ_k``.
-
-    A thin SVD of the columns ``J`` touches (few, for pilot points on a lattice or a surface).
-    Singular values below ``rcond·σ_max`` count as zero, as in :class:`DenseNullSpace`, so
-    both solvers fit the same targets.  ``None`` when that dense block would exceed
-    :data:`ROW_SPACE_LIMIT` entries (then only exact repeats are merged).
-    """
-    m, N = J.shape
-    cols = np.unique(J.indices)
-    if m * max(cols.size, 1) > ROW_SPACE_LIMIT:
-        return None
-    block = J[:, cols].toarray()
-    U, s, Vt = sla.svd(block, full_matrices=False, lapack_driver="gesdd")
-    k = int(np.sum(s > rcond * s[0])) if s.size and s[0] > 0 else 0
-    C = sps.coo_array(Vt[:k])
-    C = sps.csr_array((C.data, (C.row, cols[C.col])), shape=(k, N))
-    cond = float(s[0] / s[k - 1]) if k else 1.0
-    return C, sps.csr_array(U[:, :k].T / s[:k, None]), cond
 
 
 def _unique_rows(J: sps.csr_array) -> tuple[NDArray, NDArray]:
