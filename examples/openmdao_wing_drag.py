@@ -11,7 +11,10 @@ classical FFD baseline), side by side.  The drag surrogate reads the deformed su
 (pressure drag scaling with the frontal area seen along the flow ``x``, friction with the wetted
 area), computed by a small OpenMDAO component with its own exact partials.  The geometric
 constraints the optimizer sees: thickness on a 3×5 chord/span grid no less than 85 % of the
-baseline, and the enclosed volume no less than 95 % of it.
+baseline, and the enclosed volume no less than 95 % of it.  The frontal area is a sum of
+``|A_t · x|`` over the triangles, not differentiable where a triangle is seen edge-on (the wing's
+caps): SLSQP may stop at its iteration limit on that kink, at the same optimum
+(``success`` in the summary says which).
 
     python examples/openmdao_wing_drag.py [--out DIR]
 """
@@ -101,7 +104,7 @@ def main(out: Path | None = None, maxiter: int = 60) -> dict[str, float]:
     )
     prob.model.add_subsystem("drag", DragSurrogate(geometry=wing), promotes=["*"])
     prob.model.add_objective("drag", ref=0.1)
-    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", maxiter=maxiter, tol=1e-9, disp=False)
+    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", maxiter=maxiter, tol=1e-8, disp=False)
     prob.setup()
     prob.run_model()
     d0 = float(prob.get_val("drag")[0])

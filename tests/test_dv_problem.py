@@ -241,3 +241,16 @@ def test_batches_in_any_order_and_across_processes():
         np.testing.assert_array_equal(a["surface"], problem.points(x))
     with pytest.raises(InputError, match="must have 3 entries"):
         evaluate_many(problem, [np.zeros(2)], executor="serial")
+
+
+def test_a_pickled_model_keeps_its_targets_and_owns_its_parameters():
+    import pickle
+
+    problem = _foil_problem()
+    model = problem.model
+    model.solve({"top": 0.09})
+    clone = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(clone.targets["top"], [0.09])
+    np.testing.assert_allclose(clone.solve().points, model.solve().points, atol=1e-14)
+    with pytest.raises(InputError):
+        model.add(clone["top"])  # the clone's parameter belongs to the clone

@@ -749,10 +749,28 @@ class ShapeModel:
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle without the caches (factorization, gain, Newton state): they are rebuilt on
-        first use, so a model can be sent to parallel workers."""
+        first use, so a model can be sent to parallel workers.  Targets are stored in parameter
+        order (their keys, ``id(parameter)``, do not survive a pickle) and the parameters
+        without their owner reference (a weak reference to this model)."""
+        import copy
+
         state = dict(self.__dict__)
         state.update(_system=None, _gain=None, _newton_state=None)
+        state["_targets"] = [self._targets[id(p)] for p in self._params]
+        params = []
+        for p in self._params:
+            q = copy.copy(p)
+            q.__dict__.pop("_shapeparam_owner", None)
+            params.append(q)
+        state["_params"] = params
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        targets = state.pop("_targets")
+        self.__dict__.update(state)
+        self._targets = {id(p): t for p, t in zip(self._params, targets)}
+        for p in self._params:
+            p._shapeparam_owner = weakref.ref(self)
 
     def reset(self) -> None:
         """Return the shape to the baseline (``D = 0``), keeping parameters and targets.
