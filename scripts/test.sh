@@ -30,13 +30,41 @@ if ! command -v gfortran >/dev/null 2>&1; then
   fi
 fi
 
+# --- OpenFOAM (shapeparam-openfoam plugin) -------------------------------------------------
+# The plugin's flow tests run OpenFOAM's adjointOptimisationFoam on its NACA 0012 tutorial case;
+# install Debian's openfoam + openfoam-examples when root and missing.  Once installed here the
+# tests must not skip (SHAPEPARAM_EXPECT_OPENFOAM=1 turns a skip into a failure under CI=true).
+if ! command -v adjointOptimisationFoam >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    if apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openfoam openfoam-examples >/dev/null; then
+      export SHAPEPARAM_EXPECT_OPENFOAM=1
+    else
+      missing "OpenFOAM" "apt-get install openfoam openfoam-examples failed"
+    fi
+  else
+    echo "note: OpenFOAM is missing, so the OpenFOAM flow tests will be skipped" >&2
+  fi
+else
+  export SHAPEPARAM_EXPECT_OPENFOAM=1
+fi
+# --- end OpenFOAM -------------------------------------------------------------------------------
+# ---- studio browser tests: Debian's chromium + chromedriver (tests/test_studio_browser.py drives
+# ---- it headless through Playwright; they skip without it, and fail when CI=true)
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+  fi
+fi
+command -v chromium >/dev/null 2>&1 || missing "chromium" "needed by the studio's browser tests"
+# ---- end of the studio browser block
+
 plugins=()
 for p in plugins/*/; do
   [ -f "$p/pyproject.toml" ] || continue
   [ "$p" = "plugins/shapeparam-aero/" ] && continue   # below, where gfortran is
   plugins+=(-e "$p")
 done
-"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao]" "${plugins[@]}"
+"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao,studio,browser-test,cad,dask]" "${plugins[@]}"
 if command -v gfortran >/dev/null 2>&1; then
   "$PY" -m pip install -q --disable-pip-version-check -e plugins/shapeparam-aero
   # `import pytsfoil` succeeds even when its Fortran build failed: run one tiny analysis (this
