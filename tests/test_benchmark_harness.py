@@ -57,7 +57,8 @@ def test_builtin_lattice_registers_its_own_configuration(fresh_registry):
 def test_a_plugin_adds_configurations_that_run_only_where_its_deformer_is():
     reg = build_registry([TwinPlugin()], entry_points=False)
     labels = [c.label for c in bm.configs_for(reg)]
-    assert labels == ["lattice-elastic", "twin-laplacian"]  # "ghost": deformer not available
+    # "ghost": deformer not available; the built-in curvilinear lattice runs with defaults
+    assert labels == ["curvilinear-lattice", "lattice-elastic", "twin-laplacian"]
     assert [c.label for c in bm.configs_for(reg, ["twin-lattice"])] == ["twin-laplacian"]
     cfg = bm.configs_for(reg, ["twin-laplacian"])[0]
     assert cfg.problems == ("airfoil",)
