@@ -19,6 +19,7 @@ import pytest
 from shapeparam.cli import main
 from shapeparam.io import read_geometry, read_plot3d, write_trimesh
 from shapeparam.wing.baseline import straight_wing
+from _support import assert_png_picture
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "cases"
 
@@ -165,7 +166,7 @@ def test_a_bad_case_file_names_file_and_line(capsys, foil):
     assert code == 1
     assert f"naca0012.toml:{line}:" in err and "did you mean 'lower'" in err
     assert json.loads(out) == {"ok": False, "error": json.loads(out)["error"],
-                               "type": "FileFormatError"}
+                               "type": "FileFormatError", "exit_code": 1}
     assert not foil.with_name("x.dat").exists()
 
 
@@ -191,7 +192,7 @@ def test_sensitivity_fields_equal_finite_differences_of_deform_runs(capsys, foil
         for sign in (1, -1):
             out = foil.with_name(f"fd{sign}.dat")
             code, _, _ = run(capsys, "deform", foil, "--set", f"{name}={base[name] + sign * h}",
-                             "-o", out)
+                             "-o", out, "--ignore-bounds")  # t30 - h is below its bound
             assert code == 0
             pts.append(read_geometry(out).points)
         fd = (pts[0] - pts[1]) / (2 * h)
@@ -225,7 +226,8 @@ def test_sensitivities_usage_errors(capsys, wing):
 
 # ---------------------------------------------------------------------------------- plot
 def _is_png(path: Path) -> bool:
-    return path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_png_picture(path)
+    return True
 
 
 def test_plot_2d_and_3d(capsys, foil, wing):
@@ -257,3 +259,45 @@ def test_the_shipped_wing_example_runs(capsys, tmp_path):
     assert report["max_residual"] < 1e-9
     rows = {r["name"]: r for r in report["parameters"]}
     assert abs(rows["volume"]["value"][0] - rows["volume"]["target"][0]) < 1e-9
+
+
+def test_plot_3d_draws_the_baseline_dashed(capsys, wing, monkeypatch):
+    from _support import FigureCapture
+
+    from shapeparam.io import read_geometry
+
+    capture = FigureCapture(monkeypatch)
+    png = wing.with_name("wing.png")
+    code, _, _ = run(capsys, "plot", wing, "--set", "tip.tz=0.3", "-o", png)
+    assert code == 0
+    base = read_geometry(wing.with_name("wing.stl")).points
+    fig = capture.figures["wing.png"]
+    dashed = [ln for ax in fig.axes for ln in ax.lines if ln.get_linestyle() == "--"]
+    assert dashed, "no dashed baseline"
+    for ln in dashed:  # every dashed line runs through baseline vertices
+        xyz = np.column_stack(ln.get_data_3d())
+        assert np.abs(base[None] - xyz[:, None]).sum(axis=2).min(axis=1).max() < 1e-12
+
+
+def test_plot_signed_normal_sensitivity(capsys, foil, monkeypatch):
+    """--normal colours by n·dT/dX: positive where a thickness increase pushes outwards."""
+    from _support import FigureCapture
+
+    capture = FigureCapture(monkeypatch)
+    png = foil.with_name("normal.png")
+    code, text, _ = run(capsys, "plot", foil, "--sensitivity", "t30.dy", "--normal", "-o", png,
+                        "--json")
+    assert code == 0, text
+    fig = capture.figures["normal.png"]
+    colors = [c for c in fig.axes[0].collections if c.get_array() is not None]
+    field = np.asarray(colors[0].get_array())
+    # thickening at 30 % chord moves the upper vertex up and the lower down: both outward
+    from shapeparam.case import load_case
+
+    upper, lower = load_case(foil).model["t30"].vertices
+    assert field[upper] > 0.45 and field[lower] > 0.45
+    vmin, vmax = colors[0].norm.vmin, colors[0].norm.vmax
+    assert vmin == -vmax and vmax == pytest.approx(np.abs(field).max())  # symmetric colours
+    assert fig.axes[-1].get_ylabel().startswith("n · dT/d t30.dy")
+    code, _, err = run(capsys, "plot", foil, "--normal", "-o", png)
+    assert code == 2 and "--normal needs --sensitivity" in err

@@ -37,10 +37,18 @@ def out_dir_option(default: str) -> Any:
                         default=default, show_default=True, help="Output folder.")
 
 
+def _json_flag(ctx: Any, param: Any, value: bool) -> bool:
+    if value:
+        from ._guard import activate_json_stdout
+
+        activate_json_stdout()  # from here on nothing else reaches stdout
+    return value
+
+
 def json_option() -> Any:
-    """``--json``: machine-readable output on stdout (progress and errors stay on stderr)."""
-    return click.option("--json", "as_json", is_flag=True,
-                        help="Print one JSON document on stdout instead of tables.")
+    """``--json``: one JSON document on stdout, errors included (progress stays on stderr)."""
+    return click.option("--json", "as_json", is_flag=True, callback=_json_flag,
+                        help="Print one JSON document on stdout instead of tables (errors too).")
 
 
 def force_option() -> Any:
@@ -79,3 +87,17 @@ def set_option() -> Any:
         callback=_parse_assignments,
         help="Target of a parameter (top=0.08, le=0,0), one component (top.y=0.08) or a "
              "section-group input (tip.ry=0.05). Repeatable.")
+
+
+def best_fit_option() -> Any:
+    """``--best-fit``: accept a least-squares best fit when targets cannot all be met."""
+    return click.option(
+        "--best-fit", is_flag=True,
+        help="Accept the least-squares best fit when the targets cannot all be met (otherwise "
+             "nothing is written and the exit code is 3).")
+
+
+def ignore_bounds_option() -> Any:
+    """``--ignore-bounds``: allow a target outside a design variable's bounds."""
+    return click.option("--ignore-bounds", is_flag=True,
+                        help="Allow targets outside their bounds (otherwise a usage error).")

@@ -13,6 +13,7 @@ they keep their single cached solve.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -153,9 +154,13 @@ class _StageResult(NamedTuple):
 class _StageFailed(Exception):
     """A Newton stage stopped without converging (internal; turned into SolveError)."""
 
-    def __init__(self, reason: str, D: NDArray, iterations: int, history: list[float]) -> None:
+    def __init__(
+        self, reason: str, D: NDArray, iterations: int, history: list[float], *, final: bool = False
+    ) -> None:
         super().__init__(reason)
         self.reason, self.D, self.iterations, self.history = reason, D, iterations, history
+        #: the solve's budget is spent: no further continuation stage is tried
+        self.final = final
 
 
 @dataclass
@@ -217,7 +222,14 @@ class NewtonKKT:
     MIN_INCREMENT = 1.0 / 512
 
     def __init__(
-        self, problem: NonlinearProblem, *, tol: float, max_iter: int, method: str = "auto"
+        self,
+        problem: NonlinearProblem,
+        *,
+        tol: float,
+        max_iter: int,
+        method: str = "auto",
+        max_total_iter: int | None = None,
+        max_time: float | None = None,
     ) -> None:
         self.problem = problem
         self.stack = problem.stack
@@ -228,6 +240,11 @@ class NewtonKKT:
         #: first-order optimality a flat-minimum exit must reach (see :meth:`stationarity`)
         self.kkt_tol = max(float(tol), self.KKT_FLOOR)
         self.max_iter = int(max_iter)
+        #: hard caps per call of :meth:`run`, over all continuation stages
+        self.max_total_iter = 4 * self.max_iter if max_total_iter is None else int(max_total_iter)
+        self.max_time = None if max_time is None else float(max_time)
+        self._spent = 0
+        self._deadline = float("inf")
         self.method = method
         N = self.K.shape[0]
         self.sparse = method == "sparse" or (method == "auto" and N > DENSE_LIMIT)
@@ -342,6 +359,9 @@ class NewtonKKT:
         if not dense:
             Wx = expand_basis(W[loc], d)
             return sps.csr_array(Wx.T @ sps.csr_array(Hp) @ Wx)
+        grouped = _window_groups(W, loc)
+        if grouped is not None:
+            return _project_grouped(Hp, grouped, d, nc)
         if self._Wd is None:
             self._Wd = W.toarray()
         whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
@@ -413,6 +433,7 @@ class NewtonKKT:
         energies = [self.energy(D, self.gradient(D)[1])]
         for it in range(1, self.max_iter + 1):
             st = it_state
+            self._spend(st.D, it - 1, history)
             try:
                 st.J = self.jacobian(st.P)
                 st.g, st.b = self.gradient(st.D)
@@ -447,6 +468,26 @@ class NewtonKKT:
         raise _StageFailed(
             f"no convergence in {self.max_iter} iterations", it_state.D, self.max_iter, history
         )
+
+    def _spend(self, D: NDArray, iterations: int, history: list[float]) -> None:
+        """Count one iteration against the solve's caps; raises a final stage failure."""
+        if self._spent >= self.max_total_iter:
+            raise _StageFailed(
+                f"the cap of {self.max_total_iter} iterations per solve was reached",
+                D,
+                iterations,
+                history,
+                final=True,
+            )
+        if time.perf_counter() > self._deadline:
+            raise _StageFailed(
+                f"the time limit of {self.max_time:g} s per solve was reached",
+                D,
+                iterations,
+                history,
+                final=True,
+            )
+        self._spent += 1
 
     def _attempt(
         self, st: _Iterate, H, *, check: bool, full_only: bool = True, damping: float = 0.0
@@ -686,17 +727,26 @@ class NewtonKKT:
         """Converge to ``X`` ``(m,)`` from ``D0`` ``(N,)``, by continuation on the targets if
         needed.
 
+        At most :attr:`max_iter` iterations per stage, :attr:`max_total_iter` over all stages
+        and :attr:`max_time` seconds in all (checked before each iteration).
+
         Raises
         ------
         SolveError
             No convergence; the residuals per parameter and the history are attached.
         """
         history: list[float] = []
+        self._spent = 0
+        self._deadline = (
+            float("inf") if self.max_time is None else time.perf_counter() + self.max_time
+        )
         try:
             first = self.stage(D0, X, None, history)
             return NewtonOutcome(first.D, first.iterations, history)
         except _StageFailed as exc:
             iterations, last = exc.iterations, exc
+        if last.final:
+            self._fail(D0, X, 0.0, last, iterations, history)
         try:
             F0 = self.values(D0)[1]
         except SolveError as exc:
@@ -710,6 +760,8 @@ class NewtonKKT:
             except _StageFailed as exc:
                 iterations += exc.iterations
                 last = exc
+                if exc.final:
+                    break
                 dt *= 0.25
                 if dt < self.MIN_INCREMENT:
                     break
@@ -766,3 +818,71 @@ class NewtonKKT:
         g, _ = self.gradient(D)
         lam = self.multipliers(J, 2 * g)
         return factorize(self.lagrangian_at(P, lam), J, method=self.method).gain()
+
+
+# ---------------------------------------------------------------------- curvature on basis rows
+def _window_groups(W: sps.csr_array, loc: NDArray) -> tuple | None:
+    """Rows ``W[loc]`` grouped by their column pattern (a lattice block), or None.
+
+    Returns ``(group, pos, values, cols)``: per row its group (-1: empty row) and position in
+    it; per group the dense ``(n_g, w)`` values and ``(w,)`` columns.  None when the rows do
+    not share a few patterns of equal width: the caller densifies.
+    """
+    Wl = sps.csr_array(W[loc])
+    Wl.sort_indices()
+    counts = np.diff(Wl.indptr)
+    on = np.flatnonzero(counts)
+    if on.size == 0:
+        return None
+    w = int(counts[on[0]])
+    if (counts[on] != w).any():
+        return None
+    cols = Wl.indices.reshape(-1, w)
+    vals = Wl.data.reshape(-1, w)
+    uniq, inverse = np.unique(cols[:, 0], return_inverse=True)
+    if uniq.size > max(64, on.size // 64):
+        return None  # too many small groups: little to gain over the sparse product
+    group = np.full(loc.size, -1, dtype=np.int64)
+    group[on] = inverse
+    pos = np.zeros(loc.size, dtype=np.int64)
+    values, columns = [], []
+    for g in range(uniq.size):
+        rows = np.flatnonzero(inverse == g)
+        if not (cols[rows] == cols[rows[0]]).all():
+            return None
+        pos[on[rows]] = np.arange(rows.size)
+        values.append(np.ascontiguousarray(vals[rows]))
+        columns.append(cols[rows[0]].astype(np.int64))
+    return group, pos, values, columns
+
+
+def _project_grouped(Hp: sps.coo_array, grouped: tuple, d: int, nc: int) -> NDArray:
+    """``Wᵀ H W`` ``(nc d, nc d)`` from basis rows grouped by window (see :func:`_window_groups`):
+    per pair of groups ``V_gᵀ (H_gg' V_g')``, dense products of ``(n_g, w)`` blocks."""
+    group, pos, values, columns = grouped
+    G = len(values)
+    out = np.zeros((nc, d, nc, d))
+    r_pt, c_pt = Hp.row // d, Hp.col // d
+    gr, gc = group[r_pt], group[c_pt]
+    keep = (gr >= 0) & (gc >= 0)
+    ri, ci = (Hp.row % d)[keep], (Hp.col % d)[keep]
+    data, gr, gc = Hp.data[keep], gr[keep], gc[keep]
+    pr, pc = pos[r_pt[keep]], pos[c_pt[keep]]
+    pair = (ri * d + ci) * G * G + gr * G + gc
+    order = np.argsort(pair, kind="stable")
+    pair = pair[order]
+    bounds = np.concatenate([[0], np.flatnonzero(np.diff(pair)) + 1, [pair.size]])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if a == b:
+            continue
+        key = int(pair[a])
+        i, rest = divmod(key, G * G)
+        i, j = divmod(i, d)
+        g, h = divmod(rest, G)
+        sel = order[a:b]
+        Vg, Vh = values[g], values[h]
+        Hgh = sps.csr_array((data[sel], (pr[sel], pc[sel])), shape=(Vg.shape[0], Vh.shape[0]))
+        B = Vg.T @ np.asarray(Hgh @ Vh)
+        out[np.ix_(columns[g], [i], columns[h], [j])] += B[:, None, :, None]
+    H = out.reshape(nc * d, nc * d)
+    return 0.5 * (H + H.T)

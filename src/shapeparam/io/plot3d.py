@@ -56,8 +56,6 @@ __all__ = [
     "curvilinear_from_block",
     "displacement_from_block",
     "lattice_from_block",
-    "read_lattice",
-    "read_lattices",
     "read_plot3d",
     "write_lattice",
     "write_plot3d",
@@ -697,7 +695,7 @@ def write_lattice(
     binary : {None, "raw", "fortran"}
         ASCII (default) or a binary layout.
     """
-    if hasattr(lattices, "control_grid"):
+    if hasattr(lattices, "control_grid"):  # one lattice (the format module imports no backend)
         lattices, D = [lattices], [D]
     lattices = list(lattices)
     disps = [None] * len(lattices) if D is None else list(D)  # type: ignore[arg-type]
