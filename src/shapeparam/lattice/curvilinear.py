@@ -183,6 +183,7 @@ class CurvilinearLattice(Deformer):
         self._options["basis"] = basis if isinstance(basis, str) else list(basis)
         if degree is not None:
             self._options["degree"] = degree if np.isscalar(degree) else list(degree)
+        self.recipe = dict(self._options)  # Deformer.get_options: for_geometry(**recipe)
         lo, hi = G.reshape(-1, d).min(axis=0), G.reshape(-1, d).max(axis=0)
         self._size = float(np.linalg.norm(hi - lo))
         self._center = 0.5 * (lo + hi)
@@ -275,7 +276,8 @@ class CurvilinearLattice(Deformer):
         axes = axis_bases(shp, kw.get("basis", "bspline"), kw.get("degree"))
         params = [b.rest_parameters for b in axes]
         lattice = cls(box_grid(lo - margin, lengths, shp, parameters=params), **kw)
-        lattice._options = {"shape": shp, "padding": padding, **kw}
+        lattice._options = {"shape": list(shp), "padding": padding, **kw}
+        lattice.recipe = dict(lattice._options)
         return lattice
 
     @classmethod

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..core.deformer import Deformer
 from ..errors import EmbeddingError, FileFormatError, InputError
 from ..geometry import Geometry, as_points
-from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d
+from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d  # noqa: F401
 from .bspline import CONVENTIONS
 from .embedding import LatticeEmbedding, tensor_basis
 
@@ -495,68 +495,23 @@ class Lattice(Deformer):
 PathLike = str | os.PathLike[str]
 
 
-def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
-    """Lattices from the boxes of a Plot3D FFD file, one per block.
+def read_lattices(path: PathLike, *, convention: str | None = None, **options: Any) -> list:
+    """Lattices of a Plot3D FFD file, one per block, on the file's own control points.
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A pyGeo-style Plot3D file.
-    convention : {"clamped", "blender"}
-        Boundary convention of the lattices.  ``"clamped"`` (default) is the spline space pyGeo
-        builds on an FFD block.
-    **options
-        ``outside``, passed to :class:`~shapeparam.lattice.lattice.Lattice`; ``rtol`` of the box
-        test.
-
-    Raises
-    ------
-    FileFormatError
-        Malformed file, or a block that is not a regular box (the message names the block).
+    pyGeo's map: each block's nodes are the control points of a clamped B-spline volume (no
+    re-placement), as :class:`~shapeparam.lattice.curvilinear.CurvilinearLattice`.  See
+    :func:`shapeparam.io.plot3d.read_lattices` for the options (``convention`` or ``basis``,
+    ``degree``, ``outside``) and the errors.
     """
-    rtol = options.pop("rtol", BOX_RTOL)
-    out = []
-    for b, block in enumerate(read_plot3d(path)):
-        try:
-            box = lattice_from_block(block, index=b, rtol=rtol)
-        except InputError as exc:
-            raise FileFormatError(path, str(exc)) from None
-        # a box always makes a valid lattice; errors here come from `convention`/`options`
-        out.append(
-            Lattice(
-                box["origin"],
-                box["lengths"],
-                box["shape"],
-                rotation=box["rotation"],
-                convention=convention,
-                **options,
-            )
-        )
-    return out
+    from ..io.plot3d import read_lattices as _read
+
+    return _read(path, convention=convention, **options)
 
 
 def read_lattice(
-    path: PathLike, *, block: int | None = None, convention: str = "clamped", **options: Any
-) -> Lattice:
-    """The lattice of one block of a Plot3D FFD file.
+    path: PathLike, *, block: int | None = None, convention: str | None = None, **options: Any
+):
+    """The lattice of one block of a Plot3D FFD file (see :func:`read_lattices`)."""
+    from ..io.plot3d import read_lattice as _read
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A pyGeo-style Plot3D file.
-    block : int, optional
-        Which block; required when the file has several.
-    convention, **options
-        As for :func:`read_lattices`.
-    """
-    lattices = read_lattices(path, convention=convention, **options)
-    if block is None:
-        if len(lattices) != 1:
-            raise InputError(
-                f"{path} has {len(lattices)} blocks; choose one with `block` "
-                f"(0..{len(lattices) - 1})"
-            )
-        return lattices[0]
-    if not 0 <= block < len(lattices):
-        raise InputError(f"`block` {block} is out of range 0..{len(lattices) - 1} for {path}")
-    return lattices[block]
+    return _read(path, block=block, convention=convention, **options)
