@@ -37,9 +37,9 @@ import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.deformer import Deformer
-from ..errors import EmbeddingError, FileFormatError, InputError
+from ..errors import EmbeddingError, InputError
 from ..geometry import Geometry, as_points
-from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d  # noqa: F401
+from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d  # noqa: F401 (re-exported)
 from .bspline import CONVENTIONS
 from .embedding import LatticeEmbedding, tensor_basis
 
