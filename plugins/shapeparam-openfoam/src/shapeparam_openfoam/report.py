@@ -1,6 +1,7 @@
 """The demo's report: a side-by-side table, ``report.md``, ``summary.json`` and four pictures.
 
-Pictures (PNG): ``shapes.png`` (baseline, shapeparam optimum, tutorial optimum),
+Pictures (PNG, each prefixed by the variant: ``lift-shapes.png``): ``shapes.png`` (baseline,
+shapeparam optimum, tutorial optimum),
 ``pressure.png`` (wall pressure coefficient from the wall cells' kinematic pressure,
 ``Cp = p / (½ |U|²)``), ``sensitivity.png`` (OpenFOAM's ``dJ/dx`` on the baseline wall, as
 arrows), ``history.png`` (objective per flow solve; the tutorial's per cycle).
@@ -50,7 +51,7 @@ def wall_cp(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(xs)[order], np.asarray(cps)[order]
 
 
-def _fig_shapes(out: Path, base, best, ref) -> Path:
+def _fig_shapes(out: Path, tag: str, base, best, ref) -> Path:
     fig, axes = new_figure(width=8, height=3.2)
     ax = axes[0, 0]
     for xy, style, label in ((base.wall_xy, "k--", "baseline"), (best.wall_xy, "r-", "shapeparam")):
@@ -65,11 +66,12 @@ def _fig_shapes(out: Path, base, best, ref) -> Path:
     ax.set_ylabel("y / c")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title("NACA 0012: shapes")
-    save_figure(fig, out / "shapes.png")
-    return out / "shapes.png"
+    path = out / f"{tag}-shapes.png"
+    save_figure(fig, path)
+    return path
 
 
-def _fig_pressure(out: Path, base, best) -> Path:
+def _fig_pressure(out: Path, tag: str, base, best) -> Path:
     fig, axes = new_figure(width=7, height=4)
     ax = axes[0, 0]
     for ev, style, label in ((base, "k.", "baseline"), (best, "r.", "shapeparam optimum")):
@@ -80,11 +82,12 @@ def _fig_pressure(out: Path, base, best) -> Path:
     ax.set_ylabel("Cp (wall cells)")
     ax.legend(fontsize=8)
     ax.set_title("pressure distribution")
-    save_figure(fig, out / "pressure.png")
-    return out / "pressure.png"
+    path = out / f"{tag}-pressure.png"
+    save_figure(fig, path)
+    return path
 
 
-def _fig_sensitivity(out: Path, base, name: str, problem) -> Path:
+def _fig_sensitivity(out: Path, tag: str, base, name: str, problem) -> Path:
     surf = np.asarray(
         json.loads((base.run_dir / "result.json").read_text())["info"]["surface_points"]
     )
@@ -126,11 +129,12 @@ def _fig_sensitivity(out: Path, base, name: str, problem) -> Path:
     ax.set_xlim(-0.1, 1.15)
     ax.set_ylim(-0.2, 0.2)
     ax.set_title(f"OpenFOAM adjoint sensitivity of '{name}' (arrows: descent, capped)")
-    save_figure(fig, out / "sensitivity.png")
-    return out / "sensitivity.png"
+    path = out / f"{tag}-sensitivity.png"
+    save_figure(fig, path)
+    return path
 
 
-def _fig_history(out: Path, opt, problem, ref) -> Path:
+def _fig_history(out: Path, tag: str, opt, problem, ref) -> Path:
     name = opt["variant"]
     fig, axes = new_figure(width=6, height=4)
     ax = axes[0, 0]
@@ -148,8 +152,9 @@ def _fig_history(out: Path, opt, problem, ref) -> Path:
     ax.set_ylabel(f"objective {name}")
     ax.legend(fontsize=8)
     ax.set_title("convergence history")
-    save_figure(fig, out / "history.png")
-    return out / "history.png"
+    path = out / f"{tag}-history.png"
+    save_figure(fig, path)
+    return path
 
 
 def _quality(q: dict) -> str:
@@ -222,10 +227,10 @@ def write_report(out: Path, opt: dict[str, Any], problem, ref: dict | None) -> d
         extra = [ref_cols.get(label, "")] if ref_cols else []
         table.add_row(label, b, s, *extra)
         md.append(f"| {label} | {b} | {s} |" + (f" {extra[0]} |" if extra else ""))
-    figs = [_fig_shapes(out, base, best, ref), _fig_history(out, opt, problem, ref)]
-    figs.append(_fig_sensitivity(out, base, name, problem))
+    figs = [_fig_shapes(out, name, base, best, ref), _fig_history(out, name, opt, problem, ref)]
+    figs.append(_fig_sensitivity(out, name, base, name, problem))
     try:
-        figs.append(_fig_pressure(out, base, best))
+        figs.append(_fig_pressure(out, name, base, best))
     except (StopIteration, OSError, AttributeError, ValueError):
         pass
     summary = {
