@@ -14,12 +14,15 @@ __all__ = [
     "ShapeParamError",
     "InputError",
     "EmbeddingError",
+    "PointsNotEmbeddedError",
     "RegistryError",
     "UnknownNameError",
     "PluginError",
     "EnergyNotApplicableError",
     "SolveError",
     "FileFormatError",
+    "TargetsNotMetError",
+    "SizeLimitError",
     "MeshQualityError",
 ]
 
@@ -34,6 +37,26 @@ class InputError(ShapeParamError, ValueError):
 
 class EmbeddingError(InputError):
     """Points cannot be embedded in a deformer (e.g. outside a clamped lattice box)."""
+
+
+class PointsNotEmbeddedError(EmbeddingError):
+    """Points that a curvilinear lattice cannot embed, every one of them.
+
+    Attributes
+    ----------
+    indices : (k,) int ndarray
+        The points that failed.
+    distances : (k,) float ndarray
+        Their distance to the block (the residual of the best embedding found).
+    folded : (k,) bool ndarray
+        Whether each one lies where the block folds (``det J <= 0``) rather than outside it.
+    """
+
+    def __init__(self, message: str, *, indices: Any, distances: Any, folded: Any) -> None:
+        super().__init__(message)
+        self.indices = indices
+        self.distances = distances
+        self.folded = folded
 
 
 class RegistryError(ShapeParamError):
@@ -86,6 +109,29 @@ class FileFormatError(InputError):
         super().__init__(f"{where}: {message}")
         self.path = path
         self.line = line
+
+
+class TargetsNotMetError(SolveError):
+    """The solve returned a least-squares best fit, and the caller asked for the targets met.
+
+    Attributes
+    ----------
+    missed : list of dict
+        One row per missed parameter: ``name``, ``target``, ``value``, ``residual``.
+    exit_code : int
+        The command-line exit code for this outcome (3).
+    """
+
+    exit_code = 3
+
+    def __init__(self, message: str, *, missed: list[dict[str, Any]] | None = None) -> None:
+        super().__init__(message)
+        self.missed = missed or []
+
+
+class SizeLimitError(InputError):
+    """A problem would need more memory (or time) than allowed; the message names the limit
+    and how to lift it."""
 
 
 class MeshQualityError(InputError):

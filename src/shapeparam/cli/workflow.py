@@ -2,9 +2,11 @@
 
 They take a geometry file (``inspect``) or a parameterization file (the others, see
 :mod:`shapeparam.case`), show progress on stderr while the case is set up, and print a table —
-or, with ``--json``, one JSON document — on stdout.  Exit codes: 0 success, 1 a shapeparam error
-(bad file, failed solve, refused overwrite), 2 a usage error (bad option, unknown ``--set``
-name).  Outputs are written atomically and never replace an input file unless ``--force``.
+or, with ``--json``, one JSON document — on stdout, errors included.  Exit codes: 0 success, 1 a
+shapeparam error (bad file, failed solve, refused overwrite), 2 a usage error (bad option,
+unknown ``--set`` name, a target outside its bounds without ``--ignore-bounds``), 3 targets not
+met (nothing written; ``--best-fit`` accepts the least-squares fit).  Outputs are written
+atomically, only after the solve succeeded, and never replace an input file unless ``--force``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,14 @@ import click
 import numpy as np
 
 from . import _workflow_support as support
-from .options import force_option, json_option, output_option, set_option
+from .options import (
+    best_fit_option,
+    force_option,
+    ignore_bounds_option,
+    json_option,
+    output_option,
+    set_option,
+)
 
 __all__ = ["inspect", "deform", "sensitivities", "plot"]
 
@@ -33,19 +42,47 @@ _EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
 def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
     """Describe a geometry file: size, bounds, watertightness, components, a lattice to start.
 
-    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk).
+    GEOMETRY is any file shapeparam reads (.stl .obj .ply .off .glb .tri .dat .vtu .vtk, and
+    .step .stp .iges .igs with the cad extra: faces, surface types and the tessellation).
     """
     from ..case.survey import survey
     from ..io import read_geometry
 
+    cad_info = None
     with support.json_errors(as_json), support.status(f"reading {geometry.name}"):
+        if geometry.suffix.lower() in (".step", ".stp", ".iges", ".igs"):
+            from ..cad.model import read_cad
+
+            cad_info = read_cad(geometry).summary()
         geo = read_geometry(geometry)
         info = survey(geo, points=points, padding=padding)
     info = {"file": str(geometry), **info}
+    if cad_info is not None:
+        info["cad"] = {k: v for k, v in cad_info.items() if k != "file"}
     if as_json:
         support.emit_json(info)
         return
+    if cad_info is not None:
+        _print_cad(info)
     _print_survey(info)
+
+
+def _print_cad(info: dict) -> None:
+    from rich.table import Table
+
+    cad = info["cad"]
+    table = Table(title=f"{info['file']}: CAD model", show_header=False)
+    table.add_column("property")
+    table.add_column("value")
+    lo, hi = cad["bounding_box"]
+    for key, value in (("faces", str(cad["faces"])), ("edges", str(cad["edges"])),
+                       ("shared edges", str(cad["shared_edges"])),
+                       ("surface types", ", ".join(cad["surface_types"])),
+                       ("poles", str(cad["poles"])),
+                       ("pole box min", "(" + ", ".join(f"{x:.6g}" for x in lo) + ")"),
+                       ("pole box max", "(" + ", ".join(f"{x:.6g}" for x in hi) + ")")):
+        table.add_row(key, value)
+    support.stdout_console().print(table)
 
 
 def _print_survey(info: dict) -> None:
@@ -109,21 +146,36 @@ def _print_survey(info: dict) -> None:
 @set_option()
 @click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the deformed lattice as a Plot3D FFD file.")
+@click.option("--points", "points_in", type=click.Path(exists=True, path_type=Path),
+              help="Also deform this point set (.npy, .zarr, .h5), streamed in chunks.")
+@click.option("--points-out", type=click.Path(dir_okay=False, path_type=Path),
+              help="Where the deformed --points go (.npy, written whole or not at all).")
 @click.option("--mesh", "mesh_path", type=click.Path(exists=True, path_type=Path),
               help="A volume mesh to deform with the same deformation (.su2 .vtu .cgns, or an "
-                   "OpenFOAM case / polyMesh directory).")
+                   "OpenFOAM case / polyMesh directory); --output names the deformed mesh.")
 @click.option("--freeze-layers", default=2, show_default=True, type=click.IntRange(0, 3),
               help="With --mesh: outer control layers held still (2: motion C1 across the "
                    "lattice boundary).")
 @click.option("--allow-inverted", is_flag=True,
               help="With --mesh: write the mesh even if the deformation inverts cells.")
 @click.option("--chunk", type=click.IntRange(min=1000), default=None,
-              help="With --mesh: move the mesh points this many at a time (large meshes).")
+              help="Points moved at a time for --points and --mesh (bounds the memory) "
+                   "[default: 1,000,000 for --points, all at once for --mesh].")
+@click.option("--cad", "cad_in", type=_EXISTING, default=None, metavar="IN.step",
+              help="A STEP/IGES model to deform too; --output then names the deformed CAD file.")
+@click.option("--cad-method", type=click.Choice(["refit", "transfer"]), default="refit",
+              show_default=True, help="Back to CAD by refitting the faces or by moving their poles.")
+@click.option("--cad-tolerance", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Refit tolerance in model units [default: 1e-4 of the model's size].")
+@best_fit_option()
+@ignore_bounds_option()
 @force_option()
 @json_option()
 def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
-           mesh_path: Path | None, freeze_layers: int, allow_inverted: bool, chunk: int | None,
-           force: bool, as_json: bool) -> None:
+           points_in: Path | None, points_out: Path | None, mesh_path: Path | None,
+           freeze_layers: int, allow_inverted: bool, chunk: int | None,
+           cad_in: Path | None, cad_method: str, cad_tolerance: float | None,
+           best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
     """Solve a parameterization file and write the deformed geometry (or volume mesh).
 
     Targets come from the file; --set changes some of them for this run.  Prints the residual
@@ -138,25 +190,46 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
-        support.check_outputs([output, lattice_out], case, force)
+        support.check_bounds(case, ignore_bounds)
+        if (points_in is None) != (points_out is None):
+            raise click.UsageError("--points and --points-out go together")
+        support.check_outputs([output, lattice_out, points_out], case, force)
+        if points_out is not None and points_out.suffix.lower() != ".npy":
+            raise click.BadParameter("must be a .npy file", param_hint="'--points-out'")
         if mesh_path is not None and output.resolve() == mesh_path.resolve():
             from ..errors import InputError
 
             raise InputError(f"refusing to overwrite the input mesh `{mesh_path}`")
+        if lattice_out is not None:
+            _lattices(case.model, case.model.D)  # refuse before solving or writing anything
         result = support.solve(case)
-        written = []
-        if mesh_path is None:
+        rows = support.parameter_rows(case, result)
+        missed = support.check_targets_met(case, rows, best_fit)
+        cad_report = None
+        if cad_in is not None and mesh_path is not None:
+            raise click.UsageError("--cad and --mesh each take --output; give one of them")
+        if mesh_path is None and cad_in is None:
             deformed = case.model.deformed_geometry()
-            write_geometry(output, deformed)
+            writers = [(output, lambda: write_geometry(output, deformed))]
         else:
-            quality = _deform_mesh(case, result, mesh_path, output, freeze_layers,
-                                   allow_inverted, chunk, force)
-        written.append(str(output))
+            writers = []
         if lattice_out is not None:
             lattices, disps = _lattices(case.model, result.D)
-            write_lattice(lattice_out, lattices, disps)
-            written.append(str(lattice_out))
-        rows = support.parameter_rows(case, result)
+            writers.append((lattice_out, lambda: write_lattice(lattice_out, lattices, disps)))
+        if mesh_path is not None:  # quality checked before anything is written
+            quality = _deform_mesh(case, result, mesh_path, output, freeze_layers,
+                                   allow_inverted, chunk, force)
+        if cad_in is not None:  # checked (deviation, gaps, validity) before it is written
+            cad_report = _deform_cad(case, cad_in, output, cad_method, cad_tolerance)
+        support.write_all(writers)  # every output, or none of them
+        written = ([str(output)] if mesh_path is not None or cad_in is not None else []) + [
+            str(p) for p, _ in writers]
+        if points_in is not None:  # streamed: its own file, written whole or not at all
+            from ._stream import stream_points
+
+            stream_points(case.model, result.D, points_in, points_out,
+                          chunk=chunk or 1_000_000, force=force, show=not as_json)
+            written.append(str(points_out))
     support.warn_out_of_bounds(rows)
     summary = {
         "case": str(case_file), "written": written, "max_residual": result.max_residual,
@@ -164,9 +237,12 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         "max_displacement": float(np.linalg.norm(result.points - case.model.geometry.points,
                                                  axis=1).max(initial=0.0)),
         "timings": result.timings, "parameters": rows,
+        "targets_met": not missed, "missed": [m["name"] for m in missed],
     }
     if quality is not None:
         summary["mesh_quality"] = quality.as_dict()
+    if cad_report is not None:
+        summary["cad"] = cad_report
     if as_json:
         support.emit_json(summary)
         return
@@ -175,6 +251,10 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
     console.print(f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
                   f"{result.iterations} iteration(s), max displacement "
                   f"{summary['max_displacement']:.4g}")
+    if missed:
+        support.stderr_console().print(
+            f"[yellow]best fit[/yellow]: {len(missed)} target(s) not met: "
+            + ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed))
     if quality is not None:
         console.print(_quality_table(quality))
     console.print(f"wrote {', '.join(written)}")
@@ -225,6 +305,32 @@ def _quality_table(report):
     return table
 
 
+def _deform_cad(case, cad_in: Path, output: Path, method: str, tolerance: float | None) -> dict:
+    """Take the solved deformation back to a CAD model; write it whole or not at all."""
+    from ..cad.model import CAD_SUFFIXES, read_cad
+    from ..cad.refit import refit
+    from ..cad.transfer import pole_transfer
+    from ..cad.write import write_cad
+    from ..errors import InputError
+
+    if output.suffix.lower() not in CAD_SUFFIXES:
+        raise InputError(f"with --cad, --output must be a CAD file ({', '.join(CAD_SUFFIXES)}), "
+                         f"got {output.name!r}")
+    model = read_cad(cad_in)
+    if method == "refit":
+        if tolerance is None:
+            lo, hi = model.bounding_box()
+            tolerance = 1e-4 * float(max(hi - lo))
+        deformed = refit(model, case.model, tolerance)
+    else:
+        deformed = pole_transfer(model, case.model)
+    rep = deformed.report()
+    write_cad(deformed, output, overwrite=True, protect=(cad_in, *case.sources))
+    return {"method": deformed.method, "max_deviation": rep["max_deviation"],
+            "rms_deviation": rep["rms_deviation"], "max_gap": rep["max_gap"],
+            "faces": len(model.faces), "poles": rep["poles"]}
+
+
 def _lattices(model, D):
     from ..errors import InputError
     from ..lattice.lattice import Lattice
@@ -248,10 +354,12 @@ def _lattices(model, D):
               help="A parameter (all its components), one component (top.y) or a group input "
                    "(tip.ry). Repeatable; default the design variables.")
 @set_option()
+@best_fit_option()
+@ignore_bounds_option()
 @force_option()
 @json_option()
 def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assignments: list,
-                  force: bool, as_json: bool) -> None:
+                  best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
     """Write the exact sensitivity fields dT/dX of the surface as VTK point data.
 
     The case is solved first (with --set values); the fields are at that solution.  Each field
@@ -268,8 +376,10 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
+        support.check_bounds(case, ignore_bounds)
         support.check_outputs([output], case, force)
         result = support.solve(case)
+        support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
         try:
             with support.status("sensitivities"):
                 labels, S = case.sensitivities(list(params) or None)
@@ -314,10 +424,16 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
               help="Write parameter names next to their vertices.")
 @click.option("--sensitivity", "sensitivity", metavar="NAME",
               help="Colour the surface by |dT/dX| for one parameter value (top.y, tip.tz).")
+@click.option("--normal", is_flag=True,
+              help="With --sensitivity: colour by the signed normal component n·dT/dX "
+                   "(outward positive), the part that changes the shape.")
+@best_fit_option()
+@ignore_bounds_option()
 @force_option()
 @json_option()
 def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels: bool,
-         sensitivity: str | None, force: bool, as_json: bool) -> None:
+         sensitivity: str | None, normal: bool, best_fit: bool, ignore_bounds: bool,
+         force: bool, as_json: bool) -> None:
     """Draw a parameterization: geometry, lattice, pilot points, parameters labelled.
 
     The baseline is dashed, the solved shape (with --set values) solid; design variables are
@@ -332,11 +448,15 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
+        support.check_bounds(case, ignore_bounds)
         support.check_outputs([output], case, force)
         result = support.solve(case)
+        support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
         field, field_label = None, ""
+        if normal and sensitivity is None:
+            raise click.BadParameter("--normal needs --sensitivity NAME", param_hint="'--normal'")
         if sensitivity is not None:
-            field, field_label = _sensitivity_field(case, sensitivity)
+            field, field_label = _sensitivity_field(case, sensitivity, normal=normal)
         with support.status("drawing"):
             plot_case(case, output, points=result.points, D=result.D, lattice=lattice,
                       labels=labels, field=field, field_label=field_label)
@@ -351,8 +471,9 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
     support.stdout_console().print(f"wrote {output}")
 
 
-def _sensitivity_field(case, name: str) -> tuple[np.ndarray, str]:
-    """``|dT/dX|`` per vertex for one quantity (a usage error unless exactly one)."""
+def _sensitivity_field(case, name: str, *, normal: bool = False) -> tuple[np.ndarray, str]:
+    """``|dT/dX|`` (or, with ``normal``, the signed ``n·dT/dX``) per vertex for one quantity
+    (a usage error unless exactly one)."""
     from ..errors import InputError
 
     try:
@@ -364,4 +485,10 @@ def _sensitivity_field(case, name: str) -> tuple[np.ndarray, str]:
                                  f"{', '.join(labels)}", param_hint="'--sensitivity'")
     _, S = case.sensitivities(labels)
     n, d = case.model.points.shape
-    return np.linalg.norm(S[:, 0].reshape(n, d), axis=1), f"|dT/d {labels[0]}|"
+    field = S[:, 0].reshape(n, d)
+    if normal:
+        from ..case.picture import vertex_normals
+
+        nrm = vertex_normals(case.model.geometry, case.model.points)
+        return np.einsum("ij,ij->i", field, nrm), f"n · dT/d {labels[0]}"
+    return np.linalg.norm(field, axis=1), f"|dT/d {labels[0]}|"

@@ -9,4 +9,5 @@ plugins add their own (``shapeparam demo airfoil-opt`` comes from ``shapeparam-a
   :mod:`~shapeparam.demos.airfoil_study`)
 * :mod:`~shapeparam.demos.wingtip` — paper Fig. 9–12, parametric wingtips
 * :mod:`~shapeparam.demos.nonlinear` — volume, area, angle and straightness held exactly
+* :mod:`~shapeparam.demos.cad` — paper §7 / Fig. 17, a CAD wing back to STEP (pole transfer, refit)
 """
