@@ -212,7 +212,7 @@ def test_palette_lists_plugin_kinds():
     class Plugin:
         @hookimpl
         def shapeparam_register_constraints(self, registry):
-            registry.add_constraint("my-pin", PilotPoint, description="a plugin's pilot point")
+            registry.add_parameter("my-pin", PilotPoint, description="a plugin's pilot point")
 
     registry = build_registry([Plugin()], entry_points=False)
     kinds = {k["kind"]: k for k in palette(registry)}
