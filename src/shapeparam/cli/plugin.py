@@ -45,6 +45,10 @@ DEMOS: dict[str, tuple[str, str]] = {
         "shapeparam.demos.nested_lattice:nested",
         "Paper Fig. 1b: a coarse global lattice and a fine local one at the leading edge.",
     ),
+    "cad": (
+        "shapeparam.demos.cad:cad",
+        "Paper §7 / Fig. 17: a CAD wing deformed and written back to STEP (needs [cad]).",
+    ),
 }
 
 
