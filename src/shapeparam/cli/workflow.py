@@ -263,7 +263,7 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
 def _deform_mesh(case, result, mesh_path: Path, output: Path, freeze_layers: int,
                  allow_inverted: bool, chunk: int | None, force: bool):
     """Move a volume mesh by the solved deformation; check it; write it."""
-    from ..io.volume_mesh import read_volume_mesh, write_volume_mesh
+    from ..io.volume_files import read_volume_mesh, write_volume_mesh
     from ..volume.check import deform_checked
     from ..volume.deform import MeshDeformation
 
