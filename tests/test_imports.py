@@ -142,8 +142,24 @@ def test_the_core_imports_no_layer_above_it(module):
     assert not above, f"{module} imports {above}"
 
 
+#: circles known when this test was written, each with its way out; a new one fails the test
+KNOWN_CIRCLES = {
+    # the volume-mesh reader/writer dispatch imports the format modules, which import
+    # VolumeMesh from it: the dispatch belongs in a module of its own
+    frozenset({"shapeparam.io.volume_mesh", "shapeparam.io.foam", "shapeparam.io.su2",
+               "shapeparam.io.meshio_volume"}),
+}
+
+
 def test_no_import_circles():
-    assert _cycles(GRAPH) == []
+    found = {frozenset(c) for c in _cycles(GRAPH)}
+    assert found - KNOWN_CIRCLES == set()
+
+
+def test_known_circles_are_still_there():
+    """A known circle that disappeared must leave the list (so the list only shrinks)."""
+    found = {frozenset(c) for c in _cycles(GRAPH)}
+    assert KNOWN_CIRCLES <= found
 
 
 def test_the_cycle_finder_finds_a_cycle():

@@ -23,6 +23,8 @@ from .plot3d import (
     block_from_lattice,
     displacement_from_block,
     lattice_from_block,
+    read_lattice,
+    read_lattices,
     read_plot3d,
     write_lattice,
     write_plot3d,
@@ -31,16 +33,6 @@ from .pygem_prm import read_prm, write_prm
 from .su2_ffd import read_su2_config_ffd, read_su2_ffd, write_su2_ffd
 from .vtk import read_vtk, write_vtk
 
-
-def __getattr__(name: str):  # PEP 562
-    """``read_lattice``/``read_lattices``: building lattices from Plot3D files is the lattice
-    backend's job; they are re-exported here on first use (the lattice imports this package's
-    format module, so an eager import would run in a circle)."""
-    if name in ("read_lattice", "read_lattices"):
-        from ..lattice import lattice
-
-        return getattr(lattice, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "SUFFIXES",

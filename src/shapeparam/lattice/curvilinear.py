@@ -179,10 +179,10 @@ class CurvilinearLattice(Deformer):
         self._outside = outside
         self._params = {"basis": basis, "degree": degree, "outside": outside}
         # what a case file needs to rebuild it (Deformer.rebuilt, case.save): plain data
-        self._options = {"control_grid": G.tolist(), "outside": outside}
-        self._options["basis"] = basis if isinstance(basis, str) else list(basis)
+        self.recipe = {"control_grid": G.tolist(), "outside": outside}
+        self.recipe["basis"] = basis if isinstance(basis, str) else list(basis)
         if degree is not None:
-            self._options["degree"] = degree if np.isscalar(degree) else list(degree)
+            self.recipe["degree"] = degree if np.isscalar(degree) else list(degree)
         lo, hi = G.reshape(-1, d).min(axis=0), G.reshape(-1, d).max(axis=0)
         self._size = float(np.linalg.norm(hi - lo))
         self._center = 0.5 * (lo + hi)
@@ -275,7 +275,7 @@ class CurvilinearLattice(Deformer):
         axes = axis_bases(shp, kw.get("basis", "bspline"), kw.get("degree"))
         params = [b.rest_parameters for b in axes]
         lattice = cls(box_grid(lo - margin, lengths, shp, parameters=params), **kw)
-        lattice._options = {"shape": shp, "padding": padding, **kw}
+        lattice.recipe = {"shape": shp, "padding": padding, **kw}
         return lattice
 
     @classmethod

@@ -43,7 +43,7 @@ from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d
 from .bspline import CONVENTIONS
 from .embedding import LatticeEmbedding, tensor_basis
 
-__all__ = ["Lattice", "read_lattice", "read_lattices"]
+__all__ = ["Lattice"]
 
 #: relative tolerance for "inside the box" (in local parameters, scaled by the box position)
 INSIDE_RTOL = 1e-12
@@ -256,7 +256,8 @@ class Lattice(Deformer):
         * an explicit box — ``box = {"origin": (d,), "lengths": (d,)}`` and ``shape``,
           ``rotation``, ``convention``, ``outside`` (see :class:`Lattice`);
         * a pyGeo Plot3D FFD file — ``file`` (a path) and ``block``, ``convention``,
-          ``outside`` (see :func:`read_lattice`).
+          ``outside``: the box lattice of that block (a block that is not a box is refused;
+          :func:`shapeparam.io.plot3d.read_lattice` reads any block as a curvilinear lattice).
 
         :meth:`get_options` gives the options of one of these forms back.
 
@@ -276,7 +277,7 @@ class Lattice(Deformer):
             for key in ("shape", "padding", "box", "rotation"):
                 if key in options:
                     raise InputError(f"`{key}` comes from the Plot3D `file`; remove it")
-            lattice = read_lattice(options["file"], block=options.get("block"), **common)
+            lattice = _box_lattice(options["file"], block=options.get("block"), **common)
             if lattice.dim != d:
                 raise InputError(f"`file` {options['file']} holds a {lattice.dim}D lattice for a "
                                  f"{d}D geometry")
@@ -490,12 +491,13 @@ class Lattice(Deformer):
 
 
 # ---------------------------------------------------------------------- Plot3D FFD files
-# The format module (shapeparam.io.plot3d) reads blocks of nodes and tells whether a block is a
-# regular box; building lattices from them belongs here, so the format module imports no backend.
+# The box lattice of a Plot3D FFD file (the `file` form of Lattice.for_geometry, case files): the
+# format module reads the blocks and tells whether one is a regular box.  Reading any block, box
+# or not, as a curvilinear lattice is shapeparam.io.plot3d.read_lattice.
 PathLike = str | os.PathLike[str]
 
 
-def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
+def _box_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
     """Lattices from the boxes of a Plot3D FFD file, one per block.
 
     Parameters
@@ -535,7 +537,7 @@ def read_lattices(path: PathLike, *, convention: str = "clamped", **options: Any
     return out
 
 
-def read_lattice(
+def _box_lattice(
     path: PathLike, *, block: int | None = None, convention: str = "clamped", **options: Any
 ) -> Lattice:
     """The lattice of one block of a Plot3D FFD file.
@@ -547,9 +549,9 @@ def read_lattice(
     block : int, optional
         Which block; required when the file has several.
     convention, **options
-        As for :func:`read_lattices`.
+        As for :func:`_box_lattices`.
     """
-    lattices = read_lattices(path, convention=convention, **options)
+    lattices = _box_lattices(path, convention=convention, **options)
     if block is None:
         if len(lattices) != 1:
             raise InputError(

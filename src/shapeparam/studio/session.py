@@ -91,7 +91,7 @@ def palette(registry: Any) -> list[dict[str, Any]]:
         ``vertex_args`` maps an argument to the number of vertices it takes (−1: any).
     """
     out = []
-    for entry in registry.entries("constraint"):
+    for entry in registry.entries("parameter"):
         item = {
             "kind": entry.name,
             "description": entry.description,
