@@ -37,13 +37,13 @@ import scipy.sparse as sps
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.deformer import Deformer
-from ..errors import EmbeddingError, InputError
+from ..errors import EmbeddingError, FileFormatError, InputError
 from ..geometry import Geometry, as_points
-from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d  # noqa: F401 (re-exported)
+from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d
 from .bspline import CONVENTIONS
 from .embedding import LatticeEmbedding, tensor_basis
 
-__all__ = ["Lattice", "read_lattice", "read_lattices"]
+__all__ = ["Lattice"]
 
 #: relative tolerance for "inside the box" (in local parameters, scaled by the box position)
 INSIDE_RTOL = 1e-12
@@ -256,7 +256,8 @@ class Lattice(Deformer):
         * an explicit box — ``box = {"origin": (d,), "lengths": (d,)}`` and ``shape``,
           ``rotation``, ``convention``, ``outside`` (see :class:`Lattice`);
         * a pyGeo Plot3D FFD file — ``file`` (a path) and ``block``, ``convention``,
-          ``outside`` (see :func:`read_lattice`).
+          ``outside``: the box lattice of that block (a block that is not a box is refused;
+          :func:`shapeparam.io.plot3d.read_lattice` reads any block as a curvilinear lattice).
 
         :meth:`get_options` gives the options of one of these forms back.
 
@@ -276,7 +277,7 @@ class Lattice(Deformer):
             for key in ("shape", "padding", "box", "rotation"):
                 if key in options:
                     raise InputError(f"`{key}` comes from the Plot3D `file`; remove it")
-            lattice = read_lattice(options["file"], block=options.get("block"), **common)
+            lattice = _box_lattice(options["file"], block=options.get("block"), **common)
             if lattice.dim != d:
                 raise InputError(f"`file` {options['file']} holds a {lattice.dim}D lattice for a "
                                  f"{d}D geometry")
@@ -490,28 +491,74 @@ class Lattice(Deformer):
 
 
 # ---------------------------------------------------------------------- Plot3D FFD files
-# The format module (shapeparam.io.plot3d) reads blocks of nodes and tells whether a block is a
-# regular box; building lattices from them belongs here, so the format module imports no backend.
+# The box lattice of a Plot3D FFD file (the `file` form of Lattice.for_geometry, case files): the
+# format module reads the blocks and tells whether one is a regular box.  Reading any block, box
+# or not, as a curvilinear lattice is shapeparam.io.plot3d.read_lattice.
 PathLike = str | os.PathLike[str]
 
 
-def read_lattices(path: PathLike, *, convention: str | None = None, **options: Any) -> list:
-    """Lattices of a Plot3D FFD file, one per block, on the file's own control points.
+def _box_lattices(path: PathLike, *, convention: str = "clamped", **options: Any) -> list[Lattice]:
+    """Lattices from the boxes of a Plot3D FFD file, one per block.
 
-    pyGeo's map: each block's nodes are the control points of a clamped B-spline volume (no
-    re-placement), as :class:`~shapeparam.lattice.curvilinear.CurvilinearLattice`.  See
-    :func:`shapeparam.io.plot3d.read_lattices` for the options (``convention`` or ``basis``,
-    ``degree``, ``outside``) and the errors.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A pyGeo-style Plot3D file.
+    convention : {"clamped", "blender"}
+        Boundary convention of the lattices.  ``"clamped"`` (default) is the spline space pyGeo
+        builds on an FFD block.
+    **options
+        ``outside``, passed to :class:`~shapeparam.lattice.lattice.Lattice`; ``rtol`` of the box
+        test.
+
+    Raises
+    ------
+    FileFormatError
+        Malformed file, or a block that is not a regular box (the message names the block).
     """
-    from ..io.plot3d import read_lattices as _read
+    rtol = options.pop("rtol", BOX_RTOL)
+    out = []
+    for b, block in enumerate(read_plot3d(path)):
+        try:
+            box = lattice_from_block(block, index=b, rtol=rtol)
+        except InputError as exc:
+            raise FileFormatError(path, str(exc)) from None
+        # a box always makes a valid lattice; errors here come from `convention`/`options`
+        out.append(
+            Lattice(
+                box["origin"],
+                box["lengths"],
+                box["shape"],
+                rotation=box["rotation"],
+                convention=convention,
+                **options,
+            )
+        )
+    return out
 
-    return _read(path, convention=convention, **options)
 
+def _box_lattice(
+    path: PathLike, *, block: int | None = None, convention: str = "clamped", **options: Any
+) -> Lattice:
+    """The lattice of one block of a Plot3D FFD file.
 
-def read_lattice(
-    path: PathLike, *, block: int | None = None, convention: str | None = None, **options: Any
-):
-    """The lattice of one block of a Plot3D FFD file (see :func:`read_lattices`)."""
-    from ..io.plot3d import read_lattice as _read
-
-    return _read(path, block=block, convention=convention, **options)
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A pyGeo-style Plot3D file.
+    block : int, optional
+        Which block; required when the file has several.
+    convention, **options
+        As for :func:`_box_lattices`.
+    """
+    lattices = _box_lattices(path, convention=convention, **options)
+    if block is None:
+        if len(lattices) != 1:
+            raise InputError(
+                f"{path} has {len(lattices)} blocks; choose one with `block` "
+                f"(0..{len(lattices) - 1})"
+            )
+        return lattices[0]
+    if not 0 <= block < len(lattices):
+        raise InputError(f"`block` {block} is out of range 0..{len(lattices) - 1} for {path}")
+    return lattices[block]
