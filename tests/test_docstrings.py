@@ -55,7 +55,6 @@ MODULES = _with_examples()
 #: examples found stale when every module's examples started running; fix the example (or the
 #: code) and remove the entry — the strict xfail fails as soon as it passes
 STALE = {
-    "shapeparam.benchmark": "expects only ['lattice-elastic'], lists every installed backend",
     "shapeparam.lattice.nested": "expects n_control 31, the nested lattice has 19",
 }
 

@@ -143,12 +143,7 @@ def test_the_core_imports_no_layer_above_it(module):
 
 
 #: circles known when this test was written, each with its way out; a new one fails the test
-KNOWN_CIRCLES = {
-    # the volume-mesh reader/writer dispatch imports the format modules, which import
-    # VolumeMesh from it: the dispatch belongs in a module of its own
-    frozenset({"shapeparam.io.volume_mesh", "shapeparam.io.foam", "shapeparam.io.su2",
-               "shapeparam.io.meshio_volume"}),
-}
+KNOWN_CIRCLES: set[frozenset[str]] = set()  # none left; a new one must be broken, not listed
 
 
 def test_no_import_circles():

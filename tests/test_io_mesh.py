@@ -111,8 +111,8 @@ def test_airfoil_through_the_dispatcher(tmp_path):
 
 
 def test_unknown_suffix_lists_the_supported(tmp_path):
-    with pytest.raises(InputError, match=r"unknown suffix '\.step'.*\.stl.*\.tri"):
-        read_geometry(tmp_path / "wing.step")
+    with pytest.raises(InputError, match=r"unknown suffix '\.foo'.*\.stl.*\.tri"):
+        read_geometry(tmp_path / "wing.foo")
     with pytest.raises(InputError, match="unknown suffix"):
         write_geometry(tmp_path / "wing", octahedron())
     assert set(SUFFIXES) >= {".tri", ".dat", ".stl", ".obj", ".ply", ".off", ".glb", ".vtu"}

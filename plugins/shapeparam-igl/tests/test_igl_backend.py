@@ -290,6 +290,7 @@ def test_section_groups_move_rigidly_on_a_wing():
 
 def test_large_surfaces_use_the_sparse_factorization_once(monkeypatch):
     from shapeparam.core import model as model_module
+    from shapeparam.core.schur import SchurKKT
     from shapeparam.core.solver import DENSE_LIMIT, SparseKKT
 
     g = sphere(4)  # 2562 vertices: 7686 unknowns
@@ -311,7 +312,8 @@ def test_large_surfaces_use_the_sparse_factorization_once(monkeypatch):
     for z in (1.1, 1.2, 0.9):
         res = model.solve({top: z})
         assert res.values["top"][0] == pytest.approx(z, abs=1e-10)
-    assert len(made) == 1 and isinstance(made[0], SparseKKT)
+    # one sparse factorization for the three solves (the saddle-point LU or the Schur method)
+    assert len(made) == 1 and isinstance(made[0], (SparseKKT, SchurKKT))
 
 
 def test_registers_its_own_benchmark_configurations():
