@@ -42,17 +42,27 @@ def cases():
 
 
 def _info(benchmark, prob, cfg, model, result=None):
-    benchmark.extra_info.update({
-        "problem": prob.name, "backend": cfg.label, "deformer": cfg.deformer,
-        "energy": cfg.energy, "n_points": prob.geometry.n_points,
-        "n_dof": model.deformer.n_dof, "n_values": model.n_values,
-    })
+    benchmark.extra_info.update(
+        {
+            "problem": prob.name,
+            "backend": cfg.label,
+            "deformer": cfg.deformer,
+            "energy": cfg.energy,
+            "n_points": prob.geometry.n_points,
+            "n_dof": model.deformer.n_dof,
+            "n_values": model.n_values,
+        }
+    )
     if result is not None:
         u = result.points - prob.geometry.points
-        benchmark.extra_info.update({
-            "residual": result.max_residual, "iterations": result.iterations,
-            "roughness": roughness(prob.geometry, u), "spread": spread(prob.geometry, u, prob.driven),
-        })
+        benchmark.extra_info.update(
+            {
+                "residual": result.max_residual,
+                "iterations": result.iterations,
+                "roughness": roughness(prob.geometry, u),
+                "spread": spread(prob.geometry, u, prob.driven),
+            }
+        )
 
 
 @pytest.mark.parametrize(("name", "cfg"), cases())
@@ -80,6 +90,5 @@ def test_deform(benchmark, name, cfg):
     def setup():
         return (target_sets[1 + next(it) % (len(target_sets) - 1)],), {}
 
-    result = benchmark.pedantic(model.solve, setup=setup, rounds=len(target_sets) - 1,
-                                iterations=1)
+    result = benchmark.pedantic(model.solve, setup=setup, rounds=len(target_sets) - 1, iterations=1)
     _info(benchmark, prob, cfg, model, result)

@@ -38,8 +38,9 @@ N_EXTRA = 1_000_000
 @cache
 def _problem(extra: bool = False) -> DesignProblem:
     geo = ellipsoid_surface(N_POINTS)
-    model = sp.ShapeModel(geo, sp.Lattice.around(geo, shape=(4, 4, 4), padding=0.1),
-                          energy="laplacian")
+    model = sp.ShapeModel(
+        geo, sp.Lattice.around(geo, shape=(4, 4, 4), padding=0.1), energy="laplacian"
+    )
     rng = np.random.default_rng(1)
     for i, v in enumerate(rng.choice(N_POINTS, size=N_DV, replace=False)):
         model.add(sp.PilotPoint(int(v), components="z"), name=f"p{i}")
@@ -83,8 +84,9 @@ def om_problem():
 
     problem = _problem()
     prob = om.Problem(reports=False)
-    prob.model.add_subsystem("geo", ShapeComp(problem=problem, add_design_vars=False),
-                             promotes=["*"])
+    prob.model.add_subsystem(
+        "geo", ShapeComp(problem=problem, add_design_vars=False), promotes=["*"]
+    )
     prob.setup()
     prob.final_setup()
     return prob, problem
@@ -179,8 +181,9 @@ def om_matrix_free():
 
     problem = _problem()
     prob = om.Problem(reports=False)
-    prob.model.add_subsystem("geo", ShapeJacVecComp(problem=problem, add_design_vars=False),
-                             promotes=["*"])
+    prob.model.add_subsystem(
+        "geo", ShapeJacVecComp(problem=problem, add_design_vars=False), promotes=["*"]
+    )
     prob.setup(mode="fwd")
     prob.final_setup()
     prob.run_model()
@@ -194,5 +197,4 @@ def test_om_jacvec_fwd(benchmark, om_matrix_free):
     wrt = [f"p{i}" for i in range(N_DV)]
     seed = {name: rng.standard_normal(1) for name in wrt}
     prob.compute_jacvec_product(of=["surface"], wrt=wrt, mode="fwd", seed=seed)
-    benchmark(lambda: prob.compute_jacvec_product(of=["surface"], wrt=wrt, mode="fwd",
-                                                  seed=seed))
+    benchmark(lambda: prob.compute_jacvec_product(of=["surface"], wrt=wrt, mode="fwd", seed=seed))

@@ -26,9 +26,7 @@ from shapeparam.lattice.lattice import Lattice
 SURFACE_SIZES = [6_000, 48_000, 127_000, 185_000]
 LATTICE_SIZES = [2, 3, 4, 5, 6]
 
-CASES = [
-    pytest.param(n, (4, 4, 4), id=f"n_points={n}-lattice=4x4x4") for n in SURFACE_SIZES
-] + [
+CASES = [pytest.param(n, (4, 4, 4), id=f"n_points={n}-lattice=4x4x4") for n in SURFACE_SIZES] + [
     pytest.param(6_000, (k, k, k), id=f"n_points=6000-lattice={k}x{k}x{k}")
     for k in LATTICE_SIZES
     if k != 4
@@ -90,6 +88,7 @@ def test_apply(benchmark, n, shape, method):
     if method == "fast":
         fn = emb.apply
     elif method == "sparse":
+
         def fn(D):
             return pts + W @ D
     else:
@@ -97,6 +96,7 @@ def test_apply(benchmark, n, shape, method):
 
         def fn(D):
             return Wd @ D
+
     expected = pts + W @ D
     out = fn(D)  # warm-up and check
     np.testing.assert_allclose(out if method != "dense" else pts + out, expected, atol=1e-12)

@@ -28,8 +28,9 @@ LATTICE = (5, 5, 5)
 
 def body() -> sp.Geometry:
     m = trimesh.creation.uv_sphere(count=list(COUNT))
-    return sp.Geometry(m.vertices * np.array([1.0, 0.4, 0.15]), faces=m.faces,
-                       name=f"ellipsoid-{len(m.vertices)}")
+    return sp.Geometry(
+        m.vertices * np.array([1.0, 0.4, 0.15]), faces=m.faces, name=f"ellipsoid-{len(m.vertices)}"
+    )
 
 
 GEOMETRY = body()
@@ -50,10 +51,14 @@ def build() -> tuple[sp.ShapeModel, dict]:
 def info(benchmark, res, model) -> None:
     v0 = GEOMETRY.to_trimesh().volume
     benchmark.extra_info.update(
-        n_points=GEOMETRY.n_points, n_faces=len(GEOMETRY.faces), lattice=list(LATTICE),
-        iterations=res.iterations, history=[float(h) for h in res.history],
+        n_points=GEOMETRY.n_points,
+        n_faces=len(GEOMETRY.faces),
+        lattice=list(LATTICE),
+        iterations=res.iterations,
+        history=[float(h) for h in res.history],
         volume_relative_error=float(abs(res.values["volume"][0] - v0) / v0),
-        max_residual=res.max_residual)
+        max_residual=res.max_residual,
+    )
 
 
 def test_setup(benchmark):
@@ -87,12 +92,18 @@ def test_design_step(benchmark):
     model.solve(targets)
     nose, top = list(targets)
     rng = np.random.default_rng(3)
-    sets = [{nose: np.array(targets[nose]) + rng.uniform(-0.03, 0.03, 3),
-             top: targets[top] + rng.uniform(-0.02, 0.02)} for _ in range(6)]
+    sets = [
+        {
+            nose: np.array(targets[nose]) + rng.uniform(-0.03, 0.03, 3),
+            top: targets[top] + rng.uniform(-0.02, 0.02),
+        }
+        for _ in range(6)
+    ]
     it = iter(range(10**9))
     benchmark.group = "nonlinear-design-step"
-    res = benchmark.pedantic(lambda: model.solve(sets[next(it) % len(sets)]), rounds=6,
-                             iterations=1)
+    res = benchmark.pedantic(
+        lambda: model.solve(sets[next(it) % len(sets)]), rounds=6, iterations=1
+    )
     info(benchmark, res, model)
     assert res.max_residual < 1e-12
 

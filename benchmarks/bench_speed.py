@@ -59,8 +59,9 @@ def apply_case(dim: int, convention: str):
 
 
 @pytest.mark.parametrize("method", ["deformation", "dense", "sparse", "vjp", "forward"])
-@pytest.mark.parametrize(("dim", "convention"), [(3, "clamped"), (3, "blender"), (2, "clamped"),
-                                                 (2, "blender")])
+@pytest.mark.parametrize(
+    ("dim", "convention"), [(3, "clamped"), (3, "blender"), (2, "clamped"), (2, "blender")]
+)
 def test_apply(benchmark, dim, convention, method):
     """Full deformation vs bare dense and sparse products; vjp vs forward (185K points)."""
     model, targets, W = apply_case(dim, convention)
@@ -82,8 +83,12 @@ def test_apply(benchmark, dim, convention, method):
         np.testing.assert_allclose(emb.apply(D), emb.points + W @ D, atol=1e-13)
         fn, arg = emb.apply, D
     benchmark.group = f"apply-{dim}d-{convention}"
-    benchmark.extra_info.update(n_points=emb.n_points, method=method, strategy=emb.strategy,
-                                bytes_per_point=emb.nbytes / emb.n_points)
+    benchmark.extra_info.update(
+        n_points=emb.n_points,
+        method=method,
+        strategy=emb.strategy,
+        bytes_per_point=emb.nbytes / emb.n_points,
+    )
     benchmark(fn, arg)
 
 
@@ -112,10 +117,13 @@ def test_lattice_setup(benchmark, k, n_pilots):
     model, targets = benchmark.pedantic(run, rounds=1, iterations=1)
     t0 = time.perf_counter()
     res = model.solve({p: np.asarray(v) + 1e-3 for p, v in targets.items()})
-    benchmark.extra_info.update(n_unknowns=model.K.shape[0], n_rows=3 * n_pilots,
-                                factorization=type(model._build_system().fac).__name__,
-                                first_deformation_s=time.perf_counter() - t0,
-                                max_residual=res.max_residual)
+    benchmark.extra_info.update(
+        n_unknowns=model.K.shape[0],
+        n_rows=3 * n_pilots,
+        factorization=type(model._build_system().fac).__name__,
+        first_deformation_s=time.perf_counter() - t0,
+        max_residual=res.max_residual,
+    )
 
 
 @pytest.mark.parametrize(("k", "n_pilots"), LATTICES, ids=[f"{k}^3-{p}" for k, p in LATTICES])
@@ -160,9 +168,12 @@ def test_nonlinear_volume_200k(benchmark):
     model, res = benchmark.pedantic(solve, setup=fresh, rounds=2, iterations=1)
     t0 = time.perf_counter()
     model.gain()
-    benchmark.extra_info.update(n_points=g.n_points, iterations=res.iterations,
-                                first_gain_s=time.perf_counter() - t0,
-                                max_residual=res.max_residual)
+    benchmark.extra_info.update(
+        n_points=g.n_points,
+        iterations=res.iterations,
+        first_gain_s=time.perf_counter() - t0,
+        max_residual=res.max_residual,
+    )
 
 
 def test_millions(benchmark):
@@ -181,8 +192,13 @@ def test_millions(benchmark):
     tracemalloc.stop()
     del out
     benchmark.group = "millions"
-    benchmark.extra_info.update(n_points=n, setup_s=setup, peak_traced_MB=peak / 2**20,
-                                embedding_MB=emb.nbytes / 2**20, points_MB=pts.nbytes / 2**20)
+    benchmark.extra_info.update(
+        n_points=n,
+        setup_s=setup,
+        peak_traced_MB=peak / 2**20,
+        embedding_MB=emb.nbytes / 2**20,
+        points_MB=pts.nbytes / 2**20,
+    )
     benchmark.pedantic(emb.apply, args=(D,), rounds=5, iterations=1)
 
 
@@ -196,9 +212,12 @@ def test_dask_strong_scaling(benchmark, workers):
     pts = surface(4_000_000)
     lat = sp.Lattice.around(pts, shape=(6, 6, 6), padding=0.1)
     D = np.random.default_rng(1).normal(scale=0.01, size=(lat.n_control, 3))
-    with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         arr = da.from_array(pts, chunks=(250_000, 3)).persist()
         distributed.wait(arr)
         out = deform_dask(lat, D, arr)

@@ -10,17 +10,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from problems import table1_model
 
 #: the paper's numbers (mid-2009 laptop, 3.06 GHz Core2Duo, Python solver), seconds
 PAPER_VERTICES = {6_000: 0.07, 48_000: 0.27, 127_000: 0.62, 185_000: 0.87}
 PAPER_LATTICE = {2: 0.001, 3: 0.04, 4: 0.06, 5: 0.17, 6: 0.53}
 
-SURFACE_CASES = [pytest.param(n, (4, 4, 4), 20, id=f"n_points={n}-lattice=4x4x4-pilots=20")
-                 for n in PAPER_VERTICES]
-LATTICE_CASES = [pytest.param(6_000, (k, k, k), 2, id=f"n_points=6000-lattice={k}x{k}x{k}-pilots=2")
-                 for k in PAPER_LATTICE]
+SURFACE_CASES = [
+    pytest.param(n, (4, 4, 4), 20, id=f"n_points={n}-lattice=4x4x4-pilots=20")
+    for n in PAPER_VERTICES
+]
+LATTICE_CASES = [
+    pytest.param(6_000, (k, k, k), 2, id=f"n_points=6000-lattice={k}x{k}x{k}-pilots=2")
+    for k in PAPER_LATTICE
+]
 
 
 def _setup(n, shape, pilots):
@@ -50,7 +53,11 @@ def test_deformation(benchmark, n, shape, pilots):
         return res
 
     benchmark.group = "table1-deformation"
-    paper = PAPER_VERTICES.get(n) if shape == (4, 4, 4) and pilots == 20 else PAPER_LATTICE.get(shape[0])
+    paper = (
+        PAPER_VERTICES.get(n)
+        if shape == (4, 4, 4) and pilots == 20
+        else PAPER_LATTICE.get(shape[0])
+    )
     benchmark.extra_info.update(n_points=n, lattice=list(shape), n_pilots=pilots, paper_s=paper)
     res = benchmark(deform)
     assert res.max_residual < 1e-10
@@ -77,7 +84,11 @@ def test_first_deformation_with_setup(benchmark, n, shape, pilots):
         return model.solve({k: v + 0.005 for k, v in targets.items()})
 
     benchmark.group = "table1-first-deformation"
-    paper = PAPER_VERTICES.get(n) if shape == (4, 4, 4) and pilots == 20 else PAPER_LATTICE.get(shape[0])
+    paper = (
+        PAPER_VERTICES.get(n)
+        if shape == (4, 4, 4) and pilots == 20
+        else PAPER_LATTICE.get(shape[0])
+    )
     benchmark.extra_info.update(n_points=n, lattice=list(shape), n_pilots=pilots, paper_s=paper)
     res = benchmark.pedantic(first, rounds=3, iterations=1, warmup_rounds=1)
     assert res.max_residual < 1e-10

@@ -51,9 +51,14 @@ def _parameter_sets(gen: WingtipGenerator, n: int = 64, seed: int = 0) -> list[d
 def _info(benchmark, gen: WingtipGenerator) -> None:
     d = gen.describe()
     benchmark.extra_info.update(
-        kind=gen.kind, n_points=d["n_vertices"], lattice=d["lattice_shape"],
-        n_control=d["n_control"], n_sections=len(d["sections"]),
-        n_constraints=d["n_constraints"], system_size=d["system_size"], paper_s=list(PAPER_S),
+        kind=gen.kind,
+        n_points=d["n_vertices"],
+        lattice=d["lattice_shape"],
+        n_control=d["n_control"],
+        n_sections=len(d["sections"]),
+        n_constraints=d["n_constraints"],
+        system_size=d["system_size"],
+        paper_s=list(PAPER_S),
     )
 
 

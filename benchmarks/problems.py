@@ -19,16 +19,22 @@ def ellipsoid_surface(n_points: int, seed: int = 0) -> sp.Geometry:
     return sp.Geometry(v * np.array([1.0, 0.4, 0.15]), name=f"ellipsoid-{n_points}")
 
 
-def table1_model(n_points: int, lattice_shape: tuple[int, int, int], n_pilots: int,
-                 energy: str = "elastic", seed: int = 0) -> tuple[sp.ShapeModel, dict]:
+def table1_model(
+    n_points: int,
+    lattice_shape: tuple[int, int, int],
+    n_pilots: int,
+    energy: str = "elastic",
+    seed: int = 0,
+) -> tuple[sp.ShapeModel, dict]:
     """The paper's Table 1 set-up: a surface in a lattice with ``n_pilots`` pilot points.
 
     Returns the model and a random target set (each pilot point moved by up to 2 % of the
     span), so a deformation is ``model.solve(targets)``.
     """
     geo = ellipsoid_surface(n_points, seed)
-    model = sp.ShapeModel(geo, sp.Lattice.around(geo, shape=lattice_shape, padding=0.1),
-                          energy=energy)
+    model = sp.ShapeModel(
+        geo, sp.Lattice.around(geo, shape=lattice_shape, padding=0.1), energy=energy
+    )
     rng = np.random.default_rng(seed + 1)
     verts = rng.choice(n_points, size=n_pilots, replace=False)
     targets = {}

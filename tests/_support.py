@@ -52,7 +52,9 @@ def assert_png_picture(path, *, min_width: int = 200, min_height: int = 150) -> 
     rgb = img[..., :3]
     background = np.median(rgb.reshape(-1, 3), axis=0)
     ink = (np.abs(rgb - background).max(axis=2) > 0.1).mean()
-    assert ink > 0.01, f"{path} is blank ({100 * ink:.2f} % of the pixels differ from the background)"
+    assert ink > 0.01, (
+        f"{path} is blank ({100 * ink:.2f} % of the pixels differ from the background)"
+    )
 
 
 class FigureCapture:
@@ -81,5 +83,6 @@ class FigureCapture:
 def drawn(lines: list, points) -> bool:
     """Whether one of ``lines`` is exactly the closed polyline ``points`` ``(n, 2)``."""
     target = np.vstack([points, points[:1]])
-    return any(line.shape == target.shape and np.allclose(line, target, atol=1e-12)
-               for line in lines)
+    return any(
+        line.shape == target.shape and np.allclose(line, target, atol=1e-12) for line in lines
+    )

@@ -86,8 +86,10 @@ def test_duplicate_and_invalid_configurations_are_errors_naming_the_plugin():
         def shapeparam_register_benchmarks(self, registry):
             registry.add_benchmark("lattice-elastic", deformer="lattice", energy="laplacian")
 
-    with pytest.raises(PluginError, match="benchmark 'lattice-elastic' is registered twice.*"
-                       "shapeparam.lattice.plugin"):
+    with pytest.raises(
+        PluginError,
+        match="benchmark 'lattice-elastic' is registered twice.*shapeparam.lattice.plugin",
+    ):
         build_registry([Dup()], entry_points=False)
     reg = build_registry(entry_points=False)
     with pytest.raises(PluginError, match="not a shapeparam.benchmark.BenchmarkConfig"):

@@ -59,9 +59,9 @@ def blender_loop(u, n):
         ui = math.floor(s)
         t = s - ui
         tu = [
-            -t**3 / 6 + t**2 / 2 - t / 2 + 1 / 6,
+            -(t**3) / 6 + t**2 / 2 - t / 2 + 1 / 6,
             t**3 / 2 - t**2 + 2 / 3,
-            -t**3 / 2 + t**2 / 2 + t / 2 + 1 / 6,
+            -(t**3) / 2 + t**2 / 2 + t / 2 + 1 / 6,
             t**3 / 6,
         ]
     else:
@@ -157,6 +157,7 @@ def test_blender_weights_are_the_uniform_cubic_bspline():
     t = np.linspace(0.0, 1.0, 11, endpoint=False)
     w = blender_weights(t)
     np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=1e-15)
+
     # uniform cubic B-spline: B(x) piecewise cubic on [-2, 2]; weight k sits at x = t + 1 - k
     def b3(x):
         x = abs(x)

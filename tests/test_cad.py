@@ -22,14 +22,14 @@ if os.environ.get("CI") == "true":  # CI installs the cad extra: a missing one i
 else:
     pytest.importorskip("OCP", reason="needs the cad extra: pip install 'shapeparam[cad]'")
 
-from shapeparam.cad._ocp import ocp  # noqa: E402
-from shapeparam.cad.loft import naca_loft_wing  # noqa: E402
-from shapeparam.cad.model import read_cad  # noqa: E402
-from shapeparam.cad.refit import refit  # noqa: E402
-from shapeparam.cad.surface import BSplineSurface, fit_surface  # noqa: E402
-from shapeparam.cad.tessellate import tessellate  # noqa: E402
-from shapeparam.cad.transfer import pole_transfer  # noqa: E402
-from shapeparam.cad.write import check_shape, write_cad  # noqa: E402
+from shapeparam.cad._ocp import ocp
+from shapeparam.cad.loft import naca_loft_wing
+from shapeparam.cad.model import read_cad
+from shapeparam.cad.refit import refit
+from shapeparam.cad.surface import BSplineSurface, fit_surface
+from shapeparam.cad.tessellate import tessellate
+from shapeparam.cad.transfer import pole_transfer
+from shapeparam.cad.write import check_shape, write_cad
 
 DATA = Path(__file__).parent / "data" / "cad"
 SAMPLE = DATA / "red_cube_blue_cylinder.step"
@@ -56,8 +56,9 @@ def bend(P):
 
 def occ_value(face, u, v):
     s = ocp().BRep_Tool.Surface_s(face.shape)
-    return np.array([[s.Value(a, b).X(), s.Value(a, b).Y(), s.Value(a, b).Z()]
-                     for a, b in zip(u, v)])
+    return np.array(
+        [[s.Value(a, b).X(), s.Value(a, b).Y(), s.Value(a, b).Z()] for a, b in zip(u, v)]
+    )
 
 
 # ------------------------------------------------------------------ reading and surfaces
@@ -68,11 +69,17 @@ def test_numpy_surface_evaluation_equals_opencascade(which):
     for face in model.faces:
         u0, u1, v0, v1 = face.uv_bounds
         u, v = rng.uniform(u0, u1, 25), rng.uniform(v0, v1, 25)
-        np.testing.assert_allclose(face.surface.evaluate(u, v), occ_value(face, u, v),
-                                   atol=1e-12 * max(1.0, np.abs(face.surface.poles).max()))
+        np.testing.assert_allclose(
+            face.surface.evaluate(u, v),
+            occ_value(face, u, v),
+            atol=1e-12 * max(1.0, np.abs(face.surface.poles).max()),
+        )
         grid = face.surface.evaluate_grid(u[:5], v[:7])
-        np.testing.assert_allclose(grid[2, 3], face.surface.evaluate([u[2]], [v[3]])[0],
-                                   atol=1e-14 * max(1.0, np.abs(face.surface.poles).max()))
+        np.testing.assert_allclose(
+            grid[2, 3],
+            face.surface.evaluate([u[2]], [v[3]])[0],
+            atol=1e-14 * max(1.0, np.abs(face.surface.poles).max()),
+        )
 
 
 def test_lofted_wing_has_twenty_faces_and_shared_edges():
@@ -114,8 +121,9 @@ def test_tessellation_vertices_lie_on_their_face_at_their_uv():
     assert fid.shape == (g.points.shape[0],) and uv.shape == (g.points.shape[0], 2)
     for f in m.faces:
         sel = fid == f.index
-        np.testing.assert_allclose(f.surface.evaluate(uv[sel, 0], uv[sel, 1]), g.points[sel],
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            f.surface.evaluate(uv[sel, 0], uv[sel, 1]), g.points[sel], atol=1e-9
+        )
     # two closed solids: every edge of the triangulation is shared by exactly two triangles
     E = np.sort(np.concatenate([g.faces[:, [0, 1]], g.faces[:, [1, 2]], g.faces[:, [2, 0]]]), 1)
     _, counts = np.unique(E, axis=0, return_counts=True)
@@ -134,8 +142,9 @@ def test_pole_transfer_is_exact_for_affine_maps():
     for m in (wing(), sample()):
         d = pole_transfer(m, lambda P: np.asarray(P) @ A.T + b)
         rep = d.report()
-        size = float(np.ptp(np.concatenate([f.surface.poles.reshape(-1, 3) for f in m.faces]),
-                            axis=0).max())
+        size = float(
+            np.ptp(np.concatenate([f.surface.poles.reshape(-1, 3) for f in m.faces]), axis=0).max()
+        )
         assert rep["max_deviation"] <= 1e-12 * size
         # the gaps are the file's own (its pcurves meet within its tolerance), mapped by A
         own = pole_transfer(m, lambda P: np.asarray(P)).report()["max_gap"]
@@ -170,7 +179,7 @@ def test_refit_inserts_knots_where_needed():
 
 def test_refit_of_trimmed_faces_made_elsewhere():
     m = sample()
-    f = lambda P: np.asarray(P) + 0.002 * np.asarray(P)[:, [0]] ** 2 * [0, 0, 1]  # noqa: E731
+    f = lambda P: np.asarray(P) + 0.002 * np.asarray(P)[:, [0]] ** 2 * [0, 0, 1]
     d = refit(m, f, 1e-6)
     rep = d.report()
     assert rep["max_deviation"] <= 1e-6
@@ -223,8 +232,9 @@ def test_written_model_reads_back_valid_with_the_same_topology(tmp_path, suffix)
         u0, u1, v0, v1 = new.bounds
         u, v = rng.uniform(u0, u1, 10), rng.uniform(v0, v1, 10)
         pts = new.evaluate(u, v)
-        dist = [min(np.linalg.norm(f.surface.evaluate(u, v) - pts, axis=1).max()
-                    for f in back.faces)]
+        dist = [
+            min(np.linalg.norm(f.surface.evaluate(u, v) - pts, axis=1).max() for f in back.faces)
+        ]
         assert min(dist) < 1e-6
 
 
@@ -247,9 +257,13 @@ def test_write_is_whole_or_absent_and_never_overwrites_the_input(tmp_path):
 
 @pytest.mark.parametrize("case", ["missing", "suffix", "directory", "garbage", "empty"])
 def test_bad_cad_files_are_named(tmp_path, case):
-    path = {"missing": tmp_path / "nope.step", "suffix": tmp_path / "x.stl",
-            "directory": tmp_path / "dir.step", "garbage": tmp_path / "g.step",
-            "empty": tmp_path / "e.iges"}[case]
+    path = {
+        "missing": tmp_path / "nope.step",
+        "suffix": tmp_path / "x.stl",
+        "directory": tmp_path / "dir.step",
+        "garbage": tmp_path / "g.step",
+        "empty": tmp_path / "e.iges",
+    }[case]
     if case == "directory":
         path.mkdir()
     elif case == "garbage":
@@ -271,8 +285,7 @@ def test_sample_parameterized_deformed_and_written_back(tmp_path):
     g = tessellate(m, 2e-4)
     lo, hi = g.points.min(axis=0), g.points.max(axis=0)
     pad = 0.2 * (hi - lo)
-    model = sp.ShapeModel(g, sp.Lattice(lo - pad, hi - lo + 2 * pad, (5, 4, 4)),
-                          energy="laplacian")
+    model = sp.ShapeModel(g, sp.Lattice(lo - pad, hi - lo + 2 * pad, (5, 4, 4)), energy="laplacian")
     top = int(np.argmax(g.points[:, 2] - 0.1 * np.abs(g.points[:, 0])))
     model.add(sp.PilotPoint(top, components="z"), name="top")
     res = model.solve({"top": g.points[top, 2] + 0.5})
@@ -342,8 +355,9 @@ def test_cli_inspect_and_deform_cad(tmp_path):
     assert info["cad"]["faces"] == 9 and info["faces"] > 0
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main(["deform", str(tmp_path / "case.toml"), "--cad", str(step), "-o", str(out),
-                   "--json"])
+        rc = main(
+            ["deform", str(tmp_path / "case.toml"), "--cad", str(step), "-o", str(out), "--json"]
+        )
     assert rc == 0, buf.getvalue()
     doc = json.loads(buf.getvalue())
     assert doc["cad"]["max_deviation"] <= 1e-4 * 25 and doc["cad"]["faces"] == 9
@@ -355,6 +369,14 @@ def test_cli_inspect_and_deform_cad(tmp_path):
     assert np.min(np.linalg.norm(pts - [-10.0, 10.0, 11.0], axis=1)) < 1e-3
     # a surface output with --cad is refused before anything is written
     with contextlib.redirect_stdout(io.StringIO()):
-        rc = main(["deform", str(tmp_path / "case.toml"), "--cad", str(step), "-o",
-                   str(tmp_path / "x.stl")])
+        rc = main(
+            [
+                "deform",
+                str(tmp_path / "case.toml"),
+                "--cad",
+                str(step),
+                "-o",
+                str(tmp_path / "x.stl"),
+            ]
+        )
     assert rc != 0 and not (tmp_path / "x.stl").exists()

@@ -86,22 +86,36 @@ def test_the_good_file_loads(folder):
 @pytest.mark.parametrize(
     ("old", "new", "marker", "key", "suggestion"),
     [
-        ('geometry = "foil.dat"', 'geometry = "foil.dat"\ngeometery = 1', "geometery", "geometery",
-         "geometry"),
+        (
+            'geometry = "foil.dat"',
+            'geometry = "foil.dat"\ngeometery = 1',
+            "geometery",
+            "geometery",
+            "geometry",
+        ),
         ("station = 0.3", "statoin = 0.3", "statoin", "statoin", "station"),
         ('kind = "thickness"', 'kind = "thicknes"', "thicknes", "kind", "thickness"),
         ('energy = "elastic"', 'energy = "elastik"', "elastik", "name", "elastic"),
-        ('shape = [8, 4]', 'shape = [8, 4]\nconvention = "clamp"', "clamp", "convention",
-         "clamped"),
+        (
+            "shape = [8, 4]",
+            'shape = [8, 4]\nconvention = "clamp"',
+            "clamp",
+            "convention",
+            "clamped",
+        ),
         ('side = "upper"', 'side = "uper"', "uper", "side", "upper"),
-        ('role = "design-variable"', 'role = "design"', 'role = "design"', "role",
-         "design-variable"),
+        (
+            'role = "design-variable"',
+            'role = "design"',
+            'role = "design"',
+            "role",
+            "design-variable",
+        ),
         ("bounds = [0.0, 0.1]", "bounds = { z = [0.0, 0.1] }", "bounds = {", "z", "y"),
         ('name = "lattice"', 'name = "latice"', "latice", "name", "lattice"),
     ],
 )
-def test_unknown_names_give_file_line_key_and_suggestion(folder, old, new, marker, key,
-                                                         suggestion):
+def test_unknown_names_give_file_line_key_and_suggestion(folder, old, new, marker, key, suggestion):
     text = GOOD.replace(old, new, 1)
     assert text != GOOD
     err = _error(folder, text)
@@ -118,8 +132,10 @@ def test_suggestions_list_every_name_only_when_there_are_few():
     many = [f"name{i:02d}" for i in range(40)]
     assert suggest("name37", many).startswith("; did you mean 'name37'")
     assert "valid" not in suggest("name37", many)
-    assert suggest("zzz", many) == " (40 valid names, e.g. name00, name01, name02, name03, " \
+    assert (
+        suggest("zzz", many) == " (40 valid names, e.g. name00, name01, name02, name03, "
         "name04, name05, ...)"
+    )
 
 
 def test_an_energy_option_is_checked_against_its_constructor(folder):
@@ -135,21 +151,36 @@ def test_an_energy_option_is_checked_against_its_constructor(folder):
         ("shape = [8, 4]", "shape = [8, 4, 4]", "shape", ["`shape`", "2 integers"]),
         ("shape = [8, 4]", "shape = [8, 1]", "shape", ["at least 2"]),
         ("station = 0.3", "station = 1.3", "station = 1.3", ["`station`", "at most 1"]),
-        ("bounds = [0.0, 0.1]", "bounds = [0.0, 0.04]", "bounds", ["outside its bounds",
-                                                                    "top.y"]),
+        ("bounds = [0.0, 0.1]", "bounds = [0.0, 0.04]", "bounds", ["outside its bounds", "top.y"]),
         ("bounds = [0.0, 0.1]", "bounds = [0.2, 0.1]", "bounds", ["not an interval"]),
         ('role = "design-variable"\n', "", "bounds", ["only design variables have bounds"]),
-        ("at = [0.0, 0.0]", "vertex = 999", "vertex = 999", ["`vertex`", "vertex 999",
-                                                             "out of range"]),
+        (
+            "at = [0.0, 0.0]",
+            "vertex = 999",
+            "vertex = 999",
+            ["`vertex`", "vertex 999", "out of range"],
+        ),
         ("at = [0.0, 0.0]", "at = [0.0, 0.0]\nvertex = 3", "at = [0.0, 0.0]", ["one way"]),
-        ('geometry = "foil.dat"', 'geometry = "missing.dat"', "missing.dat", ["`geometry`",
-                                                                              "missing.dat"]),
+        (
+            'geometry = "foil.dat"',
+            'geometry = "missing.dat"',
+            "missing.dat",
+            ["`geometry`", "missing.dat"],
+        ),
         ("at = [0.0, 0.0]", "at = [0.0]", "at = [0.0]", ["`at`", "2 numbers"]),
         ('components = "y"', 'components = "w"', 'components = "w"', ["`components`", "'w'"]),
-        ('components = "y"', 'components = "y"\ntarget = [0.1, 0.2]', "target = [0.1",
-         ["`target`", "needs 1 values"]),
-        ("at = [0.0, 0.0]", "at = [0.0, 0.0]\ntarget = [0.1, 0.2, 0.3]", "target = [0.1",
-         ["`target`", "2 values"]),
+        (
+            'components = "y"',
+            'components = "y"\ntarget = [0.1, 0.2]',
+            "target = [0.1",
+            ["`target`", "needs 1 values"],
+        ),
+        (
+            "at = [0.0, 0.0]",
+            "at = [0.0, 0.0]\ntarget = [0.1, 0.2, 0.3]",
+            "target = [0.1",
+            ["`target`", "2 values"],
+        ),
     ],
 )
 def test_bad_values_are_located(folder, old, new, marker, words):
@@ -191,8 +222,11 @@ def test_a_multiline_value_does_not_confuse_the_lines(folder):
 
 
 # ---------------------------------------------------------------------------------- property tests
-_KEYS = {0: ["name", "kind", "at"], 1: ["name", "kind", "station", "side", "components", "role",
-                                         "bounds"], 2: ["name", "kind", "station"]}
+_KEYS = {
+    0: ["name", "kind", "at"],
+    1: ["name", "kind", "station", "side", "components", "role", "bounds"],
+    2: ["name", "kind", "station"],
+}
 
 
 @given(
@@ -207,16 +241,20 @@ def test_a_misspelled_key_is_reported_where_it_is_written(folder, entry, pick, t
     body = chunks[entry + 1]
     bad_key = key + typo
     body = re.sub(rf"^{key} =", f"{bad_key} =", body, count=1, flags=re.MULTILINE)
-    text = "[[parameter]]".join(chunks[: entry + 1] + [body] + chunks[entry + 2:])
+    text = "[[parameter]]".join(chunks[: entry + 1] + [body] + chunks[entry + 2 :])
     err = _error(folder, text)
     assert err.line == _line_of(text, f"{bad_key} =")
     assert f"`{bad_key}`" in str(err)
     assert f"did you mean {key!r}" in str(err)
 
 
-_scalars = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=False, width=64),
-                     st.text(alphabet="ab c\"'\\#=[]{}.é", max_size=8), st.booleans())
-_names = st.text(alphabet="abcxyz_-.0 \"", min_size=1, max_size=6)
+_scalars = st.one_of(
+    st.integers(-(10**6), 10**6),
+    st.floats(allow_nan=False, width=64),
+    st.text(alphabet="ab c\"'\\#=[]{}.é", max_size=8),
+    st.booleans(),
+)
+_names = st.text(alphabet='abcxyz_-.0 "', min_size=1, max_size=6)
 
 
 def _values(depth: int = 2):
@@ -226,9 +264,18 @@ def _values(depth: int = 2):
     return st.one_of(base, st.dictionaries(_names, _values(depth - 1), max_size=3))
 
 
-@given(st.dictionaries(_names, st.one_of(
-    _values(), st.lists(st.dictionaries(_names, _values(1), min_size=1, max_size=3),
-                        min_size=1, max_size=3)), max_size=5))
+@given(
+    st.dictionaries(
+        _names,
+        st.one_of(
+            _values(),
+            st.lists(
+                st.dictionaries(_names, _values(1), min_size=1, max_size=3), min_size=1, max_size=3
+            ),
+        ),
+        max_size=5,
+    )
+)
 def test_written_documents_read_back_and_every_key_line_holds_its_key(doc):
     text = dumps(doc)  # checks tomllib.loads(text) == doc itself
     assert tomllib.loads(text) == doc
@@ -243,7 +290,7 @@ def test_written_documents_read_back_and_every_key_line_holds_its_key(doc):
                 parsed = parsed[-1]
             if not isinstance(parsed, dict) or not parsed:
                 return out
-            (key, parsed), = parsed.items()
+            ((key, parsed),) = parsed.items()
             out.append(key)
 
     def walk(table, path):
@@ -256,8 +303,9 @@ def test_written_documents_read_back_and_every_key_line_holds_its_key(doc):
                 assert number == lines.exact(here + (0,))  # an array: its first entry
                 for i, entry in enumerate(value):
                     n_i = lines.exact(here + (i,))
-                    assert header_path(all_lines[n_i - 1]) == [p for p in here if
-                                                               isinstance(p, str)]
+                    assert header_path(all_lines[n_i - 1]) == [
+                        p for p in here if isinstance(p, str)
+                    ]
                     walk(entry, here + (i,))
             elif line.startswith("["):
                 assert header_path(line) == [p for p in here if isinstance(p, str)]

@@ -133,7 +133,7 @@ def test_sensitivities_match_finite_differences_of_solves(foil_case):
         assert np.allclose(S[:, j], fd, atol=1e-8), label
         # the pilot point itself follows its own target exactly
     top = case.model["top"].vertex
-    assert np.allclose(S[top * 2: top * 2 + 2, :2], np.eye(2), atol=1e-12)
+    assert np.allclose(S[top * 2 : top * 2 + 2, :2], np.eye(2), atol=1e-12)
     assert S.shape == (n * 2, 3)
 
 
@@ -189,9 +189,11 @@ def test_survey_of_a_closed_wing():
 
 def test_survey_sees_holes_pieces_and_components():
     wing = straight_wing(n_span=4, n_chord=10, semispan=2.0)
-    two = Geometry(np.vstack([wing.points, wing.points + [0, 5, 0]]),
-                   faces=np.vstack([wing.faces[1:], wing.faces + len(wing.points)]),
-                   components=np.r_[np.zeros(len(wing.faces) - 1), np.ones(len(wing.faces))])
+    two = Geometry(
+        np.vstack([wing.points, wing.points + [0, 5, 0]]),
+        faces=np.vstack([wing.faces[1:], wing.faces + len(wing.points)]),
+        components=np.r_[np.zeros(len(wing.faces) - 1), np.ones(len(wing.faces))],
+    )
     info = survey(two)
     assert not info["watertight"] and "volume" not in info
     assert info["pieces"] == 2
@@ -220,13 +222,21 @@ def test_suggested_lattice_spacing(points):
         if n > 4:
             assert abs((n - 1) * h - L) <= 0.5 * h + 1e-12
     # the snippet is a valid deformer table that builds this lattice
-    model = sp.ShapeModel(wing, "lattice", deformer_options={"shape": tuple(lat["shape"]),
-                                                             "padding": lat["padding"]})
+    model = sp.ShapeModel(
+        wing, "lattice", deformer_options={"shape": tuple(lat["shape"]), "padding": lat["padding"]}
+    )
     assert list(model.deformer.shape) == lat["shape"]
 
 
-@pytest.mark.parametrize("module", ["shapeparam.case", "shapeparam.case._locate",
-                                    "shapeparam.case.save", "shapeparam.case.survey"])
+@pytest.mark.parametrize(
+    "module",
+    [
+        "shapeparam.case",
+        "shapeparam.case._locate",
+        "shapeparam.case.save",
+        "shapeparam.case.survey",
+    ],
+)
 def test_docstring_examples_run(module, tmp_path, monkeypatch):
     import doctest
     import importlib

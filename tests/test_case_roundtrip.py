@@ -39,8 +39,12 @@ def _same_model(a: sp.ShapeModel, b: sp.ShapeModel) -> None:
 
 def _airfoil_model(n: int = 61) -> sp.ShapeModel:
     foil = sp.airfoil.naca4("2412", n=n)
-    model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(8, 5), padding=0.15),
-                          energy="elastic", energy_options={"poisson_ratio": 0.25})
+    model = sp.ShapeModel(
+        foil,
+        sp.Lattice.around(foil, shape=(8, 5), padding=0.15),
+        energy="elastic",
+        energy_options={"poisson_ratio": 0.25},
+    )
     up, lo = sp.airfoil.station(foil, 0.3)
     model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
     model.add(sp.PilotPoint(foil.nearest((0.5, 0.07)), components="y"), name="top", target=0.09)
@@ -136,8 +140,7 @@ def test_a_case_with_groups_roles_and_bounds_round_trips(tmp_path, wing_stl):
     assert again.roles == case.roles
     assert again.bounds == case.bounds
     assert again.design.values == case.design.values
-    assert [q.label for q in again.design_variables()] == [q.label for q in
-                                                           case.design_variables()]
+    assert [q.label for q in again.design_variables()] == [q.label for q in case.design_variables()]
     for c in (case, again):
         c.set({"tip.ry": 0.07, "tip.scale": 0.8})
     assert np.array_equal(case.solve().points, again.solve().points)
@@ -170,8 +173,7 @@ def test_an_existing_geometry_file_is_referenced_when_exact(tmp_path, wing_stl):
         save_case(model, tmp_path / "other.toml", geometry=tmp_path / "new.stl")
     assert not (tmp_path / "new.stl").exists()
     save_case(model, tmp_path / "other.toml")  # default: an exact binary .tri next to it
-    assert np.array_equal(load_case(tmp_path / "other.toml").model.geometry.points,
-                          shifted.points)
+    assert np.array_equal(load_case(tmp_path / "other.toml").model.geometry.points, shifted.points)
 
 
 def test_save_refuses_to_overwrite_unless_asked(tmp_path):
@@ -188,8 +190,13 @@ def test_save_refuses_to_overwrite_unless_asked(tmp_path):
 
 def test_roles_and_bounds_given_to_save_case(tmp_path):
     model = _airfoil_model(31)
-    path = save_case(model, tmp_path / "a.toml", roles={"top": "design-variable"},
-                     bounds={"top.y": (0.0, 0.2)}, description="roles from Python")
+    path = save_case(
+        model,
+        tmp_path / "a.toml",
+        roles={"top": "design-variable"},
+        bounds={"top.y": (0.0, 0.2)},
+        description="roles from Python",
+    )
     case = load_case(path)
     assert case.role("top") == "design-variable" and case.role("le") == "constraint"
     assert case.bounds == {"top.y": (0.0, 0.2)}
@@ -227,7 +234,8 @@ def test_a_plot3d_lattice_file_is_reused(tmp_path):
     write_airfoil(tmp_path / "foil.dat", foil)
     (tmp_path / "ffd.toml").write_text(
         'geometry = "foil.dat"\n[deformer]\nfile = "ffd.xyz"\n'
-        '[[parameter]]\nname = "le"\nkind = "pilot-point"\nat = [0, 0]\n')
+        '[[parameter]]\nname = "le"\nkind = "pilot-point"\nat = [0, 0]\n'
+    )
     case = load_case(tmp_path / "ffd.toml")
     lat = case.model.deformer
     assert lat.shape == box.shape

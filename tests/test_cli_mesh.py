@@ -11,8 +11,8 @@ import pytest
 
 from shapeparam.case import load_case
 from shapeparam.cli import main
-from shapeparam.io.volume_mesh import CellBlock, VolumeMesh
 from shapeparam.io.volume_files import read_volume_mesh, write_volume_mesh
+from shapeparam.io.volume_mesh import CellBlock, VolumeMesh
 from shapeparam.volume.build import polymesh_from_elements, structured_hex_mesh
 from shapeparam.volume.deform import MeshDeformation
 

@@ -102,7 +102,9 @@ def test_plugins_command_says_who_added_what(plugin_registry, capsys):
     hello_row = rows["hello"]
     assert (hello_row["distribution"], hello_row["version"]) == ("shapeparam-hello", "2.5")
     assert hello_row["added"]["command"] == ["broken", "demo hello", "hello"]
-    assert {"curvilinear-lattice", "lattice"} <= set(rows["shapeparam.lattice.plugin"]["added"]["deformer"])
+    assert {"curvilinear-lattice", "lattice"} <= set(
+        rows["shapeparam.lattice.plugin"]["added"]["deformer"]
+    )
     assert "deform" in rows["shapeparam.cli.plugin"]["added"]["command"]
 
 

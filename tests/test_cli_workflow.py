@@ -15,11 +15,11 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
+from _support import assert_png_picture
 
 from shapeparam.cli import main
 from shapeparam.io import read_geometry, read_plot3d, write_trimesh
 from shapeparam.wing.baseline import straight_wing
-from _support import assert_png_picture
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "cases"
 
@@ -101,8 +101,9 @@ def test_inspect_missing_file_is_a_usage_error(capsys, tmp_path):
 # ---------------------------------------------------------------------------------- deform
 def test_deform_meets_the_set_targets_on_the_written_file(capsys, foil):
     out = foil.with_name("out.dat")
-    code, text, _ = run(capsys, "deform", foil, "--set", "top-fwd.y=0.07", "--set", "t30=0.13",
-                        "-o", out, "--json")
+    code, text, _ = run(
+        capsys, "deform", foil, "--set", "top-fwd.y=0.07", "--set", "t30=0.13", "-o", out, "--json"
+    )
     assert code == 0
     report = json.loads(text)
     assert report["ok"] and report["max_residual"] < 1e-12 and report["written"] == [str(out)]
@@ -123,8 +124,9 @@ def test_deform_meets_the_set_targets_on_the_written_file(capsys, foil):
 
 def test_deform_table_and_lattice_export(capsys, wing):
     out, lat = wing.with_name("up.stl"), wing.with_name("lattice.xyz")
-    code, text, _ = run(capsys, "deform", wing, "--set", "tip.tz=0.3", "-o", out,
-                        "--lattice-out", lat)
+    code, text, _ = run(
+        capsys, "deform", wing, "--set", "tip.tz=0.3", "-o", out, "--lattice-out", lat
+    )
     assert code == 0
     assert "residual" in text and "tip" in text and "tz=0.3" in text
     from shapeparam.case import load_case
@@ -165,8 +167,12 @@ def test_a_bad_case_file_names_file_and_line(capsys, foil):
     code, out, err = run(capsys, "deform", foil, "-o", foil.with_name("x.dat"), "--json")
     assert code == 1
     assert f"naca0012.toml:{line}:" in err and "did you mean 'lower'" in err
-    assert json.loads(out) == {"ok": False, "error": json.loads(out)["error"],
-                               "type": "FileFormatError", "exit_code": 1}
+    assert json.loads(out) == {
+        "ok": False,
+        "error": json.loads(out)["error"],
+        "type": "FileFormatError",
+        "exit_code": 1,
+    }
     assert not foil.with_name("x.dat").exists()
 
 
@@ -179,8 +185,9 @@ def test_a_write_that_fails_leaves_no_file(capsys, foil, tmp_path):
 # ---------------------------------------------------------------------------------- sensitivities
 def test_sensitivity_fields_equal_finite_differences_of_deform_runs(capsys, foil):
     vtu = foil.with_name("s.vtu")
-    code, text, _ = run(capsys, "sensitivities", foil, "--param", "t30", "--param", "top-aft.y",
-                        "-o", vtu, "--json")
+    code, text, _ = run(
+        capsys, "sensitivities", foil, "--param", "t30", "--param", "top-aft.y", "-o", vtu, "--json"
+    )
     assert code == 0
     report = json.loads(text)
     assert report["fields"] == ["dT_dt30.dy", "dT_dtop-aft.y"]
@@ -191,8 +198,16 @@ def test_sensitivity_fields_equal_finite_differences_of_deform_runs(capsys, foil
         pts = []
         for sign in (1, -1):
             out = foil.with_name(f"fd{sign}.dat")
-            code, _, _ = run(capsys, "deform", foil, "--set", f"{name}={base[name] + sign * h}",
-                             "-o", out, "--ignore-bounds")  # t30 - h is below its bound
+            code, _, _ = run(
+                capsys,
+                "deform",
+                foil,
+                "--set",
+                f"{name}={base[name] + sign * h}",
+                "-o",
+                out,
+                "--ignore-bounds",
+            )  # t30 - h is below its bound
             assert code == 0
             pts.append(read_geometry(out).points)
         fd = (pts[0] - pts[1]) / (2 * h)
@@ -206,8 +221,9 @@ def test_sensitivities_default_to_the_design_variables(capsys, wing):
     code, text, _ = run(capsys, "sensitivities", wing, "-o", vtu)
     assert code == 0 and "dT_dtip.tz" in text
     fields = meshio.read(vtu).point_data
-    assert sorted(fields) == sorted(["displacement"] + [f"dT_dtip.{k}" for k in
-                                    ("tx", "ty", "tz", "rx", "ry", "rz", "scale")])
+    assert sorted(fields) == sorted(
+        ["displacement"] + [f"dT_dtip.{k}" for k in ("tx", "ty", "tz", "rx", "ry", "rz", "scale")]
+    )
     from shapeparam.case import load_case
 
     pinned = load_case(wing).groups["tip"].vertices
@@ -219,8 +235,9 @@ def test_sensitivities_default_to_the_design_variables(capsys, wing):
 def test_sensitivities_usage_errors(capsys, wing):
     code, _, err = run(capsys, "sensitivities", wing, "-o", wing.with_name("w.stl"))
     assert code == 2 and ".vtu" in err
-    code, _, err = run(capsys, "sensitivities", wing, "--param", "tipp", "-o",
-                       wing.with_name("w.vtu"))
+    code, _, err = run(
+        capsys, "sensitivities", wing, "--param", "tipp", "-o", wing.with_name("w.vtu")
+    )
     assert code == 2 and "did you mean 'tip'" in err
 
 
@@ -236,24 +253,34 @@ def test_plot_2d_and_3d(capsys, foil, wing):
     assert code == 0 and _is_png(png)
     assert json.loads(text)["parameters"][0] == "le"
     png3 = wing.with_name("wing.png")
-    code, _, _ = run(capsys, "plot", wing, "--set", "tip.tz=0.2", "--sensitivity", "tip.tz",
-                     "-o", png3)
+    code, _, _ = run(
+        capsys, "plot", wing, "--set", "tip.tz=0.2", "--sensitivity", "tip.tz", "-o", png3
+    )
     assert code == 0 and _is_png(png3)
 
 
 def test_plot_usage_errors(capsys, foil):
     code, _, err = run(capsys, "plot", foil, "-o", foil.with_name("foil.jpg"))
     assert code == 2
-    code, _, err = run(capsys, "plot", foil, "--sensitivity", "top-fwd", "-o",
-                       foil.with_name("foil.png"))
+    code, _, err = run(
+        capsys, "plot", foil, "--sensitivity", "top-fwd", "-o", foil.with_name("foil.png")
+    )
     assert code == 2 and "top-fwd.x" in err  # two values: name one
 
 
 def test_the_shipped_wing_example_runs(capsys, tmp_path):
     for name in ("wing.toml", "wing.stl"):
         shutil.copy(EXAMPLES / name, tmp_path / name)
-    code, text, _ = run(capsys, "deform", tmp_path / "wing.toml", "--set", "tip.ry=0.05",
-                        "-o", tmp_path / "out.tri", "--json")
+    code, text, _ = run(
+        capsys,
+        "deform",
+        tmp_path / "wing.toml",
+        "--set",
+        "tip.ry=0.05",
+        "-o",
+        tmp_path / "out.tri",
+        "--json",
+    )
     assert code == 0
     report = json.loads(text)
     assert report["max_residual"] < 1e-9
@@ -285,8 +312,9 @@ def test_plot_signed_normal_sensitivity(capsys, foil, monkeypatch):
 
     capture = FigureCapture(monkeypatch)
     png = foil.with_name("normal.png")
-    code, text, _ = run(capsys, "plot", foil, "--sensitivity", "t30.dy", "--normal", "-o", png,
-                        "--json")
+    code, text, _ = run(
+        capsys, "plot", foil, "--sensitivity", "t30.dy", "--normal", "-o", png, "--json"
+    )
     assert code == 0, text
     fig = capture.figures["normal.png"]
     colors = [c for c in fig.axes[0].collections if c.get_array() is not None]

@@ -12,7 +12,7 @@ import pytest
 
 import shapeparam as sp
 from shapeparam import testing
-from shapeparam.testing import ParameterContract, DeformerContract, EnergyContract
+from shapeparam.testing import DeformerContract, EnergyContract, ParameterContract
 
 
 class TestDeformers(DeformerContract):

@@ -4,17 +4,37 @@ from __future__ import annotations
 
 import json
 
-from shapeparam.cli import main
 from _support import assert_png_picture
+
+from shapeparam.cli import main
 
 
 def test_demo_airfoil_writes_every_promised_file(tmp_path):
     out = tmp_path / "airfoil"
-    code = main(["demo", "airfoil", "--out", str(out), "--points", "61",
-                 "--coarse", "5x4", "--fine", "10x6"])
+    code = main(
+        [
+            "demo",
+            "airfoil",
+            "--out",
+            str(out),
+            "--points",
+            "61",
+            "--coarse",
+            "5x4",
+            "--fine",
+            "10x6",
+        ]
+    )
     assert code == 0
-    expected = {"fig3-least-squares.png", "fig5-laplacian.png", "fig6-elastic.png",
-                "fig7-ambiguity.png", "sensitivity.png", "report.md", "report.json"}
+    expected = {
+        "fig3-least-squares.png",
+        "fig5-laplacian.png",
+        "fig6-elastic.png",
+        "fig7-ambiguity.png",
+        "sensitivity.png",
+        "report.md",
+        "report.json",
+    }
     assert expected <= {p.name for p in out.iterdir()}
     for name in expected:
         if name.endswith(".png"):

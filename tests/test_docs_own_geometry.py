@@ -53,8 +53,14 @@ def test_every_block_of_the_guide_runs(tmp_path, monkeypatch, capsys):
         elif lang == "python":
             exec(compile(body, str(GUIDE), "exec"), {})  # noqa: S102 - our own guide
     assert commands >= 5
-    for name in ("wing.stl", "wing-deformed.stl", "wing-sensitivities.vtu",
-                 "wing-sensitivity.png", "wing-up.tri", "wing-saved.toml"):
+    for name in (
+        "wing.stl",
+        "wing-deformed.stl",
+        "wing-sensitivities.vtu",
+        "wing-sensitivity.png",
+        "wing-up.tri",
+        "wing-saved.toml",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
 
 

@@ -10,8 +10,8 @@ import pytest
 
 from shapeparam.errors import FileFormatError, InputError
 from shapeparam.io.foam import read_foam_file
-from shapeparam.io.volume_mesh import CellBlock, VolumeMesh
 from shapeparam.io.volume_files import read_volume_mesh, write_volume_mesh
+from shapeparam.io.volume_mesh import CellBlock, VolumeMesh
 from shapeparam.volume.build import polymesh_from_elements, structured_hex_mesh
 from shapeparam.volume.quality import mesh_quality
 

@@ -244,8 +244,9 @@ def test_fast_embedding_equals_the_sparse_basis(shape, convention, outside, stra
     pts = points_inside(rng, lat, 4000, margin)
     W = lat.basis(pts)
     fast = lat.embed(pts)
-    emb = LatticeEmbedding(fast.points, fast._values, fast._first, lat.shape, fast._active,
-                           strategy=strategy)
+    emb = LatticeEmbedding(
+        fast.points, fast._values, fast._first, lat.shape, fast._active, strategy=strategy
+    )
     for k in (lat.dim, 1, 7):
         D = rng.normal(size=(lat.n_control, k))
         G = rng.normal(size=(len(pts), k))
@@ -284,8 +285,10 @@ def test_embedding_of_a_subset_gives_the_same_bits(dim):
     D = rng.normal(size=(lat.n_control, dim))
     for strategy in ("blocked", "compiled"):
         whole = LatticeEmbedding(*_parts(lat, pts), strategy=strategy).apply(D)
-        parts = [LatticeEmbedding(*_parts(lat, pts[a : a + 1000]), strategy=strategy).apply(D)
-                 for a in range(0, 6000, 1000)]
+        parts = [
+            LatticeEmbedding(*_parts(lat, pts[a : a + 1000]), strategy=strategy).apply(D)
+            for a in range(0, 6000, 1000)
+        ]
         assert np.array_equal(np.concatenate(parts), whole)
 
 
@@ -343,8 +346,9 @@ def test_control_points_are_c_ordered():
 def test_to_local_and_properties():
     R = np.array([[0.0, -1.0], [1.0, 0.0]])  # lattice axis 0 along world y
     lat = Lattice((1.0, 2.0), (4.0, 2.0), (6, 3), rotation=R)
-    np.testing.assert_allclose(lat.to_local([[1.0, 2.0], [1.0, 6.0], [-1.0, 2.0]]),
-                               [[0, 0], [1, 0], [0, 1]])
+    np.testing.assert_allclose(
+        lat.to_local([[1.0, 2.0], [1.0, 6.0], [-1.0, 2.0]]), [[0, 0], [1, 0], [0, 1]]
+    )
     assert lat.dim == 2 and lat.n_control == 18 and lat.n_dof == 36
     assert lat.shape == (6, 3) and lat.degrees == (3, 2) and lat.convention == "clamped"
     assert Lattice((0, 0), (1, 1), (2, 7), convention="blender").degrees == (3, 3)

@@ -52,8 +52,11 @@ def test_rigid_translation_of_all_pilots_is_free_for_the_elastic_energy():
     """Elastic energy: translating every constrained vertex costs zero and moves all rigidly."""
     foil, model, (le, te, top, t30) = airfoil_model("elastic")
     shift = np.array([0.05, -0.02])
-    targets = {le: foil.points[le.vertex] + shift, te: foil.points[te.vertex] + shift,
-               top: foil.points[top.vertex, 1] + shift[1]}
+    targets = {
+        le: foil.points[le.vertex] + shift,
+        te: foil.points[te.vertex] + shift,
+        top: foil.points[top.vertex, 1] + shift[1],
+    }
     res = model.solve(targets)
     assert res.energy == pytest.approx(0.0, abs=1e-14)
     np.testing.assert_allclose(res.points, foil.points + shift, atol=1e-12)
@@ -73,7 +76,7 @@ def test_composite_global_plus_leading_edge_lattice():
     assert res.max_residual < 1e-12
     # both lattices take part
     D = res.D
-    assert np.abs(D[: glob.n_control]).max() > 0 and np.abs(D[glob.n_control:]).max() > 0
+    assert np.abs(D[: glob.n_control]).max() > 0 and np.abs(D[glob.n_control :]).max() > 0
 
 
 def test_rebase_keeps_the_surface_and_resets_the_lattice():

@@ -6,14 +6,13 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.sparse as sps
+from _support import DenseRandomDeformer
 from hypothesis import given
 from hypothesis import strategies as st
 
 import shapeparam as sp
 from shapeparam.core.energy import Energy
 from shapeparam.errors import InputError, SolveError, UnknownNameError
-
-from _support import DenseRandomDeformer
 
 
 class RandomSPD(Energy):
@@ -39,8 +38,9 @@ def cloud(n: int, dim: int, seed: int) -> sp.Geometry:
 
 def random_model(seed, dim=2, n_control=12, n_points=40, energy=None, n_pilots=3, comps=None):
     geo = cloud(n_points, dim, seed)
-    model = sp.ShapeModel(geo, DenseRandomDeformer(n_control, dim, seed),
-                          energy=energy or RandomSPD(seed))
+    model = sp.ShapeModel(
+        geo, DenseRandomDeformer(n_control, dim, seed), energy=energy or RandomSPD(seed)
+    )
     rng = np.random.default_rng(seed + 1)
     verts = rng.choice(n_points, size=n_pilots, replace=False)
     for v in verts:
@@ -59,7 +59,9 @@ def test_identity_at_zero_change():
 @given(seed=st.integers(0, 10_000), dim=st.sampled_from([2, 3]), n_pilots=st.integers(1, 4))
 def test_random_feasible_problems_are_met(seed, dim, n_pilots):
     model, rng = random_model(seed, dim=dim, n_control=10, n_pilots=n_pilots)
-    targets = {p: model.targets[p.name] + rng.normal(scale=0.3, size=p.size) for p in model.parameters}
+    targets = {
+        p: model.targets[p.name] + rng.normal(scale=0.3, size=p.size) for p in model.parameters
+    }
     res = model.solve(targets)
     for p in model.parameters:
         scale = np.abs(targets[p]).max() + 1
@@ -71,7 +73,9 @@ def test_random_feasible_problems_are_met(seed, dim, n_pilots):
 def test_solution_is_energy_minimal(seed, nullity):
     """No feasible perturbation lowers the energy: the gradient is orthogonal to null(J)."""
     model, rng = random_model(seed, dim=2, n_control=10, energy=RandomSPD(seed, nullity))
-    res = model.solve({p: model.targets[p.name] + rng.normal(size=p.size) for p in model.parameters})
+    res = model.solve(
+        {p: model.targets[p.name] + rng.normal(size=p.size) for p in model.parameters}
+    )
     sys = model._build_system()
     Z = sla.null_space(sys.J.toarray())
     K = model.K.toarray()

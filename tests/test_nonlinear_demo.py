@@ -66,7 +66,8 @@ def test_airfoil_case_checked_with_independent_formulas():
         camber = (solved[iu, 1] + solved[il, 1] - rest[iu, 1] - rest[il, 1]) / 2
         assert camber == pytest.approx((du + dl) / 2, abs=1e-12)
         assert solved[iu, 1] - solved[il, 1] == pytest.approx(
-            rest[iu, 1] - rest[il, 1] + du - dl, abs=1e-12)
+            rest[iu, 1] - rest[il, 1] + du - dl, abs=1e-12
+        )
 
 
 def test_lofted_wing_is_closed_and_outward():

@@ -39,7 +39,7 @@ def fd_jacobian(p, P: np.ndarray, h: float = 1e-6) -> np.ndarray:
     for c in range(flat.size):
         e = np.zeros_like(flat)
         e[c] = h
-        out[:, c] = (p.value((flat + e).reshape(P.shape)) - p.value((flat - e).reshape(P.shape)))
+        out[:, c] = p.value((flat + e).reshape(P.shape)) - p.value((flat - e).reshape(P.shape))
         out[:, c] /= 2 * h
     return out
 
@@ -105,7 +105,7 @@ def test_distance_derivatives(seed, dim):
 def test_area_2d_derivatives(seed, amp, k):
     rng = np.random.default_rng(seed)
     t = np.linspace(0, 2 * np.pi, k, endpoint=False)
-    pts = np.c_[np.cos(t), 0.5 * np.sin(t)][::rng.choice([-1, 1])]  # either orientation
+    pts = np.c_[np.cos(t), 0.5 * np.sin(t)][:: rng.choice([-1, 1])]  # either orientation
     p = EnclosedArea(np.arange(k))
     P = bound(p, pts, closed=True)
     P = P + amp * 0.1 * rng.normal(size=P.shape)
@@ -139,7 +139,7 @@ def test_surface_area_derivatives(seed, amp, n_faces):
 def test_volume_derivatives(seed, amp):
     rng = np.random.default_rng(seed)
     m = ellipsoid(1)
-    p = EnclosedVolume(m.faces[:, ::rng.choice([-1, 1])])  # outward or inward
+    p = EnclosedVolume(m.faces[:, :: rng.choice([-1, 1])])  # outward or inward
     P = bound(p, m.vertices, faces=m.faces)
     P = P + amp * 0.2 * rng.normal(size=P.shape)
     check_derivatives(p, P, rng)
@@ -199,8 +199,15 @@ def test_the_model_uses_the_analytic_hessians():
     """A ShapeParameter subclass that kept the FD default would be slow; ours override it."""
     from shapeparam.core.parameter import ShapeParameter
 
-    for cls in (Distance, EnclosedArea, SurfaceArea, EnclosedVolume, Angle, Collinearity,
-                Planarity):
+    for cls in (
+        Distance,
+        EnclosedArea,
+        SurfaceArea,
+        EnclosedVolume,
+        Angle,
+        Collinearity,
+        Planarity,
+    ):
         assert cls.hessian is not ShapeParameter.hessian
         assert cls.linear is False
 
@@ -331,8 +338,13 @@ def test_rigid_motion_invariance_and_homogeneity(seed):
     m = ellipsoid(1)
     g = Geometry(m.vertices, faces=m.faces)
     R, t = random_rotation(rng), rng.normal(size=3)
-    cases = [(EnclosedVolume.of(g), 3), (SurfaceArea.of(g), 2), (Distance(0, 7), 1),
-             (Angle((0, 7), (3, 9)), 0), (EnclosedArea([0, 7, 9]), 2)]
+    cases = [
+        (EnclosedVolume.of(g), 3),
+        (SurfaceArea.of(g), 2),
+        (Distance(0, 7), 1),
+        (Angle((0, 7), (3, 9)), 0),
+        (EnclosedArea([0, 7, 9]), 2),
+    ]
     for p, degree in cases:
         p.bind(g)
         P = g.points[p.vertices]
@@ -345,10 +357,15 @@ def test_rigid_motion_invariance_and_homogeneity(seed):
 
 
 def test_registered_by_name(fresh_registry):
-    for name, cls in [("distance", Distance), ("enclosed-area", EnclosedArea),
-                      ("surface-area", SurfaceArea), ("volume", EnclosedVolume),
-                      ("angle", Angle), ("collinearity", Collinearity),
-                      ("planarity", Planarity)]:
+    for name, cls in [
+        ("distance", Distance),
+        ("enclosed-area", EnclosedArea),
+        ("surface-area", SurfaceArea),
+        ("volume", EnclosedVolume),
+        ("angle", Angle),
+        ("collinearity", Collinearity),
+        ("planarity", Planarity),
+    ]:
         assert fresh_registry.parameter(name) is cls
         assert cls.kind == name
 

@@ -22,8 +22,14 @@ from shapeparam.constraints.surface_area import SurfaceArea
 from shapeparam.constraints.volume import EnclosedVolume
 from shapeparam.geometry import Geometry
 
-def fd_sensitivities(model: sp.ShapeModel, h: float = 1e-6, *, richardson: bool = False,
-                     columns: list[int] | None = None) -> np.ndarray:
+
+def fd_sensitivities(
+    model: sp.ShapeModel,
+    h: float = 1e-6,
+    *,
+    richardson: bool = False,
+    columns: list[int] | None = None,
+) -> np.ndarray:
     """dT/dX by central differences of full re-solves, ``(n d, m)`` (or the given columns).
 
     With ``richardson``, ``(4 D(h/2) − D(h)) / 3`` cancels the ``h²`` term of the central
@@ -61,8 +67,9 @@ def assert_columns_close(S: np.ndarray, ref: np.ndarray, labels: list[str], rtol
 
 def airfoil_model(solver: str = "auto") -> sp.ShapeModel:
     foil = sp.airfoil.naca4("0012", n=81)
-    model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(8, 4)), energy="elastic",
-                          solver=solver, tol=1e-13)
+    model = sp.ShapeModel(
+        foil, sp.Lattice.around(foil, shape=(8, 4)), energy="elastic", solver=solver, tol=1e-13
+    )
     n = foil.n_points
     model.add(EnclosedArea.of(foil), name="area")
     model.add(Angle((0, 3), (n - 1, n - 4)), name="wedge")
@@ -78,8 +85,9 @@ def airfoil_model(solver: str = "auto") -> sp.ShapeModel:
 def body_model(solver: str = "auto") -> sp.ShapeModel:
     m = trimesh.creation.icosphere(subdivisions=1)
     g = Geometry(m.vertices * np.array([1.0, 0.6, 0.4]), faces=m.faces)
-    model = sp.ShapeModel(g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic",
-                          solver=solver, tol=1e-13)
+    model = sp.ShapeModel(
+        g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic", solver=solver, tol=1e-13
+    )
     vol = model.add(EnclosedVolume.of(g), name="vol")
     model.add(SurfaceArea(g.faces[:6]), name="patch")
     nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
@@ -104,8 +112,7 @@ def test_body_sensitivities_match_finite_differences_of_re_solves(solver):
 
 def test_collinearity_sensitivities():
     foil = sp.airfoil.naca4("0012", n=61)
-    model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(8, 4)), energy="elastic",
-                          tol=1e-13)
+    model = sp.ShapeModel(foil, sp.Lattice.around(foil, shape=(8, 4)), energy="elastic", tol=1e-13)
     model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
     model.add(sp.PilotPoint(0), name="te")
     chain = foil.sections["upper"][8:14]
@@ -113,8 +120,9 @@ def test_collinearity_sensitivities():
     model.solve()
     assert np.abs(model.values()["flat"]).max() <= 1e-12
     # the solution curves strongly with the offsets: a smaller step for the reference
-    assert_columns_close(model.sensitivities(), fd_sensitivities(model, 2e-6, richardson=True),
-                         model.labels(), 1e-6)
+    assert_columns_close(
+        model.sensitivities(), fd_sensitivities(model, 2e-6, richardson=True), model.labels(), 1e-6
+    )
 
 
 def test_vjp_and_selected_columns_and_rows_agree_with_the_full_matrix():
@@ -124,15 +132,17 @@ def test_vjp_and_selected_columns_and_rows_agree_with_the_full_matrix():
     G = rng.normal(size=model.points.shape)
     assert np.allclose(model.vjp(G), S.T @ G.reshape(-1), rtol=1e-12, atol=1e-12)
     cols = model.slices()["wedge"]
-    assert np.allclose(model.vjp(G, params=["wedge"]), S[:, cols].T @ G.reshape(-1),
-                       rtol=1e-12, atol=1e-12)
+    assert np.allclose(
+        model.vjp(G, params=["wedge"]), S[:, cols].T @ G.reshape(-1), rtol=1e-12, atol=1e-12
+    )
     rows = np.array([3, 17])
     sub = model.sensitivities(["area", "t30"], vertices=rows)
     d = model.geometry.dim
     idx = (rows[:, None] * d + np.arange(d)).reshape(-1)
     sl = model.slices()
-    keep = np.r_[np.arange(sl["area"].start, sl["area"].stop),
-                 np.arange(sl["t30"].start, sl["t30"].stop)]
+    keep = np.r_[
+        np.arange(sl["area"].start, sl["area"].stop), np.arange(sl["t30"].start, sl["t30"].stop)
+    ]
     assert np.allclose(sub, S[np.ix_(idx, keep)], rtol=1e-12, atol=1e-14)
 
 
@@ -154,5 +164,9 @@ def test_gain_is_refreshed_after_each_solve():
     g2 = model.gain()
     assert np.abs(g1 - g2).max() > 1e-6  # nonlinear: the derivative moved with the shape
     cols = [0, 1, 4]  # area, wedge, t30
-    assert_columns_close(model.sensitivities()[:, cols], fd_sensitivities(model, columns=cols),
-                         [model.labels()[c] for c in cols], 1e-6)
+    assert_columns_close(
+        model.sensitivities()[:, cols],
+        fd_sensitivities(model, columns=cols),
+        [model.labels()[c] for c in cols],
+        1e-6,
+    )

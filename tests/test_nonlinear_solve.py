@@ -40,8 +40,10 @@ def foil_model(energy: str = "elastic", shape=(8, 4), n: int = 81, **kw) -> sp.S
 def relative_residuals(model: sp.ShapeModel, res) -> dict[str, float]:
     """|X − F| relative to |X| (or to the geometry size for targets near zero)."""
     size = float(np.max(np.ptp(model.geometry.points, axis=0)))
-    return {n: float(np.abs(res.residuals[n]).max() / max(np.abs(res.targets[n]).max(), size))
-            for n in res.residuals}
+    return {
+        n: float(np.abs(res.residuals[n]).max() / max(np.abs(res.targets[n]).max(), size))
+        for n in res.residuals
+    }
 
 
 def kkt_residual(model: sp.ShapeModel) -> float:
@@ -160,9 +162,14 @@ def test_matches_an_independent_optimizer():
         T = model.geometry.points + model.embedding.displacement(Df.reshape(model.D.shape))
         return model.stacked(T).values - X
 
-    out = so.minimize(lambda Df: Df @ K @ Df, np.zeros(K.shape[0]), jac=lambda Df: 2 * K @ Df,
-                      constraints=[{"type": "eq", "fun": cons}], method="SLSQP",
-                      options={"ftol": 1e-14, "maxiter": 500})
+    out = so.minimize(
+        lambda Df: Df @ K @ Df,
+        np.zeros(K.shape[0]),
+        jac=lambda Df: 2 * K @ Df,
+        constraints=[{"type": "eq", "fun": cons}],
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
     assert out.success
     assert res.energy == pytest.approx(out.fun, rel=1e-6)
     assert np.abs(res.D.reshape(-1) - out.x).max() <= 1e-4 * np.abs(out.x).max()
@@ -216,8 +223,9 @@ def test_mixed_linear_and_nonlinear_with_the_sparse_solver_agree():
     out = []
     for solver in ("dense", "sparse"):
         g = body(1)
-        model = sp.ShapeModel(g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic",
-                              solver=solver)
+        model = sp.ShapeModel(
+            g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic", solver=solver
+        )
         model.add(EnclosedVolume.of(g), name="vol")
         model.add(sp.FixedRegion(np.flatnonzero(g.points[:, 0] < -0.7)), name="back")
         i, j = g.nearest((0.3, 0, 0.4)), g.nearest((0.3, 0, -0.4))
@@ -313,8 +321,9 @@ def flat_exit_probe(model: sp.ShapeModel):
     """The Newton–KKT iteration of ``model`` and the flat-minimum exit test at a given D."""
     from shapeparam.core.newton import NewtonKKT
 
-    newton = NewtonKKT(model._nonlinear_problem(model._build_system()), tol=model.tol,
-                       max_iter=model.max_iter)
+    newton = NewtonKKT(
+        model._nonlinear_problem(model._build_system()), tol=model.tol, max_iter=model.max_iter
+    )
 
     def probe(D: np.ndarray) -> bool:
         P, F = newton.values(D)
@@ -345,7 +354,7 @@ def test_the_flat_minimum_exit_requires_a_stationary_point():
     assert newton.stationarity(newton.jacobian(newton.points(D)), D) <= 1e-12
     assert probe(D)
     J = newton.jacobian(newton.points(D)).toarray()
-    Z = np.linalg.svd(J)[2][J.shape[0]:].T  # null space of J
+    Z = np.linalg.svd(J)[2][J.shape[0] :].T  # null space of J
     z = Z @ np.random.default_rng(0).standard_normal(Z.shape[1])
     Dz = D + 1e-6 * z / np.abs(z).max()
     P, F = newton.values(Dz)

@@ -13,7 +13,7 @@ def test_quickstart_runs_and_meets_its_targets():
     assert blocks, "README has no python quick-start"
     ns: dict = {}
     exec(compile(blocks[0], str(README), "exec"), ns)  # noqa: S102 - our own README
-    result, model = ns["result"], ns["model"]
+    result = ns["result"]
     assert result.max_residual < 1e-12
     assert abs(result.values["aft"][0] - 0.03) < 1e-12
     assert ns["dT_dX"].shape == (201 * 2, 7)

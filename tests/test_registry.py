@@ -18,8 +18,16 @@ from shapeparam.registry import build_registry
 
 def test_builtins_are_registered_through_the_hooks(fresh_registry):
     names = {e.name: e for e in fresh_registry.entries()}
-    for name in ("lattice", "least-squares", "laplacian", "elastic", "pilot-point",
-                 "relative-position", "fixed-region", "linear"):
+    for name in (
+        "lattice",
+        "least-squares",
+        "laplacian",
+        "elastic",
+        "pilot-point",
+        "relative-position",
+        "fixed-region",
+        "linear",
+    ):
         assert name in names
         assert names[name].distribution == "shapeparam"
     assert fresh_registry.parameter("pilot-point") is sp.PilotPoint
@@ -136,13 +144,19 @@ def _fake_entry_points(monkeypatch, eps):
 
 
 def test_entry_point_discovery_records_distribution_and_failures(monkeypatch):
-    plugin = types.SimpleNamespace(shapeparam_register_energies=ToyPlugin().shapeparam_register_energies)
+    plugin = types.SimpleNamespace(
+        shapeparam_register_energies=ToyPlugin().shapeparam_register_energies
+    )
     module = types.ModuleType("fake_quartic_plugin")
-    module.shapeparam_register_energies = ToyPlugin.shapeparam_register_energies.__get__(ToyPlugin())
+    module.shapeparam_register_energies = ToyPlugin.shapeparam_register_energies.__get__(
+        ToyPlugin()
+    )
     del plugin
     eps = [
         _FakeEntryPoint("quartic", module, _FakeDist("shapeparam-quartic", "9.9")),
-        _FakeEntryPoint("broken", ImportError("needs libfoo"), _FakeDist("shapeparam-broken", "1.0")),
+        _FakeEntryPoint(
+            "broken", ImportError("needs libfoo"), _FakeDist("shapeparam-broken", "1.0")
+        ),
     ]
     _fake_entry_points(monkeypatch, eps)
     reg = build_registry()

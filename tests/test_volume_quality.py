@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from shapeparam.io.volume_mesh import CellBlock, VolumeMesh
 from shapeparam.io.volume_files import read_volume_mesh
+from shapeparam.io.volume_mesh import CellBlock, VolumeMesh
 from shapeparam.volume.build import polymesh_from_elements, structured_hex_mesh
 from shapeparam.volume.quality import mesh_quality, scaled_jacobians
 

@@ -26,7 +26,11 @@ def test_default_size_matches_the_paper():
     assert len(wing.sections) == 85
 
 
-@given(n_span=st.integers(2, 12), half=st.integers(4, 20), code=st.sampled_from(["0012", "2412", "0008"]))
+@given(
+    n_span=st.integers(2, 12),
+    half=st.integers(4, 20),
+    code=st.sampled_from(["0012", "2412", "0008"]),
+)
 def test_any_resolution_is_closed_watertight_and_outward(n_span, half, code):
     wing = straight_wing(code, n_span=n_span, n_chord=2 * half, semispan=3.0, chord=0.7)
     mesh = trimesh.Trimesh(wing.points, wing.faces, process=False)
@@ -78,8 +82,12 @@ def test_caps_face_out_along_span():
     mesh = trimesh.Trimesh(wing.points, wing.faces, process=False)
     c = mesh.triangles_center
     n = mesh.face_normals
-    np.testing.assert_allclose(n[c[:, 1] == 0.0], [[0, -1, 0]] * int((c[:, 1] == 0).sum()), atol=1e-12)
-    np.testing.assert_allclose(n[c[:, 1] == 2.0], [[0, 1, 0]] * int((c[:, 1] == 2).sum()), atol=1e-12)
+    np.testing.assert_allclose(
+        n[c[:, 1] == 0.0], [[0, -1, 0]] * int((c[:, 1] == 0).sum()), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        n[c[:, 1] == 2.0], [[0, 1, 0]] * int((c[:, 1] == 2).sum()), atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("suffix", [".obj", ".ply", ".stl"])
@@ -89,8 +97,11 @@ def test_write_surface_round_trip(tmp_path, suffix):
     mesh = trimesh.load(path, process=suffix == ".stl")
     if suffix == ".stl":  # STL stores triangles; compare the vertex set
         assert len(mesh.faces) == len(wing.faces)
-        np.testing.assert_allclose(np.unique(mesh.vertices.round(6), axis=0),
-                                   np.unique(wing.points.round(6), axis=0), atol=1e-6)
+        np.testing.assert_allclose(
+            np.unique(mesh.vertices.round(6), axis=0),
+            np.unique(wing.points.round(6), axis=0),
+            atol=1e-6,
+        )
     else:
         np.testing.assert_allclose(mesh.vertices, wing.points, atol=1e-12)
         np.testing.assert_array_equal(mesh.faces, wing.faces)

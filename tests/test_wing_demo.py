@@ -8,24 +8,45 @@ import meshio
 import numpy as np
 import pytest
 import trimesh
+from _support import assert_png_picture
 
 from shapeparam.cli import main
-from _support import assert_png_picture
 
 
 @pytest.mark.parametrize("kind", ["cwing", "winglet"])
 def test_demo_writes_every_file(tmp_path, kind, capsys):
     out = tmp_path / "out"
-    args = ["demo", "wingtip", "--kind", kind, "--out", str(out), "--n-span", "24",
-            "--n-chord", "16", "--lattice", "4x12x3", "--repeat", "3"]
+    args = [
+        "demo",
+        "wingtip",
+        "--kind",
+        kind,
+        "--out",
+        str(out),
+        "--n-span",
+        "24",
+        "--n-chord",
+        "16",
+        "--lattice",
+        "4x12x3",
+        "--repeat",
+        "3",
+    ]
     if kind == "cwing":
         args += ["--extension", "0.9", "--tip-twist", "-2"]
     assert main(args) == 0
     stem = f"wingtip-{kind}"
     report = json.loads((out / f"{stem}-report.json").read_text())
-    promised = {f"{stem}.stl", f"{stem}.obj", f"{stem}-sensitivity.vtu", f"{stem}-instance.png",
-                f"{stem}-family.png", f"{stem}-preservation.png", f"{stem}-sensitivity.png",
-                f"{stem}-report.json"}
+    promised = {
+        f"{stem}.stl",
+        f"{stem}.obj",
+        f"{stem}-sensitivity.vtu",
+        f"{stem}-instance.png",
+        f"{stem}-family.png",
+        f"{stem}-preservation.png",
+        f"{stem}-sensitivity.png",
+        f"{stem}-report.json",
+    }
     assert set(report["files"]) == promised
     for name in promised:
         assert (out / name).stat().st_size > 0, name
@@ -51,7 +72,27 @@ def test_demo_writes_every_file(tmp_path, kind, capsys):
 
 
 def test_demo_rejects_bad_options(tmp_path):
-    assert main(["demo", "wingtip", "--kind", "winglet", "--out", str(tmp_path),
-                 "--extension", "1.0"]) != 0
-    assert main(["demo", "wingtip", "--out", str(tmp_path), "--n-span", "20", "--n-chord",
-                 "16", "--height", "0.2", "--pictures", "--repeat", "1"]) != 0
+    assert (
+        main(["demo", "wingtip", "--kind", "winglet", "--out", str(tmp_path), "--extension", "1.0"])
+        != 0
+    )
+    assert (
+        main(
+            [
+                "demo",
+                "wingtip",
+                "--out",
+                str(tmp_path),
+                "--n-span",
+                "20",
+                "--n-chord",
+                "16",
+                "--height",
+                "0.2",
+                "--pictures",
+                "--repeat",
+                "1",
+            ]
+        )
+        != 0
+    )

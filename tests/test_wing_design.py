@@ -71,10 +71,12 @@ def test_jacobian_is_the_chain_rule_and_matches_finite_differences(setup):
         xp, xm = dict(x), dict(x)
         xp[name] += h
         xm[name] -= h
-        Xp = np.concatenate([design.quantities(xp).get(n, design.model.targets[n])
-                             for n in design.model.names])
-        Xm = np.concatenate([design.quantities(xm).get(n, design.model.targets[n])
-                             for n in design.model.names])
+        Xp = np.concatenate(
+            [design.quantities(xp).get(n, design.model.targets[n]) for n in design.model.names]
+        )
+        Xm = np.concatenate(
+            [design.quantities(xm).get(n, design.model.targets[n]) for n in design.model.names]
+        )
         np.testing.assert_allclose(J[:, i], (Xp - Xm) / (2 * h), atol=1e-8)
     # undriven parameters have zero rows
     sl = design.model.slices()

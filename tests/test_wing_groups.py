@@ -26,8 +26,13 @@ PAD = np.array([0.1, 0.05, 0.1])
 
 angles = st.floats(-1.2, 1.2)
 params = st.tuples(
-    st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5),
-    angles, angles, angles, st.floats(0.6, 1.5),
+    st.floats(-0.5, 0.5),
+    st.floats(-0.5, 0.5),
+    st.floats(-0.5, 0.5),
+    angles,
+    angles,
+    angles,
+    st.floats(0.6, 1.5),
 )
 
 

@@ -22,26 +22,28 @@ STATIONS = (0, 5, 10, 15, 20)
 LE = WING.metadata["leading_edge"]
 TE = WING.metadata["trailing_edge"]
 
-planforms = st.fixed_dictionaries({
-    "span": st.floats(3.0, 5.0),
-    "sweep": st.floats(-10.0, 35.0),
-    "taper": st.floats(0.3, 1.2),
-    "chord": st.floats(0.7, 1.3),
-    "twist_root": st.floats(-3.0, 3.0),
-    "twist_tip": st.floats(-8.0, 4.0),
-    "dihedral": st.floats(-5.0, 10.0),
-})
+planforms = st.fixed_dictionaries(
+    {
+        "span": st.floats(3.0, 5.0),
+        "sweep": st.floats(-10.0, 35.0),
+        "taper": st.floats(0.3, 1.2),
+        "chord": st.floats(0.7, 1.3),
+        "twist_root": st.floats(-3.0, 3.0),
+        "twist_tip": st.floats(-8.0, 4.0),
+        "dihedral": st.floats(-5.0, 10.0),
+    }
+)
 
 
 @cache
 def _design() -> tuple[Design, list[SectionGroup], WingParameters]:
     lo, hi = WING.bounds
     pad = np.array([0.1, 0.05, 0.1])
-    model = sp.ShapeModel(WING, sp.Lattice(lo - pad, hi - lo + 2 * pad, (4, 10, 3)),
-                          energy="laplacian")
+    model = sp.ShapeModel(
+        WING, sp.Lattice(lo - pad, hi - lo + 2 * pad, (4, 10, 3)), energy="laplacian"
+    )
     design = Design(model)
-    groups = [add_section_group(design, station_section(WING, k), thickness=True)
-              for k in STATIONS]
+    groups = [add_section_group(design, station_section(WING, k), thickness=True) for k in STATIONS]
     wp = design.add(WingParameters(groups))
     return design, groups, wp
 
@@ -90,11 +92,20 @@ def test_planform_comes_back_when_measured_on_the_deformed_surface(p):
 
 def test_intermediate_constrained_sections_follow_the_linear_laws():
     design, groups, wp = _design()
-    p = {**wp.defaults(), "span": 4.5, "sweep": 25.0, "taper": 0.4, "chord": 1.2, "twist_root": 2.0,
-         "twist_tip": -6.0, "dihedral": 0.0, "twist@station-10": 1.5}
+    p = {
+        **wp.defaults(),
+        "span": 4.5,
+        "sweep": 25.0,
+        "taper": 0.4,
+        "chord": 1.2,
+        "twist_root": 2.0,
+        "twist_tip": -6.0,
+        "dihedral": 0.0,
+        "twist@station-10": 1.5,
+    }
     res = design.solve(p)
     P = res.points
-    for k, g in zip(STATIONS, groups):
+    for k, _g in zip(STATIONS, groups):
         eta = k / 20
         loop = WING.sections[f"station-{k}"]
         le, te = P[loop[LE]], P[loop[TE]]
@@ -122,11 +133,18 @@ def test_thickness_scale_changes_thickness_not_chord():
 
 def test_named_parameter_surface_derivatives_equal_finite_differences():
     design, _, wp = _design()
-    p = {**wp.defaults(), "span": 4.4, "sweep": 15.0, "taper": 0.6, "chord": 1.0, "twist_root": 1.0,
-         "twist_tip": -3.0, "dihedral": 4.0}
+    p = {
+        **wp.defaults(),
+        "span": 4.4,
+        "sweep": 15.0,
+        "taper": 0.6,
+        "chord": 1.0,
+        "twist_root": 1.0,
+        "twist_tip": -3.0,
+        "dihedral": 4.0,
+    }
     design.solve(p)
-    names = ["span", "sweep", "taper", "twist_tip", "dihedral", "thickness_tip",
-             "chord@station-15"]
+    names = ["span", "sweep", "taper", "twist_tip", "dihedral", "thickness_tip", "chord@station-15"]
     S = design.sensitivities(names)
     h = 1e-6
     for i, name in enumerate(names):
@@ -159,8 +177,9 @@ def test_planform_with_root_and_tip_only_and_straight_edges(slide):
     """Fig. 8a: root pinned, tip scaled/translated, straight LE and TE in between."""
     lo, hi = WING.bounds
     pad = np.array([0.1, 0.05, 0.1])
-    model = sp.ShapeModel(WING, sp.Lattice(lo - pad, hi - lo + 2 * pad, (4, 8, 3)),
-                          energy="laplacian")
+    model = sp.ShapeModel(
+        WING, sp.Lattice(lo - pad, hi - lo + 2 * pad, (4, 8, 3)), energy="laplacian"
+    )
     design = Design(model)
     groups = [add_section_group(design, station_section(WING, k)) for k in (0, 20)]
     design.add(WingParameters(groups, per_section=False))

@@ -52,8 +52,9 @@ def test_slicing_a_rotated_copy():
     th = 0.4
     R = np.array([[np.cos(th), 0, np.sin(th)], [0, 1, 0], [-np.sin(th), 0, np.cos(th)]])
     moved = Geometry(WING.points @ R.T + [1.0, 0.0, 2.0], faces=WING.faces)
-    sec = slice_section(moved, (1.2, float(Y[3]) + 0.01, 2.0), (0, 1, 0),
-                        chord_axis=R @ [1.0, 0, 0])
+    sec = slice_section(
+        moved, (1.2, float(Y[3]) + 0.01, 2.0), (0, 1, 0), chord_axis=R @ [1.0, 0, 0]
+    )
     ring = WING.sections["station-3"]
     assert set(sec.loop.tolist()) == set(ring.tolist())
     assert sec.le_vertex == ring[WING.metadata["leading_edge"]]

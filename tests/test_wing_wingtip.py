@@ -19,16 +19,27 @@ from shapeparam.wing.section_group import rotation
 from shapeparam.wing.sections import station_section
 from shapeparam.wing.wingtip import DEFAULTS, WingtipGenerator, WingtipPath, wingtip_baseline
 
-cwing_params = st.fixed_dictionaries({
-    "span": st.floats(2.8, 4.0), "height": st.floats(0.8, 1.5), "cant": st.floats(60.0, 110.0),
-    "radius": st.floats(0.15, 0.35), "tip_twist": st.floats(-8.0, 8.0),
-    "tip_taper": st.floats(0.4, 1.2), "extension": st.floats(0.3, 1.3),
-})
-winglet_params = st.fixed_dictionaries({
-    "span": st.floats(3.0, 4.5), "height": st.floats(0.6, 1.4), "cant": st.floats(20.0, 100.0),
-    "radius": st.floats(0.15, 0.5), "tip_twist": st.floats(-8.0, 8.0),
-    "tip_taper": st.floats(0.3, 1.2),
-})
+cwing_params = st.fixed_dictionaries(
+    {
+        "span": st.floats(2.8, 4.0),
+        "height": st.floats(0.8, 1.5),
+        "cant": st.floats(60.0, 110.0),
+        "radius": st.floats(0.15, 0.35),
+        "tip_twist": st.floats(-8.0, 8.0),
+        "tip_taper": st.floats(0.4, 1.2),
+        "extension": st.floats(0.3, 1.3),
+    }
+)
+winglet_params = st.fixed_dictionaries(
+    {
+        "span": st.floats(3.0, 4.5),
+        "height": st.floats(0.6, 1.4),
+        "cant": st.floats(20.0, 100.0),
+        "radius": st.floats(0.15, 0.5),
+        "tip_twist": st.floats(-8.0, 8.0),
+        "tip_taper": st.floats(0.3, 1.2),
+    }
+)
 
 
 @cache
@@ -128,9 +139,11 @@ def test_tip_section_sits_on_the_path_end_rolled_over():
     # rolled by 180 degrees about x: the upper surface now faces down
     up = tip.vertices[tip.rest[:, 2] > 0]
     assert (res.points[up, 2] < z).all()
-    np.testing.assert_allclose(res.points[tip.vertices],
-                               tip.pivot + [0, y - tip.pivot[1], z]
-                               + (tip.rest - tip.pivot) @ rotation(np.pi, 0, 0).T, atol=1e-9)
+    np.testing.assert_allclose(
+        res.points[tip.vertices],
+        tip.pivot + [0, y - tip.pivot[1], z] + (tip.rest - tip.pivot) @ rotation(np.pi, 0, 0).T,
+        atol=1e-9,
+    )
 
 
 def test_reference_instance_leaves_the_root_in_place():
@@ -210,8 +223,9 @@ def test_parameter_validation_names_the_parameter():
 angles = st.floats(-np.pi, np.pi)
 
 
-@given(st.floats(0.3, 3.0), angles, angles, angles,
-       st.lists(st.floats(-1, 1), min_size=3, max_size=3))
+@given(
+    st.floats(0.3, 3.0), angles, angles, angles, st.lists(st.floats(-1, 1), min_size=3, max_size=3)
+)
 def test_similarity_fit_recovers_a_similarity(s, a, b, c, t):
     sec = station_section(_generator("cwing").wing, 5)
     P = _generator("cwing").wing.points[sec.loop]

@@ -55,9 +55,21 @@ _LAZY = {
     "get_registry": "shapeparam.registry:get_registry",
 }
 _SUBMODULES = {
-    "airfoil", "benchmark", "errors", "executors", "flow", "geometry", "registry", "core",
-    "lattice", "constraints", "io",
-    "plotting", "wing", "case", "testing",
+    "airfoil",
+    "benchmark",
+    "errors",
+    "executors",
+    "flow",
+    "geometry",
+    "registry",
+    "core",
+    "lattice",
+    "constraints",
+    "io",
+    "plotting",
+    "wing",
+    "case",
+    "testing",
 }
 
 __all__ = sorted(_LAZY) + sorted(_SUBMODULES)

@@ -55,7 +55,9 @@ def naca4_surface(code: str, x: NDArray, *, closed_te: bool = False) -> tuple[ND
         dyc = np.zeros_like(x)
     else:
         fore = x < p
-        yc = np.where(fore, m / p**2 * (2 * p * x - x**2), m / (1 - p) ** 2 * (1 - 2 * p + 2 * p * x - x**2))
+        yc = np.where(
+            fore, m / p**2 * (2 * p * x - x**2), m / (1 - p) ** 2 * (1 - 2 * p + 2 * p * x - x**2)
+        )
         dyc = np.where(fore, 2 * m / p**2 * (p - x), 2 * m / (1 - p) ** 2 * (p - x))
     th = np.arctan(dyc)
     upper = np.stack([x - yt * np.sin(th), yc + yt * np.cos(th)], axis=1)

@@ -11,19 +11,19 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "ShapeParamError",
-    "InputError",
     "EmbeddingError",
+    "EnergyNotApplicableError",
+    "FileFormatError",
+    "InputError",
+    "MeshQualityError",
+    "PluginError",
     "PointsNotEmbeddedError",
     "RegistryError",
-    "UnknownNameError",
-    "PluginError",
-    "EnergyNotApplicableError",
-    "SolveError",
-    "FileFormatError",
-    "TargetsNotMetError",
+    "ShapeParamError",
     "SizeLimitError",
-    "MeshQualityError",
+    "SolveError",
+    "TargetsNotMetError",
+    "UnknownNameError",
 ]
 
 

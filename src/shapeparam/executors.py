@@ -79,8 +79,9 @@ def get_executor(executor: Any = None, *, max_workers: int | None = None) -> Ite
         return
     if isinstance(executor, str):
         if executor != "serial":
-            raise InputError(f"`executor` must be None, 'serial', an Executor or a dask Client, "
-                             f"got {executor!r}")
+            raise InputError(
+                f"`executor` must be None, 'serial', an Executor or a dask Client, got {executor!r}"
+            )
         yield SerialExecutor()
         return
     if isinstance(executor, Executor):

@@ -226,7 +226,8 @@ class FlowSolver(ABC):
             of the log and the run directory is kept.
         """
 
-    def evaluate(self, run_dir: str | Path, shape: Any, *, nprocs: int = 1, **conditions: Any
-                 ) -> FlowResult:
+    def evaluate(
+        self, run_dir: str | Path, shape: Any, *, nprocs: int = 1, **conditions: Any
+    ) -> FlowResult:
         """:meth:`setup` then :meth:`run`, in one call."""
         return self.run(self.setup(run_dir, shape, **conditions), nprocs=nprocs)

@@ -30,7 +30,7 @@ import pluggy
 if TYPE_CHECKING:  # pragma: no cover
     from .registry import Registry
 
-__all__ = ["PROJECT", "hookimpl", "hookspec", "ShapeparamHookSpecs"]
+__all__ = ["PROJECT", "ShapeparamHookSpecs", "hookimpl", "hookspec"]
 
 #: The pluggy project name and the entry-point group.
 PROJECT = "shapeparam"

@@ -69,6 +69,7 @@ def _kind(kind: str) -> str:
         return _OLD_KINDS[kind]
     return kind
 
+
 #: Groups a command may be registered in (``None``: top level; ``"demo"``: ``shapeparam demo``).
 COMMAND_GROUPS: tuple[str | None, ...] = (None, "demo")
 
@@ -168,8 +169,11 @@ class Entry:
             The import failed (the original exception is chained) or the class is invalid.
         """
         if self.error is not None:
-            reason = (self.error if isinstance(self.error, PluginError)
-                      else f"{type(self.error).__name__}: {self.error}")
+            reason = (
+                self.error
+                if isinstance(self.error, PluginError)
+                else f"{type(self.error).__name__}: {self.error}"
+            )
             raise PluginError(
                 f"{self.kind} {self.name!r} from {self.source} is unavailable: {reason}"
             ) from self.error
@@ -177,7 +181,7 @@ class Entry:
             module, _, attr = self.target.partition(":")
             try:
                 obj = getattr(importlib.import_module(module), attr)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 self.error = exc
                 raise PluginError(
                     f"{self.kind} {self.name!r} from {self.source} is unavailable: "
@@ -325,9 +329,14 @@ class Registry:
         """
         from .benchmark.config import BenchmarkConfig
 
-        cfg = BenchmarkConfig(str(label), str(deformer), str(energy), dict(options or {}),
-                              None if problems is None else tuple(problems),
-                              dict(model_options or {}))
+        cfg = BenchmarkConfig(
+            str(label),
+            str(deformer),
+            str(energy),
+            dict(options or {}),
+            None if problems is None else tuple(problems),
+            dict(model_options or {}),
+        )
         self._add("benchmark", label, cfg, description or f"{deformer} + {energy}")
 
     def benchmarks(self) -> list[Entry]:
@@ -381,9 +390,7 @@ class Registry:
             return self._entries[kind][name]
         except KeyError:
             choices = ", ".join(sorted(self._entries[kind])) or "none installed"
-            raise UnknownNameError(
-                f"unknown {kind} {name!r}; available: {choices}"
-            ) from None
+            raise UnknownNameError(f"unknown {kind} {name!r}; available: {choices}") from None
 
     def deformer(self, name: str) -> type:
         """The deformer class registered as ``name``."""
@@ -411,8 +418,7 @@ def _warn_renamed(old: str, new: str) -> None:
     import warnings
 
     warnings.warn(
-        f"Registry.{old} is deprecated and will be removed in the next release; use "
-        f"Registry.{new}",
+        f"Registry.{old} is deprecated and will be removed in the next release; use Registry.{new}",
         DeprecationWarning,
         stacklevel=3,
     )
@@ -502,7 +508,7 @@ def build_registry(
                 impl.function(registry=registry)
             except PluginError:
                 raise
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 raise PluginError(
                     f"plugin {impl.plugin_name} failed in {hook_name}: {type(exc).__name__}: {exc}"
                 ) from exc

@@ -92,9 +92,9 @@ from .geometry import Geometry
 
 __all__ = [
     "ContractCase",
-    "ParameterContract",
     "DeformerContract",
     "EnergyContract",
+    "ParameterContract",
     "check_affine_reproduction",
     "check_basis",
     "check_constraint_solve",
@@ -171,7 +171,9 @@ def _dense(a: Any) -> NDArray:
 
 
 # =============================================================================== deformers
-def check_basis(deformer: Deformer, points: NDArray, rng: np.random.Generator | None = None) -> None:
+def check_basis(
+    deformer: Deformer, points: NDArray, rng: np.random.Generator | None = None
+) -> None:
     """Contract 1: shapes, finiteness, and ``basis`` = embedding ``basis`` = ``rows``."""
     rng = rng or np.random.default_rng(0)
     n = points.shape[0]
@@ -179,33 +181,42 @@ def check_basis(deformer: Deformer, points: NDArray, rng: np.random.Generator | 
     assert sps.issparse(W), f"deformer {_label(deformer)}: basis() must return a sparse array"
     assert W.shape == (n, deformer.n_control), (
         f"deformer {_label(deformer)}: basis has shape {W.shape}, "
-        f"expected {(n, deformer.n_control)}")
+        f"expected {(n, deformer.n_control)}"
+    )
     Wd = _dense(W)
     assert np.isfinite(Wd).all(), f"deformer {_label(deformer)}: basis has non-finite entries"
     cp = np.asarray(deformer.control_points)
     assert cp.shape == (deformer.n_control, deformer.dim), (
-        f"deformer {_label(deformer)}: control_points has shape {cp.shape}")
+        f"deformer {_label(deformer)}: control_points has shape {cp.shape}"
+    )
     assert deformer.n_dof == deformer.n_control * deformer.dim
     emb = deformer.embed(points)
     assert emb.n_points == n and emb.n_control == deformer.n_control
     tol = 1e-12 * max(1.0, float(np.abs(Wd).max()))
     err = float(np.abs(_dense(emb.basis) - Wd).max()) if n else 0.0
-    assert err <= tol, f"deformer {_label(deformer)}: embedding basis differs from basis() by {err:.3g}"
+    assert err <= tol, (
+        f"deformer {_label(deformer)}: embedding basis differs from basis() by {err:.3g}"
+    )
     idx = rng.choice(n, size=min(n, 7), replace=False)
     err = float(np.abs(_dense(emb.rows(idx)) - Wd[idx]).max())
-    assert err <= tol, f"deformer {_label(deformer)}: embedding rows() differ from the basis by {err:.3g}"
+    assert err <= tol, (
+        f"deformer {_label(deformer)}: embedding rows() differ from the basis by {err:.3g}"
+    )
 
 
 def check_identity_at_zero(deformer: Deformer, points: NDArray) -> None:
     """Contract 2: ``D = 0`` leaves every point unmoved (exactly, to rounding)."""
     zero = np.zeros((deformer.n_control, deformer.dim))
     tol = 1e-12 * _scale(points)
-    for what, moved in (("deform", deformer.deform(points, zero)),
-                        ("embed().apply", deformer.embed(points).apply(zero)),
-                        ("deform(flat)", deformer.deform(points, zero.reshape(-1)))):
+    for what, moved in (
+        ("deform", deformer.deform(points, zero)),
+        ("embed().apply", deformer.embed(points).apply(zero)),
+        ("deform(flat)", deformer.deform(points, zero.reshape(-1))),
+    ):
         err = float(np.abs(np.asarray(moved) - points).max())
         assert err <= tol, (
-            f"deformer {_label(deformer)}: {what} with D = 0 moves a point by {err:.3g}")
+            f"deformer {_label(deformer)}: {what} with D = 0 moves a point by {err:.3g}"
+        )
 
 
 def check_jacobian(
@@ -225,10 +236,12 @@ def check_jacobian(
         exact = W @ E
         err = float(np.abs(fd - exact).max())
         assert err <= 1e-7 * max(1.0, float(np.abs(exact).max())), (
-            f"deformer {_label(deformer)}: finite-difference jacobian differs from W by {err:.3g}")
+            f"deformer {_label(deformer)}: finite-difference jacobian differs from W by {err:.3g}"
+        )
         lin = deformer.deform(points, D0 + E) - deformer.deform(points, D0) - exact
         assert float(np.abs(lin).max()) <= 1e-9 * max(s, float(np.abs(exact).max())), (
-            f"deformer {_label(deformer)}: deform() is not linear in D")
+            f"deformer {_label(deformer)}: deform() is not linear in D"
+        )
     G = rng.normal(size=points.shape)
     E = rng.normal(size=shape)
     lhs = float(np.sum(emb.displacement(E) * G))
@@ -236,7 +249,8 @@ def check_jacobian(
     size = float(np.linalg.norm(W)) * float(np.linalg.norm(E)) * float(np.linalg.norm(G))
     assert abs(lhs - rhs) <= 1e-12 * max(size, 1e-300), (
         f"deformer {_label(deformer)}: apply_transpose is not the adjoint of displacement "
-        f"(<WD,G> = {lhs:.12g}, <D,WᵀG> = {rhs:.12g})")
+        f"(<WD,G> = {lhs:.12g}, <D,WᵀG> = {rhs:.12g})"
+    )
 
 
 def check_affine_reproduction(
@@ -254,17 +268,22 @@ def check_affine_reproduction(
     tol = 1e-9 * max(_scale(points), float(np.abs(cp).max()))
     assert err <= tol, (
         f"deformer {_label(deformer)} promises `reproduces_affine` but misses an affine map "
-        f"by {err:.3g}")
+        f"by {err:.3g}"
+    )
 
 
-def check_rebuilt(deformer: Deformer, geometry: Geometry, rng: np.random.Generator | None = None) -> None:
+def check_rebuilt(
+    deformer: Deformer, geometry: Geometry, rng: np.random.Generator | None = None
+) -> None:
     """Contract 5: ``rebuilt`` on a moved baseline is a rest deformer of the same dimension."""
     rng = rng or np.random.default_rng(3)
-    moved = geometry.with_points(geometry.points + 0.01 * _scale(geometry) * rng.normal(
-        size=geometry.points.shape))
+    moved = geometry.with_points(
+        geometry.points + 0.01 * _scale(geometry) * rng.normal(size=geometry.points.shape)
+    )
     fresh = deformer.rebuilt(moved)
     assert isinstance(fresh, Deformer) and fresh.dim == deformer.dim, (
-        f"deformer {_label(deformer)}: rebuilt() must return a Deformer of dimension {deformer.dim}")
+        f"deformer {_label(deformer)}: rebuilt() must return a Deformer of dimension {deformer.dim}"
+    )
     check_identity_at_zero(fresh, moved.points)
 
 
@@ -277,18 +296,22 @@ def check_options(deformer: Deformer, geometry: Geometry) -> None:
     again = type(deformer).for_geometry(geometry, **options)
     label = _label(deformer)
     assert type(again) is type(deformer), (
-        f"deformer {label}: rebuilt from get_options() as {type(again).__qualname__}")
+        f"deformer {label}: rebuilt from get_options() as {type(again).__qualname__}"
+    )
     assert again.n_control == deformer.n_control and again.dim == deformer.dim, (
         f"deformer {label}: rebuilt from get_options() with {again.n_control} controls in "
-        f"{again.dim}D instead of {deformer.n_control} in {deformer.dim}D")
+        f"{again.dim}D instead of {deformer.n_control} in {deformer.dim}D"
+    )
     assert np.array_equal(again.control_points, deformer.control_points), (
         f"deformer {label}: control points rebuilt from get_options() differ by "
-        f"{float(np.abs(again.control_points - deformer.control_points).max()):.3g}")
+        f"{float(np.abs(again.control_points - deformer.control_points).max()):.3g}"
+    )
     pts = np.asarray(geometry.points)
     W0, W1 = _dense(deformer.basis(pts)), _dense(again.basis(pts))
     assert np.array_equal(W0, W1), (
         f"deformer {label}: basis rebuilt from get_options() differs by "
-        f"{float(np.abs(W0 - W1).max()):.3g}")
+        f"{float(np.abs(W0 - W1).max()):.3g}"
+    )
 
 
 def check_deformer(
@@ -307,7 +330,9 @@ def check_deformer(
 
 
 # =============================================================================== energies
-def check_energy_matrix(energy: Energy, deformer: Deformer, rng: np.random.Generator | None = None) -> None:
+def check_energy_matrix(
+    energy: Energy, deformer: Deformer, rng: np.random.Generator | None = None
+) -> None:
     """Contract 6: ``K`` square of size ``n_dof``, finite, symmetric, positive semi-definite.
 
     Raises
@@ -330,7 +355,8 @@ def check_energy_matrix(energy: Energy, deformer: Deformer, rng: np.random.Gener
         wmax = max(float(np.abs(w).max()), 1e-300)
         assert w[0] >= -1e-9 * wmax, (
             f"{label}: K is not positive semi-definite (smallest eigenvalue {w[0]:.3g}, "
-            f"largest {wmax:.3g})")
+            f"largest {wmax:.3g})"
+        )
     else:
         X = rng.normal(size=(N, 8))
         q = np.einsum("ij,ij->j", X, Kc @ X)
@@ -343,7 +369,8 @@ def check_energy_linear_term(
     """Contract 7 for local–global energies (``is_quadratic`` False); nothing for quadratic ones."""
     if energy.is_quadratic:
         assert energy.linear_term(deformer, np.zeros((deformer.n_control, deformer.dim))) is None, (
-            f"energy {_label(energy)} is quadratic but returns a linear term")
+            f"energy {_label(energy)} is quadratic but returns a linear term"
+        )
         return
     rng = rng or np.random.default_rng(5)
     label = f"energy {_label(energy)} on deformer {_label(deformer)}"
@@ -353,7 +380,8 @@ def check_energy_linear_term(
     assert b0.shape == (deformer.n_dof,), f"{label}: linear term has shape {b0.shape}"
     kscale = float(np.abs(K.data).max()) * max(1.0, float(np.abs(deformer.control_points).max()))
     assert float(np.abs(b0).max()) <= 1e-10 * kscale, (
-        f"{label}: the rest shape is not stationary (|K·0 − b(0)| = {np.abs(b0).max():.3g})")
+        f"{label}: the rest shape is not stationary (|K·0 − b(0)| = {np.abs(b0).max():.3g})"
+    )
     if type(energy).value is Energy.value:
         return
     s = max(float(np.ptp(deformer.control_points, axis=0).max()), 1e-300)
@@ -368,10 +396,13 @@ def check_energy_linear_term(
         exact = float(grad @ E.reshape(-1))
         assert abs(fd - exact) <= 1e-5 * max(1.0, abs(exact), float(np.abs(grad).sum())), (
             f"{label}: the gradient of value() is {fd:.8g} along a direction, "
-            f"2 (K D − b(D)) gives {exact:.8g}")
+            f"2 (K D − b(D)) gives {exact:.8g}"
+        )
 
 
-def check_energy(energy: Energy, deformer: Deformer, rng: np.random.Generator | None = None) -> None:
+def check_energy(
+    energy: Energy, deformer: Deformer, rng: np.random.Generator | None = None
+) -> None:
     """Run every energy check (7–8); :class:`EnergyNotApplicableError` passes through."""
     check_energy_matrix(energy, deformer, rng)
     check_energy_linear_term(energy, deformer, rng)
@@ -392,27 +423,34 @@ def check_parameter_jacobian(
     P = _bound_points(param, geometry, rng)
     k, d = P.shape
     val = np.asarray(param.value(P), dtype=np.float64).reshape(-1)
-    assert val.shape == (param.size,), f"{param.label}: value has {val.size} entries, size is {param.size}"
+    assert val.shape == (param.size,), (
+        f"{param.label}: value has {val.size} entries, size is {param.size}"
+    )
     J = _dense(param.jacobian(P))
     assert J.shape == (param.size, k * d), (
-        f"{param.label}: jacobian has shape {J.shape}, expected {(param.size, k * d)}")
+        f"{param.label}: jacobian has shape {J.shape}, expected {(param.size, k * d)}"
+    )
     h = 1e-6 * _scale(geometry)
     flat = P.reshape(-1)
     fd = np.empty_like(J)
     for c in range(k * d):
         e = np.zeros(k * d)
         e[c] = h
-        fd[:, c] = (np.asarray(param.value((flat + e).reshape(k, d))).reshape(-1)
-                    - np.asarray(param.value((flat - e).reshape(k, d))).reshape(-1)) / (2 * h)
+        fd[:, c] = (
+            np.asarray(param.value((flat + e).reshape(k, d))).reshape(-1)
+            - np.asarray(param.value((flat - e).reshape(k, d))).reshape(-1)
+        ) / (2 * h)
     err = float(np.abs(fd - J).max()) if J.size else 0.0
     assert err <= 1e-6 * max(1.0, float(np.abs(J).max())), (
-        f"{param.label}: jacobian differs from finite differences by {err:.3g}")
+        f"{param.label}: jacobian differs from finite differences by {err:.3g}"
+    )
     if param.linear:
         dP = 0.1 * _scale(geometry) * rng.normal(size=P.shape)
         moved = np.asarray(param.value(P + dP)).reshape(-1)
         err = float(np.abs(moved - val - J @ dP.reshape(-1)).max())
         assert err <= 1e-10 * max(1.0, _scale(geometry)), (
-            f"{param.label} says it is linear but is not affine (error {err:.3g})")
+            f"{param.label} says it is linear but is not affine (error {err:.3g})"
+        )
 
 
 def check_parameter_hessian(
@@ -426,7 +464,9 @@ def check_parameter_hessian(
     H = _dense(param.hessian(P, w))
     assert H.shape == (k * d, k * d), f"{param.label}: hessian has shape {H.shape}"
     if param.linear:
-        assert float(np.abs(H).max(initial=0.0)) == 0.0, f"{param.label} is linear but has curvature"
+        assert float(np.abs(H).max(initial=0.0)) == 0.0, (
+            f"{param.label} is linear but has curvature"
+        )
         return
     h = 1e-5 * _scale(geometry)
     flat = P.reshape(-1)
@@ -434,11 +474,18 @@ def check_parameter_hessian(
     for c in range(k * d):
         e = np.zeros(k * d)
         e[c] = h
-        fd[:, c] = w @ (_dense(param.jacobian((flat + e).reshape(k, d)))
-                        - _dense(param.jacobian((flat - e).reshape(k, d)))) / (2 * h)
+        fd[:, c] = (
+            w
+            @ (
+                _dense(param.jacobian((flat + e).reshape(k, d)))
+                - _dense(param.jacobian((flat - e).reshape(k, d)))
+            )
+            / (2 * h)
+        )
     err = float(np.abs(fd - H).max())
     assert err <= 1e-4 * max(1.0, float(np.abs(H).max())), (
-        f"{param.label}: hessian differs from finite differences of the jacobian by {err:.3g}")
+        f"{param.label}: hessian differs from finite differences of the jacobian by {err:.3g}"
+    )
 
 
 def check_constraint_solve(
@@ -467,11 +514,15 @@ def check_constraint_solve(
     result = model.solve({handle: target})
     res = float(np.abs(result.residuals[handle.name]).max())
     assert res <= 1e-8 * _scale(geometry), (
-        f"{param.label} on deformer {_label(deformer)}: residual {res:.3g} after the solve")
+        f"{param.label} on deformer {_label(deformer)}: residual {res:.3g} after the solve"
+    )
 
 
-def check_parameter(param_factory: Callable[[], ShapeParameter], geometry: Geometry,
-                    deformer: Deformer | None = None) -> None:
+def check_parameter(
+    param_factory: Callable[[], ShapeParameter],
+    geometry: Geometry,
+    deformer: Deformer | None = None,
+) -> None:
     """Run checks 9 (and 10 if a deformer is given) on fresh instances from ``param_factory``."""
     check_parameter_jacobian(param_factory(), geometry)
     check_parameter_hessian(param_factory(), geometry)
@@ -503,7 +554,9 @@ class ContractCase:
 
     @property
     def id(self) -> str:
-        return "-".join(x for x in (self.constraint, self.energy, self.deformer, f"{self.dim}d") if x)
+        return "-".join(
+            x for x in (self.constraint, self.energy, self.deformer, f"{self.dim}d") if x
+        )
 
     def geometry(self) -> Geometry:
         return contract_geometry(self.dim)
@@ -539,8 +592,11 @@ def deformer_cases(
     out = []
     for name in _names("deformer", deformers, reg):
         supported = promises(reg.deformer(name))["supported_dims"]
-        out += [ContractCase(dim, deformer=name, options=dict((options or {}).get(name, {})))
-                for dim in dims if dim in supported]
+        out += [
+            ContractCase(dim, deformer=name, options=dict((options or {}).get(name, {})))
+            for dim in dims
+            if dim in supported
+        ]
     return out
 
 
@@ -553,9 +609,11 @@ def energy_cases(
 ) -> list[ContractCase]:
     """One :class:`ContractCase` per (energy, deformer case)."""
     reg = _registry(registry)
-    return [dataclasses.replace(c, energy=e)
-            for e in _names("energy", energies, reg)
-            for c in deformer_cases(deformers, dims, options, reg)]
+    return [
+        dataclasses.replace(c, energy=e)
+        for e in _names("energy", energies, reg)
+        for c in deformer_cases(deformers, dims, options, reg)
+    ]
 
 
 def constraint_cases(
@@ -567,9 +625,11 @@ def constraint_cases(
 ) -> list[ContractCase]:
     """One :class:`ContractCase` per (shape-parameter kind, deformer case)."""
     reg = _registry(registry)
-    return [dataclasses.replace(c, constraint=k)
-            for k in _names("parameter", constraints, reg)
-            for c in deformer_cases(deformers, dims, options, reg)]
+    return [
+        dataclasses.replace(c, constraint=k)
+        for k in _names("parameter", constraints, reg)
+        for c in deformer_cases(deformers, dims, options, reg)
+    ]
 
 
 def _parametrize(metafunc: Any, cases: list[ContractCase]) -> None:
@@ -594,8 +654,9 @@ class DeformerContract(_Contract):
 
     def pytest_generate_tests(self, metafunc: Any) -> None:
         if "case" in metafunc.fixturenames:
-            _parametrize(metafunc, deformer_cases(self.deformers, self.dims, self.options,
-                                                  self.registry))
+            _parametrize(
+                metafunc, deformer_cases(self.deformers, self.dims, self.options, self.registry)
+            )
 
     def _build(self, case: ContractCase) -> tuple[Geometry, Deformer]:
         geometry = case.geometry()
@@ -638,8 +699,10 @@ class EnergyContract(_Contract):
 
     def pytest_generate_tests(self, metafunc: Any) -> None:
         if "case" in metafunc.fixturenames:
-            _parametrize(metafunc, energy_cases(self.deformers, self.energies, self.dims,
-                                                self.options, self.registry))
+            _parametrize(
+                metafunc,
+                energy_cases(self.deformers, self.energies, self.dims, self.options, self.registry),
+            )
 
     def _run(self, case: ContractCase, check: Callable[[Energy, Deformer], None]) -> None:
         import pytest
@@ -671,13 +734,15 @@ class ParameterContract(_Contract):
 
     def pytest_generate_tests(self, metafunc: Any) -> None:
         if "case" in metafunc.fixturenames:
-            cases = constraint_cases(self.constraints, self.deformers, self.dims, self.options,
-                                     self.registry)
+            cases = constraint_cases(
+                self.constraints, self.deformers, self.dims, self.options, self.registry
+            )
             if metafunc.function.__name__ != "test_solve":
                 seen: dict[str, ContractCase] = {}
                 for c in cases:
-                    seen.setdefault(f"{c.constraint}-{c.dim}",
-                                    ContractCase(c.dim, constraint=c.constraint))
+                    seen.setdefault(
+                        f"{c.constraint}-{c.dim}", ContractCase(c.dim, constraint=c.constraint)
+                    )
                 cases = list(seen.values())
             _parametrize(metafunc, cases)
 
@@ -722,8 +787,7 @@ def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
 
         new, where = _DEPRECATED[name]
         warnings.warn(
-            f"{__name__}.{name} is deprecated and will be removed in the next release; "
-            f"use {where}",
+            f"{__name__}.{name} is deprecated and will be removed in the next release; use {where}",
             DeprecationWarning,
             stacklevel=2,
         )

@@ -32,8 +32,11 @@ def show(kind: str, data: dict) -> None:
         cd = " ".join(f"{c:.5f}" for c in data["cd"])
         cl = " ".join(f"{c:.4f}" for c in data["cl"])
         margin = min(data["margin"].values())
-        print(f"{data['phase']} {data['iteration']:2d}: J {data['objective']:.6f}  C_D {cd}  "
-              f"C_L {cl}  min(thickness - bound) {margin:+.1e}", flush=True)
+        print(
+            f"{data['phase']} {data['iteration']:2d}: J {data['objective']:.6f}  C_D {cd}  "
+            f"C_L {cl}  min(thickness - bound) {margin:+.1e}",
+            flush=True,
+        )
 
 
 def main() -> None:
@@ -44,9 +47,14 @@ def main() -> None:
     args = parser.parse_args()
 
     if args.quick:
-        config = StudyConfig(mesh=(120, 60, 60), validation_mesh=(160, 64, 80),
-                             validate_at_alpha=False, phase1_iterations=2, phase2_iterations=1,
-                             workers=args.workers)
+        config = StudyConfig(
+            mesh=(120, 60, 60),
+            validation_mesh=(160, 64, 80),
+            validate_at_alpha=False,
+            phase1_iterations=2,
+            phase2_iterations=1,
+            workers=args.workers,
+        )
     else:
         config = StudyConfig(workers=args.workers)  # 160x64x80 mesh, 20 + 10 iterations
     args.out.mkdir(parents=True, exist_ok=True)
@@ -59,9 +67,11 @@ def main() -> None:
         json.dump(summary(result), fh, indent=1)
     for row in table2(result):
         secondary = ", ".join(f"{c:.4f}" for c in row["secondary"])
-        print(f"{row['airfoil']:8s} C_L {row['cl']:.4f}  C_D {row['cd']:.5f}  "
-              f"L/D {row['ld']:.0f}  secondary C_L {secondary}  "
-              f"(paper: C_D {row['paper']['cd']}, L/D {row['paper']['ld']})")
+        print(
+            f"{row['airfoil']:8s} C_L {row['cl']:.4f}  C_D {row['cd']:.5f}  "
+            f"L/D {row['ld']:.0f}  secondary C_L {secondary}  "
+            f"(paper: C_D {row['paper']['cd']}, L/D {row['paper']['ld']})"
+        )
     print(f"wrote {args.out}/report.md and {len(figures)} figures")
 
 

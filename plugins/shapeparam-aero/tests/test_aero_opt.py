@@ -16,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from shapeparam.errors import FileFormatError, InputError
 from shapeparam_aero.checkpoint import Checkpoint, PhaseLog
 from shapeparam_aero.evaluator import FlowEvaluator, unit_chord
 from shapeparam_aero.flow import AirfoilAnalysis, AirfoilSolver, FlowSolverError
@@ -28,7 +29,6 @@ from shapeparam_aero.objective import (
 from shapeparam_aero.optimize import optimize_phase
 from shapeparam_aero.parameterization import PHASE2_PILOTS, AirfoilParameterization, PilotSpec
 from shapeparam_aero.study import StudyConfig, run_study
-from shapeparam.errors import FileFormatError, InputError
 
 N_POINTS = 101
 
@@ -57,10 +57,24 @@ class AnalyticFlow(AirfoilSolver):
         yu = np.interp(xs, points[le::-1, 0], points[le::-1, 1])
         yl = np.interp(xs, points[le:, 0], points[le:, 1])
         cl = 0.2 * alpha + 3.0 * (yu + yl).mean() + 0.5 * (yu - yl).mean()
-        cd = (0.004 + 2.0 * np.mean((yu - 0.05) ** 2 * xs) + 0.002 * alpha**2
-              + 500.0 * np.mean(np.diff(yu, 2) ** 2))
-        return AirfoilAnalysis(cl=cl, cd=cd, cm=0.0, alpha=alpha, mach=mach, x=xs, cp_upper=-yu,
-                          cp_lower=-yl, converged=True, info={"iterations": 1})
+        cd = (
+            0.004
+            + 2.0 * np.mean((yu - 0.05) ** 2 * xs)
+            + 0.002 * alpha**2
+            + 500.0 * np.mean(np.diff(yu, 2) ** 2)
+        )
+        return AirfoilAnalysis(
+            cl=cl,
+            cd=cd,
+            cm=0.0,
+            alpha=alpha,
+            mach=mach,
+            x=xs,
+            cp_upper=-yu,
+            cp_lower=-yl,
+            converged=True,
+            info={"iterations": 1},
+        )
 
 
 @pytest.fixture(scope="module")
@@ -117,8 +131,9 @@ def test_every_design_is_realised_exactly(space, seed):
     assert abs(P[up, 1] - P[lo, 1] - values["t08"]) < 1e-12
     for spec in space.pilots:
         v = space.model[spec.name].vertex
-        np.testing.assert_allclose(P[v], [values[f"{spec.name}.x"], values[f"{spec.name}.y"]],
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            P[v], [values[f"{spec.name}.x"], values[f"{spec.name}.y"]], atol=1e-12
+        )
     for name in space.pinned:  # leading and trailing edges never move
         v = space.model[name].vertex
         np.testing.assert_allclose(P[v], P0[v], atol=1e-12)
@@ -172,8 +187,13 @@ def test_vjp_chain_rule_matches_finite_differences_of_a_surface_functional(space
     S = space.sensitivities()
     np.testing.assert_allclose(g, np.einsum("nd,ndp->p", gradient(P), S), atol=1e-12)
     h = 1e-5
-    fd = np.array([(functional(space.shape(theta + h * e)) - functional(space.shape(theta - h * e)))
-                   / (2 * h) for e in np.eye(space.n_variables)])
+    fd = np.array(
+        [
+            (functional(space.shape(theta + h * e)) - functional(space.shape(theta - h * e)))
+            / (2 * h)
+            for e in np.eye(space.n_variables)
+        ]
+    )
     np.testing.assert_allclose(g, fd, rtol=1e-6, atol=1e-9)
 
 
@@ -203,8 +223,9 @@ def test_enrichment_keeps_the_surface_and_adds_eight_variables():
     margin = space.check(theta2, P2)["margin"]
     assert margin.keys() == {"t30", "t60", "t08"}
     for name, value in margin.items():
-        assert value == pytest.approx(theta[space.index(name)] - bounds1[space.index(name), 0],
-                                      abs=1e-12)
+        assert value == pytest.approx(
+            theta[space.index(name)] - bounds1[space.index(name), 0], abs=1e-12
+        )
     with pytest.raises(InputError, match="already"):
         space.enrich(theta2, [PHASE2_PILOTS[0]])
 
@@ -220,9 +241,11 @@ def test_bad_pilot_specs_are_refused():
 
 # ---------------------------------------------------------------------- objective
 @settings(max_examples=30, deadline=None)
-@given(st.lists(st.floats(0.2, 1.0), min_size=3, max_size=3),
-       st.lists(st.floats(0.0, 0.05), min_size=3, max_size=3),
-       st.integers(0, 2**32 - 1))
+@given(
+    st.lists(st.floats(0.2, 1.0), min_size=3, max_size=3),
+    st.lists(st.floats(0.0, 0.05), min_size=3, max_size=3),
+    st.integers(0, 2**32 - 1),
+)
 def test_objective_gradient_is_the_chain_rule_of_eq14(cl, cd, seed):
     rng = np.random.default_rng(seed)
     dcl, dcd = rng.normal(size=(3, 4)), rng.normal(size=(3, 4)) * 0.01
@@ -230,8 +253,9 @@ def test_objective_gradient_is_the_chain_rule_of_eq14(cl, cd, seed):
     h = 1e-6
     for k in range(4):
         up = objective_value(PAPER_POINTS, np.add(cl, h * dcl[:, k]), np.add(cd, h * dcd[:, k]))
-        dn = objective_value(PAPER_POINTS, np.subtract(cl, h * dcl[:, k]),
-                             np.subtract(cd, h * dcd[:, k]))
+        dn = objective_value(
+            PAPER_POINTS, np.subtract(cl, h * dcl[:, k]), np.subtract(cd, h * dcd[:, k])
+        )
         assert g[k] == pytest.approx((up - dn) / (2 * h), rel=1e-5, abs=1e-8)
     # at the targets the lift terms vanish: J is the total drag
     targets = [p.cl_target for p in PAPER_POINTS]
@@ -289,8 +313,12 @@ def test_evaluator_gradient_matches_central_differences_of_the_objective(space):
     assert g.max_residual < 1e-12 and g.min_margin >= -1e-12
     ref = make_evaluator(space)
     h = 1e-5
-    fd = np.array([(ref.evaluate(x + h * e).objective - ref.evaluate(x - h * e).objective)
-                   / (2 * h) for e in np.eye(x.size)])
+    fd = np.array(
+        [
+            (ref.evaluate(x + h * e).objective - ref.evaluate(x - h * e).objective) / (2 * h)
+            for e in np.eye(x.size)
+        ]
+    )
     np.testing.assert_allclose(g.gradient, fd, rtol=1e-3, atol=1e-6)
     # an angle changes its own design point only
     p = space.n_variables
@@ -314,7 +342,7 @@ def test_steps_stay_in_the_box_and_failures_are_retried_backwards(space):
 def test_a_failed_forward_step_at_the_lower_bound_is_not_taken_backwards(space):
     ev = make_evaluator(space, solver=AnalyticFlow(fail_above_alpha=1.91))
     x = start_vector(space)
-    x[space.n_variables:] = [1.9, 1.5, 1.5]
+    x[space.n_variables :] = [1.9, 1.5, 1.5]
     box = ev.bounds(alpha_range=(1.9, 6.0))  # alpha1 sits on its lower bound
     ev.evaluate(x)
     g = ev.gradient(x, box)
@@ -362,8 +390,13 @@ def test_resume_after_a_crash_replays_to_the_same_result(space, tmp_path):
     crashing = AnalyticFlow(budget=total // 2)
     ck = Checkpoint(path, {"run": 1})
     with pytest.raises(KeyboardInterrupt):
-        optimize_phase(make_evaluator(space, solver=crashing), x0, max_iter=5,
-                       log=ck.section("phase1"), save=ck.save)
+        optimize_phase(
+            make_evaluator(space, solver=crashing),
+            x0,
+            max_iter=5,
+            log=ck.section("phase1"),
+            save=ck.save,
+        )
     saved = json.loads(path.read_text())  # a complete file, whatever the moment of the crash
     n_saved = len(saved["sections"]["phase1"]["evaluations"])
     assert 0 < n_saved < reference.n_evaluations
@@ -371,17 +404,23 @@ def test_resume_after_a_crash_replays_to_the_same_result(space, tmp_path):
     flow = AnalyticFlow()
     ck2 = Checkpoint(path, {"run": 1})
     assert ck2.resumed
-    resumed = optimize_phase(make_evaluator(space, solver=flow), x0, max_iter=5,
-                             log=ck2.section("phase1"), save=ck2.save)
+    resumed = optimize_phase(
+        make_evaluator(space, solver=flow), x0, max_iter=5, log=ck2.section("phase1"), save=ck2.save
+    )
     assert np.array_equal(resumed.x, reference.x)
-    assert [r["objective"] for r in resumed.iterations] == \
-        [r["objective"] for r in reference.iterations]
+    assert [r["objective"] for r in resumed.iterations] == [
+        r["objective"] for r in reference.iterations
+    ]
     assert resumed.n_replayed > 0
     assert resumed.n_evaluations == reference.n_evaluations - n_saved
     # a third run is pure replay: no analysis at all
     flow3 = AnalyticFlow()
-    again = optimize_phase(make_evaluator(space, solver=flow3), x0, max_iter=5,
-                           log=Checkpoint(path, {"run": 1}).section("phase1"))
+    again = optimize_phase(
+        make_evaluator(space, solver=flow3),
+        x0,
+        max_iter=5,
+        log=Checkpoint(path, {"run": 1}).section("phase1"),
+    )
     assert flow3.calls == 0 and np.array_equal(again.x, reference.x)
 
 
@@ -409,19 +448,20 @@ def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
 
     cfg = StudyConfig(n_points=N_POINTS, phase1_iterations=3, phase2_iterations=2, workers=0)
     solver = AnalyticFlow()
-    result = run_study(cfg, solver=solver, validation_solver=AnalyticFlow(),
-                       checkpoint=tmp_path / "ck.json")
+    result = run_study(
+        cfg, solver=solver, validation_solver=AnalyticFlow(), checkpoint=tmp_path / "ck.json"
+    )
     assert result.enrichment["variables_before"] == 15
     assert result.enrichment["variables_after"] == 23
     assert result.enrichment["surface_change"] <= 1e-12
     assert result.enrichment["lattice_reset"] == 0.0
-    assert result.phase2.start.objective == pytest.approx(result.phase1.final.objective,
-                                                          abs=1e-12)
+    assert result.phase2.start.objective == pytest.approx(result.phase1.final.objective, abs=1e-12)
     assert result.phase2.final.objective <= result.phase1.final.objective
     assert result.phase1.final.objective < result.phase1.start.objective
     # the start angles meet each target lift on the baseline
-    np.testing.assert_allclose(result.phase1.start.cl, [p.cl_target for p in cfg.points],
-                               atol=cfg.lift_tolerance)
+    np.testing.assert_allclose(
+        result.phase1.start.cl, [p.cl_target for p in cfg.points], atol=cfg.lift_tolerance
+    )
     rows = table2(result)
     assert [r["airfoil"] for r in rows] == ["initial", "phase1", "phase2"]
     assert rows[2]["validation"]["cl"] == pytest.approx(0.63, abs=cfg.lift_tolerance)
@@ -429,13 +469,16 @@ def test_two_phase_study_end_to_end_with_the_analytic_solver(tmp_path):
     text = markdown(result)
     assert "Table 2 analogue" in text and "phase2" in text
     figures = write_figures(result, tmp_path)
-    assert {p.name for p in figures} >= {"airfoil-opt-airfoil-phase1.png",
-                                         "airfoil-opt-constraints.png",
-                                         "airfoil-opt-cp-phase2.png"}
+    assert {p.name for p in figures} >= {
+        "airfoil-opt-airfoil-phase1.png",
+        "airfoil-opt-constraints.png",
+        "airfoil-opt-cp-phase2.png",
+    }
     # resuming the finished study replays it without a single analysis
     calls = solver.calls
-    again = run_study(cfg, solver=solver, validation_solver=AnalyticFlow(),
-                      checkpoint=tmp_path / "ck.json")
+    again = run_study(
+        cfg, solver=solver, validation_solver=AnalyticFlow(), checkpoint=tmp_path / "ck.json"
+    )
     assert solver.calls == calls and again.resumed
     assert np.array_equal(again.phase2.x, result.phase2.x)
 
@@ -444,8 +487,11 @@ def test_validation_at_alpha_can_be_left_out_and_halves_the_validation():
     kw = dict(n_points=N_POINTS, phase1_iterations=1, phase2_iterations=0, workers=0)
     both, lift_only = AnalyticFlow(), AnalyticFlow()
     full = run_study(StudyConfig(**kw), solver=AnalyticFlow(), validation_solver=both)
-    short = run_study(StudyConfig(**kw, validate_at_alpha=False), solver=AnalyticFlow(),
-                      validation_solver=lift_only)
+    short = run_study(
+        StudyConfig(**kw, validate_at_alpha=False),
+        solver=AnalyticFlow(),
+        validation_solver=lift_only,
+    )
     assert short.validation_alpha == {} and full.validation_alpha
     assert short.validation == full.validation  # the fixed-lift records are the same
     n_at_alpha = sum(len(v) for v in full.validation_alpha.values())
@@ -461,8 +507,9 @@ def test_cli_progress_and_table_render_a_study(tmp_path):
     cfg = StudyConfig(n_points=N_POINTS, phase1_iterations=1, phase2_iterations=1, workers=0)
     console = Console(file=__import__("io").StringIO(), width=200)
     progress = _Progress(console, cfg)
-    result = run_study(cfg, solver=AnalyticFlow(), validation_solver=AnalyticFlow(),
-                       on_event=progress)
+    result = run_study(
+        cfg, solver=AnalyticFlow(), validation_solver=AnalyticFlow(), on_event=progress
+    )
     _print_table(console, result)
     text = console.file.getvalue()
     assert "phase1 it  1" in text and "phase2 it  0" in text and "enrichment" in text
@@ -482,9 +529,18 @@ class RecordingFlow(AnalyticFlow):
     def analyze_at_alpha(self, points, *, mach, alpha, start=None):
         self.starts.append(None if start is None else start.state)
         res = super().analyze_at_alpha(points, mach=mach, alpha=alpha)
-        return AirfoilAnalysis(cl=res.cl, cd=res.cd, cm=0.0, alpha=alpha, mach=mach, x=res.x,
-                          cp_upper=res.cp_upper, cp_lower=res.cp_lower, converged=True,
-                          state=("design", float(points[10, 1]), alpha))
+        return AirfoilAnalysis(
+            cl=res.cl,
+            cd=res.cd,
+            cm=0.0,
+            alpha=alpha,
+            mach=mach,
+            x=res.x,
+            cp_upper=res.cp_upper,
+            cp_lower=res.cp_lower,
+            converged=True,
+            state=("design", float(points[10, 1]), alpha),
+        )
 
 
 def test_designs_warm_start_from_the_current_iterate_not_from_trials(space):

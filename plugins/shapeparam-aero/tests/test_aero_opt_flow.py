@@ -57,9 +57,11 @@ def test_warm_start_reaches_the_cold_solution_with_fewer_sweeps(solver):
 
 def test_parallel_map_can_return_failures_in_place(solver):
     foil = naca4("0012", n=101).points
-    cases = [FlowCase(foil, mach=0.72, alpha=1.0),
-             FlowCase(foil + [0.2, 0.0], mach=0.72, alpha=1.0),
-             FlowCase(foil, mach=0.72, alpha=1.2)]
+    cases = [
+        FlowCase(foil, mach=0.72, alpha=1.0),
+        FlowCase(foil + [0.2, 0.0], mach=0.72, alpha=1.0),
+        FlowCase(foil, mach=0.72, alpha=1.2),
+    ]
     with ParallelAnalyzer(solver, max_workers=2) as pool:
         out = pool.map(cases, return_exceptions=True)
     assert isinstance(out[1], InputError) and "`cases[1]`" in str(out[1])
@@ -68,9 +70,16 @@ def test_parallel_map_can_return_failures_in_place(solver):
 
 def test_short_two_phase_run(solver, tmp_path):
     point = DesignPoint(0.35, mach=0.72, primary=True)
-    cfg = StudyConfig(n_points=101, mesh=tuple(MESH.values()), validation_mesh=tuple(MESH.values()),
-                      points=(point,), phase1_iterations=2, phase2_iterations=1, workers=2,
-                      lift_tolerance=2e-4)
+    cfg = StudyConfig(
+        n_points=101,
+        mesh=tuple(MESH.values()),
+        validation_mesh=tuple(MESH.values()),
+        points=(point,),
+        phase1_iterations=2,
+        phase2_iterations=1,
+        workers=2,
+        lift_tolerance=2e-4,
+    )
     path = tmp_path / "ck.json"
     result = run_study(cfg, solver=solver, validation_solver=solver, checkpoint=path)
     p1, p2 = result.phase1, result.phase2

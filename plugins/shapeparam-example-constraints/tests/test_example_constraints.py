@@ -14,12 +14,11 @@ pytest.importorskip(
     reason="plugin not installed: pip install -e plugins/shapeparam-example-constraints",
 )
 
-from shapeparam_example_constraints import LeadingEdgeRadius
-
 import shapeparam as sp
 from shapeparam.errors import InputError
 from shapeparam.registry import build_registry
 from shapeparam.testing import ParameterContract
+from shapeparam_example_constraints import LeadingEdgeRadius
 
 
 def test_discovered_through_its_entry_point(monkeypatch):
@@ -73,8 +72,9 @@ def test_blunter_nose_through_the_model_keeps_the_other_parameters(deformer):
     foil = sp.airfoil.naca4("0012", n=121)
     energy = {"lattice": "elastic", "rbf": "rbf-bending", "surface": "biharmonic"}[deformer]
     options = {"lattice": {"shape": (12, 6)}, "rbf": {"grid_shape": (10, 5)}, "surface": {}}
-    model = sp.ShapeModel(foil, deformer=deformer, energy=energy,
-                          deformer_options=options[deformer])
+    model = sp.ShapeModel(
+        foil, deformer=deformer, energy=energy, deformer_options=options[deformer]
+    )
     i_up, i_lo = sp.airfoil.station(foil, 0.3)
     model.add(sp.PilotPoint(0), name="te")
     model.add(sp.RelativePosition(i_up, i_lo, components="y"), name="t30")
@@ -87,7 +87,9 @@ def test_blunter_nose_through_the_model_keeps_the_other_parameters(deformer):
 
 def test_sections_and_errors_name_the_culprit():
     foil = sp.airfoil.naca4("0012", n=41)
-    wing = sp.Geometry(np.column_stack([foil.points, np.zeros(41)]), sections={"root": np.arange(41)})
+    wing = sp.Geometry(
+        np.column_stack([foil.points, np.zeros(41)]), sections={"root": np.arange(41)}
+    )
     r = LeadingEdgeRadius.of_section(wing, "root")
     assert r.vertices[1] == foil.metadata["leading_edge"]
     with pytest.raises(InputError, match="no section 'tip'"):
@@ -97,4 +99,5 @@ def test_sections_and_errors_name_the_culprit():
     line = sp.Geometry(np.stack([np.linspace(0, 1, 5), np.zeros(5)], axis=1))
     with pytest.raises(InputError, match="on one line"):
         sp.ShapeModel(line, sp.Lattice.around(line, shape=3, padding=0.5)).add(
-            LeadingEdgeRadius(1, 2, 3))
+            LeadingEdgeRadius(1, 2, 3)
+        )

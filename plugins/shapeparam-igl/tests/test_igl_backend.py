@@ -13,14 +13,14 @@ shapeparam_igl = pytest.importorskip(
 
 import igl
 import trimesh
-from shapeparam_igl import ArapEnergy, BiharmonicEnergy, HarmonicEnergy, SurfaceDeformer
-from shapeparam_igl.operators import polyline_operators, triangle_operators
 
 import shapeparam as sp
 from shapeparam.core.parameter import ShapeParameter
 from shapeparam.errors import EmbeddingError, EnergyNotApplicableError, InputError
 from shapeparam.registry import build_registry
 from shapeparam.testing import DeformerContract, EnergyContract, check_affine_reproduction
+from shapeparam_igl import ArapEnergy, BiharmonicEnergy, HarmonicEnergy, SurfaceDeformer
+from shapeparam_igl.operators import polyline_operators, triangle_operators
 
 
 def sphere(subdivisions=2, axes=(1.0, 1.0, 1.0)):
@@ -36,7 +36,12 @@ def flat_grid(n=6, jitter=0.0, seed=0):
         inner = (pts[:, 0] > 0) & (pts[:, 0] < 1) & (pts[:, 1] > 0) & (pts[:, 1] < 1)
         pts[inner, :2] += jitter / n * np.random.default_rng(seed).uniform(-1, 1, (inner.sum(), 2))
     idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    a, b, c, d = (
+        idx[:-1, :-1].ravel(),
+        idx[1:, :-1].ravel(),
+        idx[1:, 1:].ravel(),
+        idx[:-1, 1:].ravel(),
+    )
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     return sp.Geometry(pts, faces=faces)
 
@@ -118,7 +123,9 @@ def naive_cotangent_stiffness(V, F):
 def test_stiffness_matches_the_naive_cotangent_formula():
     g = sphere(1, axes=(1.0, 0.6, 0.3))
     S, mass = triangle_operators(g.points, g.faces)
-    np.testing.assert_allclose(S.toarray(), naive_cotangent_stiffness(g.points, g.faces), atol=1e-12)
+    np.testing.assert_allclose(
+        S.toarray(), naive_cotangent_stiffness(g.points, g.faces), atol=1e-12
+    )
     assert mass.sum() == pytest.approx(float(igl.doublearea(g.points, g.faces).sum()) / 2)
 
 
@@ -150,8 +157,12 @@ def test_biharmonic_kills_constants_and_interior_linear_fields():
     assert np.abs(K @ const).max() < 1e-10
     S = deformer.stiffness
     lin = 0.7 * g.points[:, 0] + 0.1 * g.points[:, 1]
-    interior = np.flatnonzero((g.points[:, 0] > 0.01) & (g.points[:, 0] < 0.99)
-                              & (g.points[:, 1] > 0.01) & (g.points[:, 1] < 0.99))
+    interior = np.flatnonzero(
+        (g.points[:, 0] > 0.01)
+        & (g.points[:, 0] < 0.99)
+        & (g.points[:, 1] > 0.01)
+        & (g.points[:, 1] < 0.99)
+    )
     assert np.abs((S @ lin)[interior]).max() < 1e-12
 
 
@@ -218,8 +229,9 @@ def test_arap_solution_matches_libigl_arap_solve():
     th = 0.5
     R = np.array([[np.cos(th), -np.sin(th), 0], [np.sin(th), np.cos(th), 0], [0, 0, 1]])
     target = (V[right] - [0.9, 0, 0]) @ R.T + [0.9, 0.3, 0]
-    model = sp.ShapeModel(g, deformer="surface", energy="arap", tol=1e-9, max_iter=300,
-                          solver="sparse")
+    model = sp.ShapeModel(
+        g, deformer="surface", energy="arap", tol=1e-9, max_iter=300, solver="sparse"
+    )
     model.add(sp.FixedRegion(left), name="left")
     model.add(sp.FixedRegion(right), name="right")
     res = model.solve({"right": target.reshape(-1)})
@@ -321,7 +333,9 @@ def test_registers_its_own_benchmark_configurations():
 
     reg = sp.get_registry()
     assert {e.name: e.distribution for e in reg.benchmarks() if e.name.startswith("surface")} == {
-        "surface-arap": "shapeparam-igl", "surface-biharmonic": "shapeparam-igl"}
+        "surface-arap": "shapeparam-igl",
+        "surface-biharmonic": "shapeparam-igl",
+    }
     labels = [c.label for c in configs_for(reg, ["surface"])]
     assert labels == ["surface-arap", "surface-biharmonic"]
     arap = configs_for(reg, ["surface-arap"])[0]

@@ -21,12 +21,12 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
-from shapeparam_openfoam import dicts
-from shapeparam_openfoam.solver import OpenFOAMSolver
 
 from shapeparam.errors import InputError
 from shapeparam.flow import FlowSolverError, FlowSolverUnavailableError
 from shapeparam.registry import build_registry
+from shapeparam_openfoam import dicts
+from shapeparam_openfoam.solver import OpenFOAMSolver
 
 
 def _openfoam_or_skip():
@@ -133,9 +133,8 @@ def test_setup_writes_whole_case_and_keeps_the_mesh_topology(tmp_path):
 
 
 def test_ogrid_is_valid_and_agrees_with_checkmesh():
-    from shapeparam_openfoam.mesh import naca0012_ogrid
-
     from shapeparam.volume.quality import mesh_quality
+    from shapeparam_openfoam.mesh import naca0012_ogrid
 
     m = naca0012_ogrid(n_around=64, n_radial=24)
     q = mesh_quality(m)

@@ -15,17 +15,20 @@ shapeparam_rbf = pytest.importorskip(
     "shapeparam_rbf", reason="plugin not installed: pip install -e plugins/shapeparam-rbf"
 )
 
-from shapeparam_rbf import KERNELS, NAME_TO_MIN_DEGREE, RBFDeformer
-from shapeparam_rbf.energies import BendingEnergy, CentreLaplacianEnergy
-
 import shapeparam as sp
 from shapeparam.errors import EnergyNotApplicableError, InputError
 from shapeparam.registry import build_registry
 from shapeparam.testing import DeformerContract, EnergyContract
+from shapeparam_rbf import KERNELS, NAME_TO_MIN_DEGREE, RBFDeformer
+from shapeparam_rbf.energies import BendingEnergy, CentreLaplacianEnergy
 
 # our kernel -> scipy RBFInterpolator kernel (our length scale is 1/epsilon)
-SCIPY_NAME = {"thin-plate": "thin_plate_spline", "biharmonic": "linear",
-              "multiquadric": "multiquadric", "gaussian": "gaussian"}
+SCIPY_NAME = {
+    "thin-plate": "thin_plate_spline",
+    "biharmonic": "linear",
+    "multiquadric": "multiquadric",
+    "gaussian": "gaussian",
+}
 
 
 # ------------------------------------------------------------------------- discovery
@@ -98,10 +101,12 @@ def test_wendland_is_compact_and_its_sparse_path_equals_a_dense_solve():
     emb = rbf.embed(x)
     phi = emb._phi
     assert sps.issparse(phi) and phi.nnz < 0.5 * phi.shape[0] * phi.shape[1]
+
     # independent dense reference: naive assembly and numpy solve
     def w(r):
         q = r / rho
         return np.where(q < 1, (1 - q) ** 4 * (4 * q + 1), 0.0)
+
     r_cc = np.linalg.norm(centres[:, None] - centres[None], axis=2)
     r_xc = np.linalg.norm(x[:, None] - centres[None], axis=2)
     P = np.hstack([np.ones((60, 1)), centres])
@@ -113,8 +118,11 @@ def test_wendland_is_compact_and_its_sparse_path_equals_a_dense_solve():
 
 
 # ------------------------------------------------------------------------- affine reproduction
-@given(kernel=st.sampled_from(sorted(KERNELS)), seed=st.integers(0, 10_000),
-       dim=st.sampled_from([2, 3]))
+@given(
+    kernel=st.sampled_from(sorted(KERNELS)),
+    seed=st.integers(0, 10_000),
+    dim=st.sampled_from([2, 3]),
+)
 def test_affine_motions_are_reproduced(kernel, seed, dim):
     rng = np.random.default_rng(seed)
     centres = rng.uniform(-1, 1, size=(4 * dim + 6, dim))
@@ -213,8 +221,9 @@ def test_rbf_energies_do_not_apply_to_a_lattice():
 @pytest.mark.parametrize("energy", ["least-squares", "rbf-bending", "rbf-laplacian"])
 def test_pilot_points_and_thickness_through_the_model(energy):
     foil = sp.airfoil.naca4("0012", n=101)
-    model = sp.ShapeModel(foil, deformer="rbf", energy=energy,
-                          deformer_options={"grid_shape": (8, 4)})
+    model = sp.ShapeModel(
+        foil, deformer="rbf", energy=energy, deformer_options={"grid_shape": (8, 4)}
+    )
     i_up, i_lo = sp.airfoil.station(foil, 0.3)
     model.add(sp.PilotPoint(foil.nearest((0, 0))), name="le")
     model.add(sp.PilotPoint(0), name="te")

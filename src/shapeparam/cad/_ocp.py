@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from ..errors import ShapeParamError
 
-__all__ = ["CadUnavailableError", "ocp", "to_array1", "to_array2", "from_array1", "from_array2"]
+__all__ = ["CadUnavailableError", "from_array1", "from_array2", "ocp", "to_array1", "to_array2"]
 
 
 class CadUnavailableError(ShapeParamError, ImportError):
@@ -26,7 +26,11 @@ class CadUnavailableError(ShapeParamError, ImportError):
 _NAMES = {
     "gp": ["gp_Pnt", "gp_Pnt2d"],
     "collections": [
-        "Array1_gp_Pnt", "Array2_gp_Pnt", "Array1_double", "Array2_double", "Array1_int",
+        "Array1_gp_Pnt",
+        "Array2_gp_Pnt",
+        "Array1_double",
+        "Array2_double",
+        "Array1_int",
         "IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher",
         "IndexedMap_TopoDS_Shape_TopTools_ShapeMapHasher",
     ],
@@ -34,9 +38,13 @@ _NAMES = {
     "GeomAPI": ["GeomAPI_PointsToBSpline"],
     "BRep": ["BRep_Tool", "BRep_Builder"],
     "BRepTools": ["BRepTools"],
-    "BRepBuilderAPI": ["BRepBuilderAPI_NurbsConvert", "BRepBuilderAPI_MakeEdge",
-                       "BRepBuilderAPI_MakeWire", "BRepBuilderAPI_Copy",
-                       "BRepBuilderAPI_Sewing"],
+    "BRepBuilderAPI": [
+        "BRepBuilderAPI_NurbsConvert",
+        "BRepBuilderAPI_MakeEdge",
+        "BRepBuilderAPI_MakeWire",
+        "BRepBuilderAPI_Copy",
+        "BRepBuilderAPI_Sewing",
+    ],
     "BRepOffsetAPI": ["BRepOffsetAPI_ThruSections"],
     "BRepMesh": ["BRepMesh_IncrementalMesh"],
     "BRepCheck": ["BRepCheck_Analyzer"],
@@ -89,10 +97,13 @@ def from_array1(arr: object, *, kind: str = "double") -> NDArray:
     """A 1-based OCP ``Array1`` of doubles, ints or gp_Pnt as a numpy array."""
     lo, hi = arr.Lower(), arr.Upper()
     if kind == "pnt":
-        return np.array([[arr.Value(i).X(), arr.Value(i).Y(), arr.Value(i).Z()]
-                         for i in range(lo, hi + 1)], dtype=np.float64)
-    return np.array([arr.Value(i) for i in range(lo, hi + 1)],
-                    dtype=np.int64 if kind == "int" else np.float64)
+        return np.array(
+            [[arr.Value(i).X(), arr.Value(i).Y(), arr.Value(i).Z()] for i in range(lo, hi + 1)],
+            dtype=np.float64,
+        )
+    return np.array(
+        [arr.Value(i) for i in range(lo, hi + 1)], dtype=np.int64 if kind == "int" else np.float64
+    )
 
 
 def from_array2(arr: object, *, kind: str = "double") -> NDArray:
@@ -105,8 +116,9 @@ def from_array2(arr: object, *, kind: str = "double") -> NDArray:
                 p = arr.Value(i, j)
                 out[i - r0, j - c0] = (p.X(), p.Y(), p.Z())
         return out
-    return np.array([[arr.Value(i, j) for j in range(c0, c1 + 1)] for i in range(r0, r1 + 1)],
-                    dtype=np.float64)
+    return np.array(
+        [[arr.Value(i, j) for j in range(c0, c1 + 1)] for i in range(r0, r1 + 1)], dtype=np.float64
+    )
 
 
 def to_array1(values: NDArray, *, kind: str = "double") -> object:

@@ -65,8 +65,9 @@ def apply_to(f: PointMap, points: NDArray, what: str) -> NDArray:
         raise EmbeddingError(f"{what} leaves the deformation's domain: {exc}") from exc
 
 
-def face_samples(face_bounds: tuple[float, float, float, float], n: int = 41
-                 ) -> tuple[NDArray, NDArray]:
+def face_samples(
+    face_bounds: tuple[float, float, float, float], n: int = 41
+) -> tuple[NDArray, NDArray]:
     """A dense ``n × n`` grid of parameters over a face's bounds, as ``(u, v)`` vectors."""
     u0, u1, v0, v1 = face_bounds
     return np.linspace(u0, u1, n), np.linspace(v0, v1, n)
@@ -128,8 +129,14 @@ class DeformedCad:
             target = self.deformation(old)
             got = new.evaluate_grid(u, v).reshape(-1, 3)
             d = np.linalg.norm(got - target, axis=1)
-            out.append(FaceDeviation(face.index, float(d.max()), float(np.sqrt(np.mean(d**2))),
-                                     int(new.shape[0] * new.shape[1])))
+            out.append(
+                FaceDeviation(
+                    face.index,
+                    float(d.max()),
+                    float(np.sqrt(np.mean(d**2))),
+                    int(new.shape[0] * new.shape[1]),
+                )
+            )
         return out
 
     def edge_gaps(self, n: int = 41) -> dict[int, float]:
@@ -137,10 +144,15 @@ class DeformedCad:
         gaps = {}
         for edge in self.model.shared_edges:
             t = np.linspace(*edge.bounds, n)
-            pts = [self.surfaces[u.face].evaluate(*edge.pcurve_uv(self.model.faces[u.face], t).T)
-                   for u in edge.uses]
-            gap = max(float(np.linalg.norm(a - b, axis=1).max())
-                      for i, a in enumerate(pts) for b in pts[i + 1:])
+            pts = [
+                self.surfaces[u.face].evaluate(*edge.pcurve_uv(self.model.faces[u.face], t).T)
+                for u in edge.uses
+            ]
+            gap = max(
+                float(np.linalg.norm(a - b, axis=1).max())
+                for i, a in enumerate(pts)
+                for b in pts[i + 1 :]
+            )
             gaps[edge.index] = gap
         return gaps
 
@@ -231,8 +243,14 @@ def _occ_surface(s: BSplineSurface) -> Any:
     args = [to_array2(s.poles, kind="pnt")]
     if s.weights is not None:
         args.append(to_array2(s.weights))
-    args += [to_array1(ku), to_array1(kv), to_array1(mu, kind="int"), to_array1(mv, kind="int"),
-             int(s.degree_u), int(s.degree_v)]
+    args += [
+        to_array1(ku),
+        to_array1(kv),
+        to_array1(mu, kind="int"),
+        to_array1(mv, kind="int"),
+        int(s.degree_u),
+        int(s.degree_v),
+    ]
     return o.Geom_BSplineSurface(*args)
 
 

@@ -44,8 +44,9 @@ def naca_section(code: str = "0012", n: int = 41) -> tuple[NDArray, NDArray]:
     yt = 5 * t * (0.2969 * np.sqrt(x) - 0.126 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4)
     yt[-1] = 0.0
     if m > 0 and p > 0:
-        yc = np.where(x < p, m / p**2 * (2 * p * x - x**2),
-                      m / (1 - p) ** 2 * (1 - 2 * p + 2 * p * x - x**2))
+        yc = np.where(
+            x < p, m / p**2 * (2 * p * x - x**2), m / (1 - p) ** 2 * (1 - 2 * p + 2 * p * x - x**2)
+        )
         dy = np.where(x < p, 2 * m / p**2 * (p - x), 2 * m / (1 - p) ** 2 * (p - x))
     else:
         yc = np.zeros_like(x)
@@ -115,8 +116,9 @@ def naca_loft_wing(
             x = x_qc + xs * np.cos(tw) + zs * np.sin(tw)
             z = -xs * np.sin(tw) + zs * np.cos(tw)
             pts = np.c_[x, np.full_like(x, y), z]
-            curve = o.GeomAPI_PointsToBSpline(to_array1(pts, kind="pnt"), 3, 3, o.GeomAbs_C2,
-                                              1e-9).Curve()
+            curve = o.GeomAPI_PointsToBSpline(
+                to_array1(pts, kind="pnt"), 3, 3, o.GeomAbs_C2, 1e-9
+            ).Curve()
             wire.Add(o.BRepBuilderAPI_MakeEdge(curve).Edge())
         loft.AddWire(wire.Wire())
     loft.Build()

@@ -155,9 +155,10 @@ class CadModel:
         name = f"{path}" if path else "shape"
         try:
             nurbs = o.BRepBuilderAPI_NurbsConvert(shape, True).Shape()
-        except Exception as exc:  # noqa: BLE001 - OCC raises Standard_Failure subclasses
-            raise InputError(f"{name}: OpenCASCADE cannot convert the faces to B-splines: {exc}"
-                             ) from exc
+        except Exception as exc:
+            raise InputError(
+                f"{name}: OpenCASCADE cannot convert the faces to B-splines: {exc}"
+            ) from exc
         face_shapes: list[Any] = []
         exp = o.TopExp_Explorer(nurbs, o.TopAbs_FACE)
         while exp.More():
@@ -200,9 +201,13 @@ class CadModel:
             "faces": len(self.faces),
             "edges": len(self.edges),
             "shared_edges": len(self.shared_edges),
-            "surface_types": sorted({("NURBS" if f.surface.weights is not None else "B-spline")
-                                     + f" {f.surface.degree_u}x{f.surface.degree_v}"
-                                     for f in self.faces}),
+            "surface_types": sorted(
+                {
+                    ("NURBS" if f.surface.weights is not None else "B-spline")
+                    + f" {f.surface.degree_u}x{f.surface.degree_v}"
+                    for f in self.faces
+                }
+            ),
             "poles": int(sum(f.n_poles for f in self.faces)),
             "bounding_box": [lo.tolist(), hi.tolist()],
         }
@@ -235,8 +240,9 @@ def _face(o: Any, k: int, fshape: Any, name: str) -> CadFace:
             "to a B-spline"
         )
     # a located face (STEP assemblies) gets its surface as a transformed copy: global coordinates
-    return CadFace(k, _surface_arrays(o, surf.Copy()), tuple(o.BRepTools.UVBounds_s(fshape)),
-                   [], fshape)
+    return CadFace(
+        k, _surface_arrays(o, surf.Copy()), tuple(o.BRepTools.UVBounds_s(fshape)), [], fshape
+    )
 
 
 def _curve_arrays(o: Any, c: Any) -> BSplineCurve | None:
@@ -308,8 +314,11 @@ def read_cad(path: str | os.PathLike[str]) -> CadModel:
     p = Path(path)
     kind = CAD_SUFFIXES.get(p.suffix.lower())
     if kind is None:
-        raise FileFormatError(p, f"not a CAD file: suffix {p.suffix!r}, expected one of "
-                                 f"{', '.join(sorted(CAD_SUFFIXES))}")
+        raise FileFormatError(
+            p,
+            f"not a CAD file: suffix {p.suffix!r}, expected one of "
+            f"{', '.join(sorted(CAD_SUFFIXES))}",
+        )
     if not p.exists():
         raise FileFormatError(p, "no such file")
     if not p.is_file():

@@ -20,6 +20,7 @@ The fitted surfaces are non-rational; knot ranges are the original ones, so the 
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any
 
@@ -101,8 +102,9 @@ def _structured(edge: CadEdge, model: CadModel) -> bool:
     return True
 
 
-def _interior(knots: NDArray, degree: int, new_degree: int, flip: bool, s0: float, s1: float
-              ) -> dict[float, int]:
+def _interior(
+    knots: NDArray, degree: int, new_degree: int, flip: bool, s0: float, s1: float
+) -> dict[float, int]:
     vals, mult = np.unique(np.round(knots, 13), return_counts=True)
     out = {}
     for k, m in zip(vals[1:-1], mult[1:-1]):
@@ -121,7 +123,7 @@ def _face_knots(cls: _DirClass, flip: bool, s0: float, s1: float) -> NDArray:
 
 def _samples(knots: NDArray) -> NDArray:
     vals = np.unique(knots)
-    pts = [np.linspace(a, b, _PER_SPAN, endpoint=False) for a, b in zip(vals[:-1], vals[1:])]
+    pts = [np.linspace(a, b, _PER_SPAN, endpoint=False) for a, b in itertools.pairwise(vals)]
     return np.concatenate(pts + [vals[-1:]])
 
 
@@ -129,8 +131,16 @@ def _midpoints(x: NDArray) -> NDArray:
     return 0.5 * (x[:-1] + x[1:])
 
 
-def _fit_face(u: NDArray, v: NDArray, X: NDArray, ku: NDArray, kv: NDArray, pu: int, pv: int,
-              fixed: dict[tuple[str, int], NDArray]) -> BSplineSurface:
+def _fit_face(
+    u: NDArray,
+    v: NDArray,
+    X: NDArray,
+    ku: NDArray,
+    kv: NDArray,
+    pu: int,
+    pv: int,
+    fixed: dict[tuple[str, int], NDArray],
+) -> BSplineSurface:
     Bu = basis_matrix(ku, pu, u)
     Bv = basis_matrix(kv, pv, v)
     nu, nv = Bu.shape[1], Bv.shape[1]
@@ -210,8 +220,8 @@ def refit(
     classes: dict[tuple[int, int], _DirClass] = {}
     for fi, face in enumerate(faces):
         s = face.surface
-        for d, (kn, p) in enumerate(((s.knots_u, s.degree_u), (s.knots_v, s.degree_v))):
-            root, par = uf.find((fi, d))
+        for d, p in enumerate((s.degree_u, s.degree_v)):
+            root, _ = uf.find((fi, d))
             c = classes.setdefault(root, _DirClass(max(degree, p), {}))
             c.degree = max(c.degree, p)
     for fi, face in enumerate(faces):
@@ -235,7 +245,7 @@ def refit(
     surfaces: list[BSplineSurface] = []
     curves: list[BSplineCurve | None] = []
     capped = False
-    for rounds in range(1, max_rounds + 1):
+    for rounds in range(1, max_rounds + 1):  # noqa: B007 - the count is reported
         if capped:
             break
         marks: dict[tuple[int, int], set[float]] = {}
@@ -254,8 +264,11 @@ def refit(
                 p = classes[root].degree
                 sa = _samples(ks)
                 t = (sa - a.offset) / a.scale
-                X = apply_to(f, fa.surface.evaluate(*e.pcurve_uv(fa, t).T),
-                             f"edge {e.index} (trim of face {a.face})")
+                X = apply_to(
+                    f,
+                    fa.surface.evaluate(*e.pcurve_uv(fa, t).T),
+                    f"edge {e.index} (trim of face {a.face})",
+                )
                 fit = fit_curve(sa, X, ks, p)
                 # the edge's own 3D curve, in its parameter t = (s - offset) / scale
                 kt = (ks - a.offset) / a.scale
@@ -271,8 +284,9 @@ def refit(
                 # check the edge between samples
                 sm = _midpoints(sa)
                 tm = (sm - a.offset) / a.scale
-                dev = np.linalg.norm(fit.evaluate(sm) - f(fa.surface.evaluate(
-                    *e.pcurve_uv(fa, tm).T)), axis=1)
+                dev = np.linalg.norm(
+                    fit.evaluate(sm) - f(fa.surface.evaluate(*e.pcurve_uv(fa, tm).T)), axis=1
+                )
                 _mark(marks, root, par, s0, s1, sm, dev, tolerance)
             else:
                 kt = free_edges[e.index]
@@ -306,7 +320,8 @@ def refit(
                 roots.append((root, par))
             u, v = _samples(knots[0]), _samples(knots[1])
             X = apply_to(f, s.evaluate_grid(u, v).reshape(-1, 3), f"face {fi}").reshape(
-                len(u), len(v), 3)
+                len(u), len(v), 3
+            )
             new = _fit_face(u, v, X, knots[0], knots[1], degs[0], degs[1], fixed[fi])
             surfaces.append(new)
             um, vm = _midpoints(u), _midpoints(v)
@@ -317,15 +332,19 @@ def refit(
                 s0, s1 = _range(s, d)
                 per = dev.max(axis=1 - d)
                 _mark(marks, root, par, s0, s1, um if d == 0 else vm, per, tolerance)
-        if not marks and all(_edge_ok(model, e, curves, f, tolerance) for e in model.edges
-                             if not structured[e.index] and e.curve is not None):
+        if not marks and all(
+            _edge_ok(model, e, curves, f, tolerance)
+            for e in model.edges
+            if not structured[e.index] and e.curve is not None
+        ):
             converged = True
             break
         for root, bad in marks.items():
             c = classes[root]
             edges = np.array([0.0, *sorted(c.breaks), 1.0])
-            spans = np.clip(np.searchsorted(edges, sorted(bad), side="right") - 1, 0,
-                            len(edges) - 2)
+            spans = np.clip(
+                np.searchsorted(edges, sorted(bad), side="right") - 1, 0, len(edges) - 2
+            )
             for sp in set(spans.tolist()):
                 mid = round(0.5 * (edges[sp] + edges[sp + 1]), 12)
                 if len(c.breaks) + 1 >= max_spans:
@@ -334,13 +353,31 @@ def refit(
                 if mid not in c.breaks:
                     c.breaks[mid] = 1
                     inserted += 1
-    return DeformedCad(model, surfaces, curves, f, method="refit",
-                       info={"rounds": rounds, "converged": converged,
-                             "knots_inserted": inserted, "tolerance": float(tolerance)})
+    return DeformedCad(
+        model,
+        surfaces,
+        curves,
+        f,
+        method="refit",
+        info={
+            "rounds": rounds,
+            "converged": converged,
+            "knots_inserted": inserted,
+            "tolerance": float(tolerance),
+        },
+    )
 
 
-def _mark(marks: dict, root: tuple[int, int], par: bool, s0: float, s1: float, at: NDArray,
-          dev: NDArray, tol: float) -> None:
+def _mark(
+    marks: dict,
+    root: tuple[int, int],
+    par: bool,
+    s0: float,
+    s1: float,
+    at: NDArray,
+    dev: NDArray,
+    tol: float,
+) -> None:
     """Record the class knot spans (as normalized midpoints) where ``dev`` exceeds ``tol``."""
     bad = dev > tol
     if not bad.any():

@@ -119,7 +119,10 @@ class BSplineSurface:
         nu, nv = self.poles.shape[:2]
         if self.poles.ndim != 3 or self.poles.shape[2] != 3:
             raise InputError(f"`poles` must have shape (nu, nv, 3), got {self.poles.shape}")
-        if len(self.knots_u) != nu + self.degree_u + 1 or len(self.knots_v) != nv + self.degree_v + 1:
+        if (
+            len(self.knots_u) != nu + self.degree_u + 1
+            or len(self.knots_v) != nv + self.degree_v + 1
+        ):
             raise InputError(
                 f"knot vectors of length {len(self.knots_u)}, {len(self.knots_v)} do not fit "
                 f"{nu}x{nv} poles of degrees {self.degree_u}, {self.degree_v}"
@@ -134,8 +137,12 @@ class BSplineSurface:
     def bounds(self) -> tuple[float, float, float, float]:
         """``(u0, u1, v0, v1)``, the parameter ranges."""
         pu, pv = self.degree_u, self.degree_v
-        return (float(self.knots_u[pu]), float(self.knots_u[-pu - 1]),
-                float(self.knots_v[pv]), float(self.knots_v[-pv - 1]))
+        return (
+            float(self.knots_u[pu]),
+            float(self.knots_u[-pu - 1]),
+            float(self.knots_v[pv]),
+            float(self.knots_v[-pv - 1]),
+        )
 
     def evaluate(self, u: ArrayLike, v: ArrayLike) -> NDArray:
         """Points ``(m, 3)`` at the parameter pairs ``(u[k], v[k])``."""
@@ -145,8 +152,9 @@ class BSplineSurface:
         if self.weights is None:
             H = self._homogeneous_free()
         else:
-            H = np.concatenate([self.poles * self.weights[..., None], self.weights[..., None]],
-                               axis=2)
+            H = np.concatenate(
+                [self.poles * self.weights[..., None], self.weights[..., None]], axis=2
+            )
         c = H.shape[2]
         # rows of (Bu H) at each sample, then the Bv row of the same sample: (m, nv, c)
         BuH = (Bu @ H.reshape(nu, nv * c)).reshape(-1, nv, c)
@@ -161,8 +169,9 @@ class BSplineSurface:
         if self.weights is None:
             H = self._homogeneous_free()
         else:
-            H = np.concatenate([self.poles * self.weights[..., None], self.weights[..., None]],
-                               axis=2)
+            H = np.concatenate(
+                [self.poles * self.weights[..., None], self.weights[..., None]], axis=2
+            )
         c = H.shape[2]
         BuH = (Bu @ H.reshape(nu, nv * c)).reshape(-1, nv, c)  # (a, nv, c)
         G = np.stack([(Bv @ BuH[:, :, k].T).T for k in range(c)], axis=2)  # (a, b, c)
@@ -174,8 +183,9 @@ class BSplineSurface:
     def with_poles(self, poles: ArrayLike) -> BSplineSurface:
         """The same surface (knots, degrees, weights) with other poles."""
         P = np.asarray(poles, dtype=np.float64).reshape(self.poles.shape)
-        return BSplineSurface(P, self.knots_u, self.knots_v, self.degree_u, self.degree_v,
-                              self.weights)
+        return BSplineSurface(
+            P, self.knots_u, self.knots_v, self.degree_u, self.degree_v, self.weights
+        )
 
 
 def _breaks(knots: NDArray, degree: int) -> tuple[NDArray, NDArray]:
@@ -221,9 +231,7 @@ def refine_knots(knots: ArrayLike, degree: int, spans: ArrayLike) -> NDArray:
     return np.sort(np.concatenate([t, mids]))
 
 
-def fit_curve(
-    t: ArrayLike, points: ArrayLike, knots: ArrayLike, degree: int
-) -> BSplineCurve:
+def fit_curve(t: ArrayLike, points: ArrayLike, knots: ArrayLike, degree: int) -> BSplineCurve:
     """Least-squares non-rational B-spline curve through ``points`` at parameters ``t``.
 
     Parameters
@@ -302,5 +310,10 @@ def fit_surface(
         flat = P.reshape(-1, 3)
         flat[free] = sol
         P = flat.reshape(nu, nv, 3)
-    return BSplineSurface(P, np.asarray(knots_u, dtype=np.float64),
-                          np.asarray(knots_v, dtype=np.float64), degree_u, degree_v)
+    return BSplineSurface(
+        P,
+        np.asarray(knots_u, dtype=np.float64),
+        np.asarray(knots_v, dtype=np.float64),
+        degree_u,
+        degree_v,
+    )

@@ -56,8 +56,7 @@ def tessellate(model: CadModel, tolerance: float = 1e-3, *, angle: float = 0.3) 
         if tri is None or tri.NbNodes() == 0:
             raise InputError(f"face {face.index}: OpenCASCADE produced no triangulation")
         n = tri.NbNodes()
-        P = np.array([[tri.Node(i).X(), tri.Node(i).Y(), tri.Node(i).Z()]
-                      for i in range(1, n + 1)])
+        P = np.array([[tri.Node(i).X(), tri.Node(i).Y(), tri.Node(i).Z()] for i in range(1, n + 1)])
         UV = np.array([[tri.UVNode(i).X(), tri.UVNode(i).Y()] for i in range(1, n + 1)])
         T = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)]) - 1
         if face.shape.Orientation() == o.TopAbs_REVERSED:
@@ -89,8 +88,12 @@ def tessellate(model: CadModel, tolerance: float = 1e-3, *, angle: float = 0.3) 
         rep[i] = r
     keep, new_index = np.unique(rep, return_inverse=True)
     faces = new_index[T]
-    good = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    good = (
+        (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    )
     return Geometry(
-        P[keep], faces[good], name="cad-tessellation",
+        P[keep],
+        faces[good],
+        name="cad-tessellation",
         metadata={"cad_face": F[keep], "cad_uv": UV[keep]},
     )

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from .deformed import DeformedCad, apply_to, as_point_map
 from .model import CadModel
 from .surface import BSplineCurve
@@ -43,7 +41,11 @@ def pole_transfer(model: CadModel, deformation: Any) -> DeformedCad:
     curves = []
     for edge in model.edges:
         c = edge.curve
-        curves.append(None if c is None else
-                      BSplineCurve(apply_to(f, c.poles, f"edge {edge.index}'s poles"), c.knots,
-                                   c.degree, c.weights))
+        curves.append(
+            None
+            if c is None
+            else BSplineCurve(
+                apply_to(f, c.poles, f"edge {edge.index}'s poles"), c.knots, c.degree, c.weights
+            )
+        )
     return DeformedCad(model, surfaces, curves, f, method="pole transfer")

@@ -67,8 +67,11 @@ def write_cad(
     dest = Path(path)
     kind = CAD_SUFFIXES.get(dest.suffix.lower())
     if kind is None:
-        raise FileFormatError(dest, f"cannot write CAD with suffix {dest.suffix!r}; use one of "
-                                    f"{', '.join(sorted(CAD_SUFFIXES))}")
+        raise FileFormatError(
+            dest,
+            f"cannot write CAD with suffix {dest.suffix!r}; use one of "
+            f"{', '.join(sorted(CAD_SUFFIXES))}",
+        )
     inputs = [Path(p) for p in protect]
     base = model.model if isinstance(model, DeformedCad) else model
     if isinstance(base, CadModel) and base.path is not None:
@@ -81,10 +84,16 @@ def write_cad(
         worst = max(gaps.values(), default=0.0)
         if max_gap is None:
             lo, hi = model.model.bounding_box()
-            own = DeformedCad(model.model, [f.surface for f in model.model.faces],
-                              [e.curve for e in model.model.edges], lambda P: P).edge_gaps()
-            max_gap = max(1e-6 * float(max(hi - lo)) + max(own.values(), default=0.0),
-                          float(model.info.get("tolerance", 0.0)))
+            own = DeformedCad(
+                model.model,
+                [f.surface for f in model.model.faces],
+                [e.curve for e in model.model.edges],
+                lambda P: P,
+            ).edge_gaps()
+            max_gap = max(
+                1e-6 * float(max(hi - lo)) + max(own.values(), default=0.0),
+                float(model.info.get("tolerance", 0.0)),
+            )
         if worst > max_gap:
             edge = max(gaps, key=gaps.get)
             raise InputError(

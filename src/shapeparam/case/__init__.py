@@ -43,4 +43,4 @@ from .load import FORMAT_VERSION, load_case
 from .parameters import ROLES, SPECIAL
 from .save import save_case
 
-__all__ = ["Case", "Quantity", "load_case", "save_case", "FORMAT_VERSION", "ROLES", "SPECIAL"]
+__all__ = ["FORMAT_VERSION", "ROLES", "SPECIAL", "Case", "Quantity", "load_case", "save_case"]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-__all__ = ["plain", "dumps"]
+__all__ = ["dumps", "plain"]
 
 WIDTH = 100
 
@@ -43,7 +43,7 @@ def plain(value: Any) -> Any:
 
 
 def _scalar(value: Any) -> str:
-    return tomli_w.dumps({"v": value})[len("v = "):].rstrip("\n")
+    return tomli_w.dumps({"v": value})[len("v = ") :].rstrip("\n")
 
 
 def _key(key: str) -> str:
@@ -89,8 +89,11 @@ def _is_section(value: Any) -> bool:
 
 
 def _body(table: Mapping[str, Any]) -> list[str]:
-    return [f"{_key(k)} = {_inline(v, 0)}" for k, v in table.items()
-            if not _is_section(v) and not _is_aot(v)]
+    return [
+        f"{_key(k)} = {_inline(v, 0)}"
+        for k, v in table.items()
+        if not _is_section(v) and not _is_aot(v)
+    ]
 
 
 def _sections(name: str, table: Mapping[str, Any], *, array: bool) -> list[str]:
@@ -114,8 +117,11 @@ def dumps(document: Mapping[str, Any], *, header: str = "") -> str:
         The text would not read back as ``document`` (a bug, never a user error).
     """
     lines = [f"# {h}".rstrip() for h in header.splitlines()]
-    body = [f"{_key(k)} = {_inline(v, 0)}" for k, v in document.items()
-            if not isinstance(v, Mapping) and not _is_aot(v)]
+    body = [
+        f"{_key(k)} = {_inline(v, 0)}"
+        for k, v in document.items()
+        if not isinstance(v, Mapping) and not _is_aot(v)
+    ]
     if lines and body:
         lines.append("")
     lines += body

@@ -21,7 +21,7 @@ from typing import Any
 from ..errors import FileFormatError
 from ._locate import KeyLines, Path
 
-__all__ = ["Source", "Node", "suggest", "MISSING"]
+__all__ = ["MISSING", "Node", "Source", "suggest"]
 
 MISSING: Any = object()
 
@@ -128,8 +128,9 @@ class Node:
         How messages call the table (default: the dotted path).
     """
 
-    def __init__(self, source: Source, path: Path, data: dict[str, Any],
-                 label: str | None = None) -> None:
+    def __init__(
+        self, source: Source, path: Path, data: dict[str, Any], label: str | None = None
+    ) -> None:
         self.source = source
         self.path = tuple(path)
         self.data = data
@@ -192,8 +193,9 @@ class Node:
     def _expect(self, key: str, value: Any, what: str) -> FileFormatError:
         return self.error(key, f"must be {what}, got {_type_name(value)} {value!r}")
 
-    def string(self, key: str, default: Any = MISSING, *,
-               choices: Sequence[str] | None = None) -> Any:
+    def string(
+        self, key: str, default: Any = MISSING, *, choices: Sequence[str] | None = None
+    ) -> Any:
         """A string, optionally one of ``choices``."""
         value = self.raw(key, default)
         if value is default and key not in self.data:
@@ -204,8 +206,15 @@ class Node:
             raise self.error(key, f"unknown choice {value!r}" + suggest(value, choices))
         return value
 
-    def number(self, key: str, default: Any = MISSING, *, low: float | None = None,
-               high: float | None = None, finite: bool = True) -> Any:
+    def number(
+        self,
+        key: str,
+        default: Any = MISSING,
+        *,
+        low: float | None = None,
+        high: float | None = None,
+        finite: bool = True,
+    ) -> Any:
         """A float (integers accepted), optionally within ``[low, high]``."""
         value = self.raw(key, default)
         if value is default and key not in self.data:
@@ -241,8 +250,9 @@ class Node:
             raise self._expect(key, value, "true or false")
         return value
 
-    def numbers(self, key: str, default: Any = MISSING, *, size: int | None = None,
-                finite: bool = True) -> Any:
+    def numbers(
+        self, key: str, default: Any = MISSING, *, size: int | None = None, finite: bool = True
+    ) -> Any:
         """A flat array of numbers, optionally of length ``size``."""
         value = self.raw(key, default)
         if value is default and key not in self.data:
@@ -259,8 +269,9 @@ class Node:
             raise self.error(key, f"must hold finite numbers, got {value!r}")
         return out
 
-    def integers(self, key: str, default: Any = MISSING, *, size: int | None = None,
-                 min_size: int = 0) -> Any:
+    def integers(
+        self, key: str, default: Any = MISSING, *, size: int | None = None, min_size: int = 0
+    ) -> Any:
         """A flat array of integers."""
         value = self.raw(key, default)
         if value is default and key not in self.data:
@@ -280,9 +291,15 @@ class Node:
         value = self.raw(key, default)
         if value is default and key not in self.data:
             return value
-        ok = isinstance(value, list) and value and all(
-            isinstance(r, list) and all(isinstance(v, int | float) and not isinstance(v, bool)
-                                        for v in r) for r in value)
+        ok = (
+            isinstance(value, list)
+            and value
+            and all(
+                isinstance(r, list)
+                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in r)
+                for r in value
+            )
+        )
         if not ok:
             raise self._expect(key, value, "an array of arrays of numbers")
         widths = {len(r) for r in value}
@@ -298,8 +315,12 @@ class Node:
             return value
         if not isinstance(value, Mapping):
             raise self._expect(key, value, "a table")
-        return Node(self.source, self.path + (key,), dict(value),
-                    label=label or f"{self.label}, table `{key}`")
+        return Node(
+            self.source,
+            self.path + (key,),
+            dict(value),
+            label=label or f"{self.label}, table `{key}`",
+        )
 
     def entry(self, key: str, index: int, label: str) -> Node:
         """Entry ``index`` of the array of tables ``key`` (``[[parameter]]``) as a node."""

@@ -24,7 +24,7 @@ __all__ = ["KeyLines", "Path"]
 Path = tuple[str | int, ...]
 
 _BARE = re.compile(r"[A-Za-z0-9_-]+")
-_ESCAPE = re.compile(r'\\(u[0-9A-Fa-f]{4}|U[0-9A-Fa-f]{8}|.)')
+_ESCAPE = re.compile(r"\\(u[0-9A-Fa-f]{4}|U[0-9A-Fa-f]{8}|.)")
 _SIMPLE = {"b": "\b", "t": "\t", "n": "\n", "f": "\f", "r": "\r", '"': '"', "\\": "\\"}
 
 
@@ -134,8 +134,9 @@ class KeyLines:
             depth, multiline = self._value_state(line, pos, depth, multiline)
 
     @staticmethod
-    def _value_state(line: str, pos: int, depth: int, multiline: str | None
-                     ) -> tuple[int, str | None]:
+    def _value_state(
+        line: str, pos: int, depth: int, multiline: str | None
+    ) -> tuple[int, str | None]:
         """Bracket depth and open multi-line string after scanning ``line[pos:]``."""
         n = len(line)
         while pos < n:

@@ -134,8 +134,7 @@ class Case:
         for gname, group in self.groups.items():
             for label in group.inputs:
                 lo, hi = self.bounds.get(label, (-np.inf, np.inf))
-                out.append(Quantity(label, gname, self.role(gname), float(values[label]),
-                                    lo, hi))
+                out.append(Quantity(label, gname, self.role(gname), float(values[label]), lo, hi))
         return out
 
     def design_variables(self) -> list[Quantity]:
@@ -144,8 +143,12 @@ class Case:
 
     def _components(self) -> dict[str, tuple[str, int]]:
         """Label of every parameter component (groups excluded) → (parameter, index)."""
-        return {f"{p.name}.{c}": (p.name, i) for p in self.model.parameters
-                if p.name not in self.groups for i, c in enumerate(p.labels())}
+        return {
+            f"{p.name}.{c}": (p.name, i)
+            for p in self.model.parameters
+            if p.name not in self.groups
+            for i, c in enumerate(p.labels())
+        }
 
     def _names(self) -> list[str]:
         labels = [q.label for q in self.quantities()]
@@ -171,8 +174,9 @@ class Case:
             elif name in by_param:
                 new = by_param[name]
             else:
-                raise InputError(f"unknown parameter or quantity {name!r}"
-                                 + suggest(name, self._names()))
+                raise InputError(
+                    f"unknown parameter or quantity {name!r}" + suggest(name, self._names())
+                )
             out += [n for n in new if n not in out]
         return out
 
@@ -208,8 +212,10 @@ class Case:
                 inputs[key] = _scalar(key, value)
                 continue
             if key in self.groups:
-                raise InputError(f"{key!r} is a section group: set one of its inputs, "
-                                 f"{', '.join(self.groups[key].inputs)}")
+                raise InputError(
+                    f"{key!r} is a section group: set one of its inputs, "
+                    f"{', '.join(self.groups[key].inputs)}"
+                )
             if key in components:
                 pname, index = components[key]
                 targets[pname][index] = _scalar(key, value)
@@ -246,7 +252,8 @@ class Case:
         """
         if names is None:
             labels = [q.label for q in self.design_variables()] or [
-                q.label for q in self.quantities()]
+                q.label for q in self.quantities()
+            ]
         else:
             labels = self.expand(names)
         model = self.model

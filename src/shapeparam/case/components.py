@@ -63,8 +63,9 @@ def _lookup(node: Node, registry: Any, kind: str, name: str) -> type:
     try:
         return registry.get(kind, name).load()
     except UnknownNameError:
-        raise node.error("name", f"unknown {kind} {name!r}"
-                         + suggest(name, _registry_names(registry, kind))) from None
+        raise node.error(
+            "name", f"unknown {kind} {name!r}" + suggest(name, _registry_names(registry, kind))
+        ) from None
     except PluginError as exc:
         raise node.error("name", str(exc)) from None
 
@@ -81,8 +82,9 @@ def _as_node(parent: Node, key: str, value: Any, index: int | None = None) -> No
 
 
 # ---------------------------------------------------------------------------------- deformer
-def _one_deformer(node: Node, geometry: Geometry, registry: Any, base: FilePath
-                  ) -> tuple[Deformer, list]:
+def _one_deformer(
+    node: Node, geometry: Geometry, registry: Any, base: FilePath
+) -> tuple[Deformer, list]:
     """One ``[deformer]`` table: the same path for every backend.
 
     The keys are checked against the backend's declared ``option_names`` and
@@ -113,8 +115,9 @@ def _one_deformer(node: Node, geometry: Geometry, registry: Any, base: FilePath
         raise node.blame(exc) from None
 
 
-def build_deformer(root: Node, geometry: Geometry, registry: Any, base: FilePath
-                   ) -> tuple[Deformer, list[FilePath]]:
+def build_deformer(
+    root: Node, geometry: Geometry, registry: Any, base: FilePath
+) -> tuple[Deformer, list[FilePath]]:
     """The deformer of a case file, and the extra files it read.
 
     Parameters
@@ -133,8 +136,9 @@ def build_deformer(root: Node, geometry: Geometry, registry: Any, base: FilePath
             raise root.error("deformer", "an empty array of deformers")
         parts, files = [], []
         for i, entry in enumerate(value):
-            part, used = _one_deformer(_as_node(root, "deformer", entry, i), geometry, registry,
-                                       base)
+            part, used = _one_deformer(
+                _as_node(root, "deformer", entry, i), geometry, registry, base
+            )
             parts.append(part)
             files += used
         return (parts[0] if len(parts) == 1 else CompositeDeformer(parts)), files
@@ -166,8 +170,11 @@ def encode_deformer(deformer: Deformer) -> dict[str, Any] | list[dict[str, Any]]
 # ---------------------------------------------------------------------------------- energy
 def _init_options(cls: type) -> list[str]:
     params = inspect.signature(cls.__init__).parameters.values()
-    return [p.name for p in params if p.name != "self"
-            and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+    return [
+        p.name
+        for p in params
+        if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+    ]
 
 
 def build_energy(root: Node, registry: Any) -> Energy:

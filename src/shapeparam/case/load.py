@@ -43,11 +43,19 @@ from .case import Case
 from .components import build_deformer, build_energy, read_solver
 from .parameters import ROLES, build_entry, check_name
 
-__all__ = ["load_case", "FORMAT_VERSION", "TOP_KEYS", "Progress"]
+__all__ = ["FORMAT_VERSION", "TOP_KEYS", "Progress", "load_case"]
 
 FORMAT_VERSION = 1
-TOP_KEYS = ("version", "name", "description", "geometry", "deformer", "energy", "solver",
-            "parameter")
+TOP_KEYS = (
+    "version",
+    "name",
+    "description",
+    "geometry",
+    "deformer",
+    "energy",
+    "solver",
+    "parameter",
+)
 
 #: ``progress(stage, done, total)``: called as loading advances (the CLI draws a bar with it)
 Progress = Callable[[str, int, int], None]
@@ -76,16 +84,20 @@ def _target(node: Node) -> Any:
     if isinstance(value, list):
         return node.numbers("target")
     if isinstance(value, str):
-        raise node.error("target", f"must be \"keep\" or a number, got {value!r}")
+        raise node.error("target", f'must be "keep" or a number, got {value!r}')
     return node.number("target")
 
 
 def _interval(node: Node, key: str, value: Any, where: str) -> tuple[float, float]:
-    ok = (isinstance(value, list) and len(value) == 2
-          and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value))
+    ok = (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    )
     if not ok:
-        raise node.error(key, f"{where} must be [low, high] (use -inf/inf for no bound), "
-                              f"got {value!r}")
+        raise node.error(
+            key, f"{where} must be [low, high] (use -inf/inf for no bound), got {value!r}"
+        )
     lo, hi = float(value[0]), float(value[1])
     if np.isnan(lo) or np.isnan(hi) or lo > hi:
         raise node.error(key, f"{where}: [{lo}, {hi}] is not an interval")
@@ -108,8 +120,9 @@ def _bounds(node: Node, name: str, components: list[str]) -> dict[str, tuple[flo
     return {f"{name}.{c}": lo_hi for c in components}
 
 
-def _check_in_bounds(node: Node, bounds: dict[str, tuple[float, float]],
-                     values: dict[str, float]) -> None:
+def _check_in_bounds(
+    node: Node, bounds: dict[str, tuple[float, float]], values: dict[str, float]
+) -> None:
     key = "target" if "target" in node else "bounds"
     for label, (lo, hi) in bounds.items():
         v = values[label]
@@ -122,19 +135,25 @@ def _group_target(node: Node, group: Any) -> dict[str, float]:
     if value == "keep":
         return {}
     if not isinstance(value, dict):
-        raise node.error("target", "a section group's target is \"keep\" or a table of inputs "
-                                   f"like {{ ry = 0.05 }} ({', '.join(group.keys)}), got {value!r}")
+        raise node.error(
+            "target",
+            'a section group\'s target is "keep" or a table of inputs '
+            f"like {{ ry = 0.05 }} ({', '.join(group.keys)}), got {value!r}",
+        )
     table = node.table("target")
     table.check_keys(group.keys)
     return {f"{group.name}.{k}": table.number(k) for k in table}
 
 
-def _parameters(root: Node, case: Case, registry: Any, progress: Progress, done: int,
-                total: int) -> None:
+def _parameters(
+    root: Node, case: Case, registry: Any, progress: Progress, done: int, total: int
+) -> None:
     value = root.raw("parameter", [])
     if isinstance(value, dict):
-        raise root.error("parameter", "write each parameter as a [[parameter]] table "
-                                      "(double brackets: an array of tables)")
+        raise root.error(
+            "parameter",
+            "write each parameter as a [[parameter]] table (double brackets: an array of tables)",
+        )
     if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
         raise root.error("parameter", "must be an array of [[parameter]] tables")
     model = case.model
@@ -157,8 +176,10 @@ def _parameters(root: Node, case: Case, registry: Any, progress: Progress, done:
                 if not isinstance(node.raw("bounds"), dict):
                     raise node.error("bounds", "a section group's bounds are a table by input")
                 table.check_keys(group.keys)
-                bounds = {f"{name}.{k}": _interval(node, "bounds", v, f"bounds of `{k}`")
-                          for k, v in table.data.items()}
+                bounds = {
+                    f"{name}.{k}": _interval(node, "bounds", v, f"bounds of `{k}`")
+                    for k, v in table.data.items()
+                }
             x = group.initial()
             for label, v in inputs.items():
                 x[group.inputs.index(label)] = v
@@ -176,15 +197,18 @@ def _parameters(root: Node, case: Case, registry: Any, progress: Progress, done:
             bounds = _bounds(node, name, labels)
             values = {f"{name}.{c}": float(v) for c, v in zip(labels, model.targets[name])}
         if bounds and role != "design-variable":
-            raise node.error("bounds", "only design variables have bounds; set "
-                                       "role = \"design-variable\" or remove them")
+            raise node.error(
+                "bounds",
+                'only design variables have bounds; set role = "design-variable" or remove them',
+            )
         _check_in_bounds(node, bounds, values)
         case.roles[name] = role
         case.bounds.update(bounds)
         case.specs[name] = (id(entry.parameter), entry.spec)
         if entry.group is None:
-            written = {k: v for k, v in node.data.items()
-                       if k not in ("name", "target", "role", "bounds")}
+            written = {
+                k: v for k, v in node.data.items() if k not in ("name", "target", "role", "bounds")
+            }
             case.selectors[name] = (id(entry.parameter), written)
 
 
@@ -195,8 +219,9 @@ def _add(node: Node, model: ShapeModel, parameter: Any, name: str, target: Any) 
         raise node.blame(exc) from None
 
 
-def load_case(path: str | os.PathLike[str], *, registry: Any = None,
-              progress: Progress | None = None) -> Case:
+def load_case(
+    path: str | os.PathLike[str], *, registry: Any = None, progress: Progress | None = None
+) -> Case:
     """Read a parameterization file.
 
     Parameters
@@ -239,8 +264,11 @@ def load_case(path: str | os.PathLike[str], *, registry: Any = None,
     root.check_keys(TOP_KEYS)
     version = root.integer("version", FORMAT_VERSION)
     if version != FORMAT_VERSION:
-        raise root.error("version", f"format version {version} is not supported (this "
-                                    f"shapeparam reads version {FORMAT_VERSION})")
+        raise root.error(
+            "version",
+            f"format version {version} is not supported (this "
+            f"shapeparam reads version {FORMAT_VERSION})",
+        )
     base = src.path.parent
     entries = root.raw("parameter", [])
     total = 3 + (len(entries) if isinstance(entries, list) else 0)
@@ -257,9 +285,15 @@ def load_case(path: str | os.PathLike[str], *, registry: Any = None,
         raise
     except ShapeParamError as exc:
         raise root.error("deformer", f"{exc}") from None
-    case = Case(model=model, path=src.path, geometry_path=geometry_path, files=files,
-                name=root.string("name", ""), description=root.string("description", ""),
-                baseline=geometry)
+    case = Case(
+        model=model,
+        path=src.path,
+        geometry_path=geometry_path,
+        files=files,
+        name=root.string("name", ""),
+        description=root.string("description", ""),
+        baseline=geometry,
+    )
     if _has_groups(entries):
         from ..core.design import Design
 
@@ -271,4 +305,5 @@ def load_case(path: str | os.PathLike[str], *, registry: Any = None,
 
 def _has_groups(entries: Any) -> bool:
     return isinstance(entries, list) and any(
-        isinstance(e, dict) and e.get("kind") == "section-group" for e in entries)
+        isinstance(e, dict) and e.get("kind") == "section-group" for e in entries
+    )

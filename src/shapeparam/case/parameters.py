@@ -60,8 +60,15 @@ from . import places
 from ._emit import plain
 from ._fields import Node, suggest
 
-__all__ = ["ROLES", "SPECIAL", "COMMON_KEYS", "ParameterEntry", "build_entry", "encode_parameter",
-           "check_name"]
+__all__ = [
+    "COMMON_KEYS",
+    "ROLES",
+    "SPECIAL",
+    "ParameterEntry",
+    "build_entry",
+    "check_name",
+    "encode_parameter",
+]
 
 ROLES = ("constraint", "design-variable")
 SPECIAL = ("section-group", "straight-edge", "thickness")
@@ -98,8 +105,11 @@ def check_name(node: Node) -> str:
     """The entry's ``name``: present, well formed."""
     name = node.string("name")
     if not _NAME.match(name):
-        raise node.error("name", f"{name!r} is not a valid name: use letters, digits, '_' and '-', "
-                                 "starting with a letter (it labels results and --set NAME=VALUE)")
+        raise node.error(
+            "name",
+            f"{name!r} is not a valid name: use letters, digits, '_' and '-', "
+            "starting with a letter (it labels results and --set NAME=VALUE)",
+        )
     return name
 
 
@@ -116,18 +126,23 @@ def _section(node: Node, geometry: Geometry, name: str) -> Any:
         raise node.error("section", "sections by name or plane are for 3D geometries")
     has_sec, has_plane = "section" in node, "plane" in node
     if has_sec == has_plane:
-        raise node.error(None, "give the section by `section = \"name\"` or by "
-                               "`plane = { origin = [...], normal = [...] }` (one of them)")
+        raise node.error(
+            None,
+            'give the section by `section = "name"` or by '
+            "`plane = { origin = [...], normal = [...] }` (one of them)",
+        )
     chord_axis = node.numbers("chord_axis", [1.0, 0.0, 0.0], size=3)
     try:
         if has_sec:
             sec_name = node.string("section")
             if sec_name not in geometry.sections:
-                raise node.error("section", f"no section {sec_name!r} in the geometry"
-                                 + suggest(sec_name, geometry.sections))
+                raise node.error(
+                    "section",
+                    f"no section {sec_name!r} in the geometry"
+                    + suggest(sec_name, geometry.sections),
+                )
             return places.wing_section(geometry, section=sec_name, chord_axis=chord_axis)
-        return places.wing_section(geometry, plane=_plane(node), chord_axis=chord_axis,
-                                      name=name)
+        return places.wing_section(geometry, plane=_plane(node), chord_axis=chord_axis, name=name)
     except FileFormatError:
         raise
     except ShapeParamError as exc:
@@ -168,11 +183,15 @@ def _vertex_list(node: Node, key: str, geometry: Geometry, name: str) -> NDArray
     """A list of vertices: indices, or a section, a plane, nearest points, a segment."""
     given = [k for k in (key, "section", "plane", "near", "along") if k in node]
     if len(given) > 1:
-        raise node.error(given[1], f"give the vertices one way, not both `{given[0]}` and "
-                                   f"`{given[1]}`")
+        raise node.error(
+            given[1], f"give the vertices one way, not both `{given[0]}` and `{given[1]}`"
+        )
     if not given:
-        raise node.error(None, f"missing key `{key}` (vertex indices), or select the vertices "
-                               "with `section`, `plane`, `near` or `along`")
+        raise node.error(
+            None,
+            f"missing key `{key}` (vertex indices), or select the vertices "
+            "with `section`, `plane`, `near` or `along`",
+        )
     how = given[0]
     try:
         if how == key:
@@ -182,8 +201,9 @@ def _vertex_list(node: Node, key: str, geometry: Geometry, name: str) -> NDArray
             idx = np.asarray(node.integers(key, min_size=1), dtype=np.int64)
             bad = idx[(idx < 0) | (idx >= geometry.n_points)]
             if bad.size:
-                raise node.error(key, f"vertex {int(bad[0])} is out of range "
-                                      f"0..{geometry.n_points - 1}")
+                raise node.error(
+                    key, f"vertex {int(bad[0])} is out of range 0..{geometry.n_points - 1}"
+                )
             return idx
         if how == "section":
             sec = node.string("section")
@@ -196,8 +216,9 @@ def _vertex_list(node: Node, key: str, geometry: Geometry, name: str) -> NDArray
                 choices = list(geometry.sections) + ["all"]
                 if geometry.dim == 2:
                     choices += list(places.SIDES)
-                raise node.error("section", f"no section {sec!r} in the geometry"
-                                 + suggest(sec, choices))
+                raise node.error(
+                    "section", f"no section {sec!r} in the geometry" + suggest(sec, choices)
+                )
             return np.asarray(geometry.sections[sec], dtype=np.int64)
         if how == "plane":
             return np.asarray(_section(node, geometry, name).loop, dtype=np.int64)
@@ -207,8 +228,11 @@ def _vertex_list(node: Node, key: str, geometry: Geometry, name: str) -> NDArray
         seg = node.table("along")
         seg.check_keys(("from", "to", "tolerance"))
         return places.vertices_along(
-            geometry, seg.numbers("from", size=geometry.dim), seg.numbers("to", size=geometry.dim),
-            tolerance=seg.number("tolerance", None, low=0.0))
+            geometry,
+            seg.numbers("from", size=geometry.dim),
+            seg.numbers("to", size=geometry.dim),
+            tolerance=seg.number("tolerance", None, low=0.0),
+        )
     except FileFormatError:
         raise
     except ShapeParamError as exc:
@@ -222,9 +246,9 @@ def _faces(node: Node, geometry: Geometry) -> NDArray:
             raise node.error("faces", "the geometry has no faces")
         return np.asarray(geometry.faces)
     if not isinstance(value, list) or not all(
-            isinstance(f, list) and len(f) == 3 and all(isinstance(v, int) for v in f)
-            for f in value):
-        raise node.error("faces", f"must be \"all\" or triangles [[i, j, k], ...], got {value!r}")
+        isinstance(f, list) and len(f) == 3 and all(isinstance(v, int) for v in f) for f in value
+    ):
+        raise node.error("faces", f'must be "all" or triangles [[i, j, k], ...], got {value!r}')
     return np.asarray(value, dtype=np.int64)
 
 
@@ -237,8 +261,11 @@ def _matrix(node: Node) -> Any:
         rows, cols = m.integers("rows"), m.integers("cols")
         vals = m.numbers("values")
         if not len(rows) == len(cols) == len(vals):
-            raise node.error("matrix", f"`rows`, `cols` and `values` must have the same length, "
-                                       f"got {len(rows)}, {len(cols)}, {len(vals)}")
+            raise node.error(
+                "matrix",
+                f"`rows`, `cols` and `values` must have the same length, "
+                f"got {len(rows)}, {len(cols)}, {len(vals)}",
+            )
         try:
             return sps.csr_array((vals, (rows, cols)), shape=tuple(shape))
         except ValueError as exc:
@@ -256,8 +283,11 @@ def _components(node: Node) -> Any:
 # ---------------------------------------------------------------------------------- generic kinds
 def _init_parameters(cls: type) -> list[inspect.Parameter]:
     sig = inspect.signature(cls.__init__)
-    return [p for p in sig.parameters.values() if p.name not in ("self", "name")
-            and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+    return [
+        p
+        for p in sig.parameters.values()
+        if p.name not in ("self", "name") and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+    ]
 
 
 def _accepted_keys(params: list[inspect.Parameter]) -> set[str]:
@@ -275,9 +305,11 @@ def _accepted_keys(params: list[inspect.Parameter]) -> set[str]:
 def _resolve_vertex(node: Node, geometry: Geometry, name: str) -> int:
     given = [k for k in ("vertex", "at", "station") if k in node]
     if len(given) != 1:
-        raise node.error(given[1] if given else None,
-                         "give the vertex one way: `vertex = <index>`, `at = [coordinates]` or "
-                         "`station = <chord fraction>` with `side`")
+        raise node.error(
+            given[1] if given else None,
+            "give the vertex one way: `vertex = <index>`, `at = [coordinates]` or "
+            "`station = <chord fraction>` with `side`",
+        )
     if given[0] == "vertex":
         return _index(node, "vertex", geometry)
     if given[0] == "at":
@@ -296,11 +328,13 @@ def _resolve_pair(node: Node, geometry: Geometry, name: str) -> tuple[int, int]:
     out = []
     for direct, near in (("vertex_i", "at_i"), ("vertex_j", "at_j")):
         if (direct in node) == (near in node):
-            raise node.error(direct if direct in node else None,
-                             f"give `{direct}` (an index) or `{near}` (coordinates), or "
-                             "`station` for both")
-        out.append(_index(node, direct, geometry) if direct in node else
-                   _point(node, near, geometry))
+            raise node.error(
+                direct if direct in node else None,
+                f"give `{direct}` (an index) or `{near}` (coordinates), or `station` for both",
+            )
+        out.append(
+            _index(node, direct, geometry) if direct in node else _point(node, near, geometry)
+        )
     return out[0], out[1]
 
 
@@ -342,8 +376,11 @@ def _generic(node: Node, kind: str, cls: type, geometry: Geometry, name: str) ->
 def _spec_args(kwargs: dict[str, Any], geometry: Geometry) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in kwargs.items():
-        if key == "faces" and geometry.faces is not None and np.array_equal(
-                np.asarray(value), geometry.faces):
+        if (
+            key == "faces"
+            and geometry.faces is not None
+            and np.array_equal(np.asarray(value), geometry.faces)
+        ):
             out[key] = "all"
         elif key == "matrix":
             out[key] = _encode_matrix(value)
@@ -356,8 +393,12 @@ def _spec_args(kwargs: dict[str, Any], geometry: Geometry) -> dict[str, Any]:
 
 def _encode_matrix(matrix: Any) -> dict[str, Any]:
     M = sps.coo_array(sps.csr_array(matrix) if sps.issparse(matrix) else np.atleast_2d(matrix))
-    return {"shape": list(M.shape), "rows": M.row.tolist(), "cols": M.col.tolist(),
-            "values": M.data.astype(np.float64).tolist()}
+    return {
+        "shape": list(M.shape),
+        "rows": M.row.tolist(),
+        "cols": M.col.tolist(),
+        "values": M.data.astype(np.float64).tolist(),
+    }
 
 
 # ---------------------------------------------------------------------------------- special kinds
@@ -372,8 +413,10 @@ def _thickness(node: Node, geometry: Geometry, name: str, registry: Any) -> Para
         parameter = cls(up, lo, comps, name=name)
     except ShapeParamError as exc:
         raise node.blame(exc) from None
-    return ParameterEntry(parameter, plain({"kind": "relative-position", "vertex_i": up, "vertex_j": lo,
-                                   "components": comps}))
+    return ParameterEntry(
+        parameter,
+        plain({"kind": "relative-position", "vertex_i": up, "vertex_j": lo, "components": comps}),
+    )
 
 
 def _straight_edge(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
@@ -388,8 +431,17 @@ def _straight_edge(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
     return ParameterEntry(parameter, {"kind": "straight-edge", "vertices": verts.tolist()})
 
 
-_GROUP_KEYS = ("section", "plane", "chord_axis", "n", "pivot_fraction", "thickness", "vertices",
-               "pivot", "thickness_axis")
+_GROUP_KEYS = (
+    "section",
+    "plane",
+    "chord_axis",
+    "n",
+    "pivot_fraction",
+    "thickness",
+    "vertices",
+    "pivot",
+    "thickness_axis",
+)
 
 
 def _section_group(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
@@ -406,8 +458,13 @@ def _section_group(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
             verts = np.asarray(node.integers("vertices", min_size=1), dtype=np.int64)
             geometry.check_vertices(verts, what=f"section group {name!r}")
             axis = node.numbers("thickness_axis", None, size=3)
-            group = SectionGroup(name, verts, geometry.points[verts],
-                                 node.numbers("pivot", size=3), thickness_axis=axis)
+            group = SectionGroup(
+                name,
+                verts,
+                geometry.points[verts],
+                node.numbers("pivot", size=3),
+                thickness_axis=axis,
+            )
         else:
             for key in ("pivot", "thickness_axis"):
                 if key in node:
@@ -417,9 +474,13 @@ def _section_group(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
             if n != "all":
                 n = node.integer("n", 10, low=4)
             group = SectionGroup.from_section(
-                sec, geometry.points, n=n, name=name,
+                sec,
+                geometry.points,
+                n=n,
+                name=name,
                 pivot_fraction=node.number("pivot_fraction", 0.25),
-                thickness=node.boolean("thickness", False))
+                thickness=node.boolean("thickness", False),
+            )
     except FileFormatError:
         raise
     except ShapeParamError as exc:
@@ -429,8 +490,11 @@ def _section_group(node: Node, geometry: Geometry, name: str) -> ParameterEntry:
 
 def encode_group(group: Any) -> dict[str, Any]:
     """The resolved ``section-group`` table of a :class:`SectionGroup` (without target)."""
-    spec: dict[str, Any] = {"kind": "section-group", "vertices": group.vertices.tolist(),
-                            "pivot": group.pivot.tolist()}
+    spec: dict[str, Any] = {
+        "kind": "section-group",
+        "vertices": group.vertices.tolist(),
+        "pivot": group.pivot.tolist(),
+    }
     if group.thickness_axis is not None:
         spec["thickness_axis"] = group.thickness_axis.tolist()
     return spec
@@ -462,8 +526,9 @@ def build_entry(node: Node, geometry: Geometry, registry: Any, name: str) -> Par
         if kind == "section-group":
             return _section_group(node, geometry, name)
     except ImportError as exc:
-        raise node.error("kind", f"kind {kind!r} needs shapeparam.wing, which failed to "
-                                 f"import: {exc}") from None
+        raise node.error(
+            "kind", f"kind {kind!r} needs shapeparam.wing, which failed to import: {exc}"
+        ) from None
     try:
         cls = registry.parameter(kind)
     except (UnknownNameError, PluginError) as exc:
@@ -521,8 +586,7 @@ def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
 
         new, where = _DEPRECATED[name]
         warnings.warn(
-            f"{__name__}.{name} is deprecated and will be removed in the next release; "
-            f"use {where}",
+            f"{__name__}.{name} is deprecated and will be removed in the next release; use {where}",
             DeprecationWarning,
             stacklevel=2,
         )

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from ..errors import InputError
 from .case import Case
 
-__all__ = ["plot_case", "MARK_LIMIT"]
+__all__ = ["MARK_LIMIT", "plot_case"]
 
 #: parameters reading more vertices than this are not marked vertex by vertex
 MARK_LIMIT = 40
@@ -59,8 +59,17 @@ def _marks(case: Case) -> list[tuple[str, str, NDArray]]:
     return [(p.name, case.role(p.name), np.asarray(p.vertices)) for p in case.model.parameters]
 
 
-def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
-             labels: bool, field: NDArray | None, norm: Any) -> Any:
+def _draw_2d(
+    ax: Any,
+    case: Case,
+    points: NDArray,
+    D: NDArray,
+    *,
+    lattice: bool,
+    labels: bool,
+    field: NDArray | None,
+    norm: Any,
+) -> Any:
     base = case.model.geometry.points
     closed = case.model.geometry.closed
 
@@ -76,8 +85,9 @@ def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
     ax.plot(*loop(points).T, color="tab:blue", lw=1.6, label="deformed", zorder=3)
     mappable = None
     if field is not None:
-        mappable = ax.scatter(points[:, 0], points[:, 1], c=field, cmap=_cmap(norm), norm=norm,
-                              s=10, zorder=3.5)
+        mappable = ax.scatter(
+            points[:, 0], points[:, 1], c=field, cmap=_cmap(norm), norm=norm, s=10, zorder=3.5
+        )
     seen: set[str] = set()
     many = []
     for name, role, verts in _marks(case):
@@ -92,8 +102,15 @@ def _draw_2d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
             ax.plot(P[:, 0], P[:, 1], ":", color=color, lw=0.8, zorder=4)
         ax.plot(P[:, 0], P[:, 1], marker, color=color, ms=5, ls="none", label=label, zorder=4)
         if labels:
-            ax.annotate(name, P.mean(axis=0), xytext=(4, 4), textcoords="offset points",
-                        fontsize=7, color=color, zorder=5)
+            ax.annotate(
+                name,
+                P.mean(axis=0),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=7,
+                color=color,
+                zorder=5,
+            )
     if many:
         ax.plot([], [], " ", label="also: " + ", ".join(many))
     ax.set_aspect("equal")
@@ -150,19 +167,33 @@ def _baseline_lines(geo: Any, limit: int = 12) -> list[NDArray]:
         return [P[np.append(loops[i], loops[i][0])] for i in pick]
     if geo.faces is None:
         return []
-    edges = np.sort(np.concatenate([geo.faces[:, [0, 1]], geo.faces[:, [1, 2]],
-                                    geo.faces[:, [2, 0]]]), axis=1)
+    edges = np.sort(
+        np.concatenate([geo.faces[:, [0, 1]], geo.faces[:, [1, 2]], geo.faces[:, [2, 0]]]), axis=1
+    )
     uniq, counts = np.unique(edges, axis=0, return_counts=True)
     boundary = uniq[counts == 1]
     if len(boundary) == 0:
         step = max(1, len(geo.faces) // 600)
-        boundary = np.unique(np.sort(np.concatenate(
-            [geo.faces[::step, [0, 1]], geo.faces[::step, [1, 2]]]), axis=1), axis=0)
+        boundary = np.unique(
+            np.sort(np.concatenate([geo.faces[::step, [0, 1]], geo.faces[::step, [1, 2]]]), axis=1),
+            axis=0,
+        )
     return [P[e] for e in boundary]
 
 
-def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
-             labels: bool, elev: float, azim: float, field: NDArray | None, norm: Any) -> Any:
+def _draw_3d(
+    ax: Any,
+    case: Case,
+    points: NDArray,
+    D: NDArray,
+    *,
+    lattice: bool,
+    labels: bool,
+    elev: float,
+    azim: float,
+    field: NDArray | None,
+    norm: Any,
+) -> Any:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     geo = case.model.geometry
@@ -177,14 +208,18 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
             mappable = cm.ScalarMappable(norm=norm, cmap=_cmap(norm))
             rgb = mappable.to_rgba(field[geo.faces].mean(axis=1))[:, :3]
             colors = np.clip(rgb * (0.75 + 0.25 * _shade(tri, (1.0, 1.0, 1.0))), 0.0, 1.0)
-        ax.add_collection3d(Poly3DCollection(tri, facecolors=colors, edgecolors="none",
-                                             alpha=0.9))
+        ax.add_collection3d(Poly3DCollection(tri, facecolors=colors, edgecolors="none", alpha=0.9))
     else:
-        mappable = ax.scatter(*points.T, s=2, c=field if field is not None else "tab:blue",
-                              norm=norm if field is not None else None)
+        mappable = ax.scatter(
+            *points.T,
+            s=2,
+            c=field if field is not None else "tab:blue",
+            norm=norm if field is not None else None,
+        )
     for k, line in enumerate(_baseline_lines(geo)):
-        ax.plot(*line.T, color="0.25", lw=0.7, ls="--", label="baseline" if k == 0 else None,
-                zorder=5)
+        ax.plot(
+            *line.T, color="0.25", lw=0.7, ls="--", label="baseline" if k == 0 else None, zorder=5
+        )
     if lattice:
         for grid in _lattice_nodes(case.model.deformer, D):
             for line in _grid_lines(grid):
@@ -198,8 +233,11 @@ def _draw_3d(ax: Any, case: Case, points: NDArray, D: NDArray, *, lattice: bool,
         ax.scatter(*P.T, s=12, color=color, marker=marker, depthshade=False)
         if labels:
             ax.text(*P.mean(axis=0), f" {name}", fontsize=7, color=color)
-    allp = np.vstack([points, *[g.reshape(-1, 3) for g in _lattice_nodes(case.model.deformer, D)]]
-                     ) if lattice else points
+    allp = (
+        np.vstack([points, *[g.reshape(-1, 3) for g in _lattice_nodes(case.model.deformer, D)]])
+        if lattice
+        else points
+    )
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     span = hi - lo
     pad = 0.02 * float(span.max())
@@ -275,14 +313,25 @@ def plot_case(
             norm = mcolors.Normalize(vmin=float(field.min()), vmax=float(field.max()) or 1.0)
     if model.geometry.dim == 2:
         fig, axes = new_figure(1, 1, width=9.0, height=4.0)
-        mappable = _draw_2d(axes[0, 0], case, P, Dm, lattice=lattice, labels=labels,
-                            field=field, norm=norm)
+        mappable = _draw_2d(
+            axes[0, 0], case, P, Dm, lattice=lattice, labels=labels, field=field, norm=norm
+        )
         axes[0, 0].set_title(heading, fontsize=10)
     else:
         fig, axes = new_figure(1, 2, width=6.0, height=5.5, subplot_kw={"projection": "3d"})
         for ax, (elev, azim, name) in zip(axes[0], ((25, -60, "isometric"), (0, 0, "front"))):
-            mappable = _draw_3d(ax, case, P, Dm, lattice=lattice, labels=labels, elev=elev,
-                                azim=azim, field=field, norm=norm)
+            mappable = _draw_3d(
+                ax,
+                case,
+                P,
+                Dm,
+                lattice=lattice,
+                labels=labels,
+                elev=elev,
+                azim=azim,
+                field=field,
+                norm=norm,
+            )
             ax.set_title(f"{heading}: {name}", fontsize=10)
             if name == "front":  # the x axis points at the viewer
                 ax.set_xticks([])

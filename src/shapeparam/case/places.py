@@ -32,13 +32,13 @@ from ..errors import InputError
 from ..geometry import Geometry
 
 __all__ = [
-    "airfoil_sides",
+    "SIDES",
     "airfoil_geometry",
+    "airfoil_sides",
     "chord_station",
-    "wing_section",
     "section_station",
     "vertices_along",
-    "SIDES",
+    "wing_section",
 ]
 
 #: names of the two sides of a section
@@ -86,9 +86,13 @@ def airfoil_geometry(geometry: Geometry) -> Geometry:
     if "upper" in geometry.sections and "lower" in geometry.sections:
         return geometry
     upper, lower = airfoil_sides(geometry)
-    return Geometry(geometry.points, closed=geometry.closed, name=geometry.name,
-                    sections={**geometry.sections, "upper": upper, "lower": lower},
-                    metadata=geometry.metadata)
+    return Geometry(
+        geometry.points,
+        closed=geometry.closed,
+        name=geometry.name,
+        sections={**geometry.sections, "upper": upper, "lower": lower},
+        metadata=geometry.metadata,
+    )
 
 
 def chord_station(geometry: Geometry, fraction: float) -> tuple[int, int]:
@@ -151,18 +155,22 @@ def wing_section(
         raise InputError("give exactly one of `section` (a section name) and `plane`")
     if section is not None:
         if section not in geometry.sections:
-            raise InputError(f"geometry {geometry.name!r} has no section {section!r}; "
-                             f"sections: {', '.join(sorted(geometry.sections)) or 'none'}")
+            raise InputError(
+                f"geometry {geometry.name!r} has no section {section!r}; "
+                f"sections: {', '.join(sorted(geometry.sections)) or 'none'}"
+            )
         if np.allclose(np.asarray(chord_axis, dtype=float), (1, 0, 0)):
             return station_section(geometry, section)
-        return section_from_loop(geometry, geometry.sections[section], name=section,
-                                 chord_axis=chord_axis)
+        return section_from_loop(
+            geometry, geometry.sections[section], name=section, chord_axis=chord_axis
+        )
     origin, normal = plane
     return slice_section(geometry, origin, normal, name=name, chord_axis=chord_axis)
 
 
-def section_station(geometry: Geometry, sec: Any, fraction: float, *,
-                    up: ArrayLike = (0, 0, 1)) -> tuple[int, int]:
+def section_station(
+    geometry: Geometry, sec: Any, fraction: float, *, up: ArrayLike = (0, 0, 1)
+) -> tuple[int, int]:
     """Upper and lower vertex of a 3D section at chord fraction ``fraction``.
 
     Parameters
@@ -198,13 +206,20 @@ def section_station(geometry: Geometry, sec: Any, fraction: float, *,
         inner = verts[1:-1] if verts.size > 2 else verts
         heights.append(float((pts[inner] @ upv).mean()))
     if picks[0] == picks[1]:
-        raise InputError(f"section {sec.name!r}: chord station {f} falls on one vertex "
-                         f"({picks[0]}) of both sides; choose a station away from the edges")
+        raise InputError(
+            f"section {sec.name!r}: chord station {f} falls on one vertex "
+            f"({picks[0]}) of both sides; choose a station away from the edges"
+        )
     return (picks[0], picks[1]) if heights[0] >= heights[1] else (picks[1], picks[0])
 
 
-def vertices_along(geometry: Geometry, start: Sequence[float], end: Sequence[float], *,
-                   tolerance: float | None = None) -> NDArray:
+def vertices_along(
+    geometry: Geometry,
+    start: Sequence[float],
+    end: Sequence[float],
+    *,
+    tolerance: float | None = None,
+) -> NDArray:
     """Vertices on the segment ``start → end``, in order along it.
 
     The ends are the vertices nearest to ``start`` and ``end``; in between, every vertex within

@@ -30,7 +30,7 @@ from .components import encode_deformer, encode_energy, encode_solver
 from .load import FORMAT_VERSION
 from .parameters import encode_group, encode_parameter
 
-__all__ = ["save_case", "case_document"]
+__all__ = ["case_document", "save_case"]
 
 PathLike = str | os.PathLike[str]
 
@@ -125,11 +125,18 @@ def case_document(case: Case, geometry_ref: str, *, selectors: bool = True) -> d
             components = list(group.keys)
         else:
             stored = case.specs.get(p.name)
-            spec = stored[1] if stored is not None and stored[0] == id(p) else encode_parameter(
-                p, model.geometry)
+            spec = (
+                stored[1]
+                if stored is not None and stored[0] == id(p)
+                else encode_parameter(p, model.geometry)
+            )
             written = case.selectors.get(p.name)
-            if (selectors and written is not None and written[0] == id(p)
-                    and case.baseline is model.geometry):
+            if (
+                selectors
+                and written is not None
+                and written[0] == id(p)
+                and case.baseline is model.geometry
+            ):
                 spec = written[1]  # the selectors as loaded: still valid after a remeshing
             target = _target_value(targets[p.name])
             components = p.labels()
@@ -217,13 +224,17 @@ def save_case(
         raise InputError(f"`{p}` exists; pass overwrite=True to replace it")
     if roles or bounds or name is not None or description is not None:
         case = dataclasses.replace(
-            case, roles={**case.roles, **(roles or {})}, bounds={**case.bounds, **(bounds or {})},
+            case,
+            roles={**case.roles, **(roles or {})},
+            bounds={**case.bounds, **(bounds or {})},
             name=case.name if name is None else name,
-            description=case.description if description is None else description)
+            description=case.description if description is None else description,
+        )
     for pname, role in case.roles.items():
         if role not in ("constraint", "design-variable"):
-            raise InputError(f"role of {pname!r} must be 'constraint' or 'design-variable', "
-                             f"got {role!r}")
+            raise InputError(
+                f"role of {pname!r} must be 'constraint' or 'design-variable', got {role!r}"
+            )
     geo = _geometry_file(case, p, geometry, overwrite)
     ref = os.path.relpath(geo.resolve(), p.resolve().parent)
     doc = case_document(case, Path(ref).as_posix(), selectors=selectors)

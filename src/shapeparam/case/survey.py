@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import Geometry
 
-__all__ = ["survey", "suggest_lattice"]
+__all__ = ["suggest_lattice", "survey"]
 
 
 def suggest_lattice(geometry: Geometry, *, points: int = 8, padding: float = 0.1) -> dict[str, Any]:
@@ -62,8 +62,10 @@ def suggest_lattice(geometry: Geometry, *, points: int = 8, padding: float = 0.1
     lengths = extent + 2.0 * padding * emax
     h = float(lengths.max()) / (int(points) - 1)
     shape = [max(4, round(float(L) / h) + 1) for L in lengths]
-    toml = (f'[deformer]\nname = "lattice"\nshape = [{", ".join(map(str, shape))}]\n'
-            f"padding = {padding!r}\n")
+    toml = (
+        f'[deformer]\nname = "lattice"\nshape = [{", ".join(map(str, shape))}]\n'
+        f"padding = {padding!r}\n"
+    )
     return {"shape": shape, "padding": float(padding), "spacing": h, "toml": toml}
 
 
@@ -71,8 +73,12 @@ def _polyline(geometry: Geometry) -> dict[str, Any]:
     P = geometry.points
     edges = geometry.edges
     seg = np.linalg.norm(P[edges[:, 1]] - P[edges[:, 0]], axis=1)
-    out: dict[str, Any] = {"segments": len(edges), "closed": bool(geometry.closed),
-                           "length": float(seg.sum()), "zero_length_segments": int((seg == 0).sum())}
+    out: dict[str, Any] = {
+        "segments": len(edges),
+        "closed": bool(geometry.closed),
+        "length": float(seg.sum()),
+        "zero_length_segments": int((seg == 0).sum()),
+    }
     if geometry.closed:
         x, y = P[:, 0], P[:, 1]
         area = 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
@@ -88,7 +94,9 @@ def _surface(geometry: Geometry) -> dict[str, Any]:
     out: dict[str, Any] = {
         "faces": len(geometry.faces),
         "area": float(areas.sum()),
-        "degenerate_faces": int((areas <= 1e-14 * max(float(areas.max(initial=0.0)), 1e-300)).sum()),
+        "degenerate_faces": int(
+            (areas <= 1e-14 * max(float(areas.max(initial=0.0)), 1e-300)).sum()
+        ),
         "watertight": bool(mesh.is_watertight),
         "winding_consistent": bool(mesh.is_winding_consistent),
         "pieces": int(mesh.body_count),

@@ -18,10 +18,25 @@ from typing import Any
 import click
 import numpy as np
 
-__all__ = ["stderr_console", "stdout_console", "json_errors", "load", "apply_assignments",
-           "check_outputs", "solve", "parameter_rows", "residual_table", "emit_json",
-           "finite_or_none", "warn_out_of_bounds", "status", "check_targets_met",
-           "check_bounds", "met_tolerance", "write_all"]
+__all__ = [
+    "apply_assignments",
+    "check_bounds",
+    "check_outputs",
+    "check_targets_met",
+    "emit_json",
+    "finite_or_none",
+    "json_errors",
+    "load",
+    "met_tolerance",
+    "parameter_rows",
+    "residual_table",
+    "solve",
+    "status",
+    "stderr_console",
+    "stdout_console",
+    "warn_out_of_bounds",
+    "write_all",
+]
 
 
 def stderr_console() -> Any:
@@ -111,16 +126,23 @@ def check_targets_met(case: Any, rows: list[dict[str, Any]], best_fit: bool) -> 
     from ..errors import TargetsNotMetError
 
     tol = met_tolerance(case)
-    missed = [{"name": r["name"], "max_residual": r["max_residual"],
-               **{k: r[k] for k in ("target", "value", "residual") if k in r}}
-              for r in rows if not r["max_residual"] <= tol]
+    missed = [
+        {
+            "name": r["name"],
+            "max_residual": r["max_residual"],
+            **{k: r[k] for k in ("target", "value", "residual") if k in r},
+        }
+        for r in rows
+        if not r["max_residual"] <= tol
+    ]
     if missed and not best_fit:
         worst = ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed[:8])
         more = f" and {len(missed) - 8} more" if len(missed) > 8 else ""
         raise TargetsNotMetError(
             f"{len(missed)} of {len(rows)} targets not met (best least-squares fit): missed "
             f"{worst}{more}; nothing written. Pass --best-fit to accept the best fit",
-            missed=missed)
+            missed=missed,
+        )
     return missed
 
 
@@ -132,7 +154,9 @@ def check_bounds(case: Any, ignore_bounds: bool) -> None:
         if not q.in_bounds:
             raise click.BadParameter(
                 f"{q.label} = {q.value:.6g} is outside its bounds [{q.lower:g}, {q.upper:g}]; "
-                "pass --ignore-bounds to go ahead", param_hint="'--set'")
+                "pass --ignore-bounds to go ahead",
+                param_hint="'--set'",
+            )
 
 
 def load(path: Path) -> Any:
@@ -142,9 +166,15 @@ def load(path: Path) -> Any:
     from ..case import load_case
 
     console = stderr_console()
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  MofNCompleteColumn(), console=console, transient=True,
-                  disable=not console.is_terminal) as bar:
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        console=console,
+        transient=True,
+        disable=not console.is_terminal,
+    ) as bar:
         task = bar.add_task(f"loading {path.name}", total=None)
 
         def progress(stage: str, done: int, total: int) -> None:
@@ -167,18 +197,23 @@ def apply_assignments(case: Any, assignments: Sequence[tuple[str, Any]]) -> None
 
 def check_outputs(outputs: Sequence[Path | None], case: Any, force: bool) -> None:
     """Refuse an output equal to an input (unless ``force``) or to another output."""
+    import os
+
     from ..errors import InputError
     from ..io import refuse_overwrite
-
-    import os
 
     given = [Path(o) for o in outputs if o is not None]
     for out in given:
         refuse_overwrite(out, case.sources, force)
-        if not force and out.is_file() and not (out.stat().st_mode & 0o222 and
-                                                os.access(out, os.W_OK)):
-            raise InputError(f"refusing to replace the read-only file `{out}`; choose another "
-                             "output path or force it (--force)")
+        if (
+            not force
+            and out.is_file()
+            and not (out.stat().st_mode & 0o222 and os.access(out, os.W_OK))
+        ):
+            raise InputError(
+                f"refusing to replace the read-only file `{out}`; choose another "
+                "output path or force it (--force)"
+            )
     resolved = [o.resolve() for o in given]
     if len(set(resolved)) != len(resolved):
         raise InputError("two outputs name the same file")
@@ -220,7 +255,9 @@ def parameter_rows(case: Any, result: Any) -> list[dict[str, Any]]:
         spec = case.specs.get(p.name)
         kind = spec[1].get("kind", p.kind) if spec is not None and spec[0] == id(p) else p.kind
         row: dict[str, Any] = {
-            "name": p.name, "kind": kind, "role": case.role(p.name),
+            "name": p.name,
+            "kind": kind,
+            "role": case.role(p.name),
             "max_residual": float(np.abs(res).max(initial=0.0)),
         }
         if p.name in case.groups:
@@ -237,8 +274,10 @@ def parameter_rows(case: Any, result: Any) -> list[dict[str, Any]]:
             row["residual"] = res.tolist()
         bounds = [case.bounds.get(lab, (-math.inf, math.inf)) for lab in labels]
         if any(math.isfinite(lo) or math.isfinite(hi) for lo, hi in bounds):
-            row["bounds"] = {lab: [finite_or_none(lo), finite_or_none(hi)]
-                             for lab, (lo, hi) in zip(labels, bounds)}
+            row["bounds"] = {
+                lab: [finite_or_none(lo), finite_or_none(hi)]
+                for lab, (lo, hi) in zip(labels, bounds)
+            }
             row["in_bounds"] = all(lo <= t <= hi for t, (lo, hi) in zip(targets, bounds))
         rows.append(row)
     return rows
@@ -250,11 +289,18 @@ def residual_table(rows: list[dict[str, Any]], title: str) -> Any:
 
     table = Table(title=title)
     for col in ("parameter", "role", "target", "value", "residual", "bounds"):
-        table.add_column(col, justify="right" if col == "residual" else "left",
-                         no_wrap=col in ("parameter", "role", "residual"))
+        table.add_column(
+            col,
+            justify="right" if col == "residual" else "left",
+            no_wrap=col in ("parameter", "role", "residual"),
+        )
     for r in rows:
         if "inputs" in r:
-            moved = {k: v for k, v in r["inputs"].items() if v != (1.0 if k in ("scale", "thickness") else 0.0)}
+            moved = {
+                k: v
+                for k, v in r["inputs"].items()
+                if v != (1.0 if k in ("scale", "thickness") else 0.0)
+            }
             target = " ".join(f"{k}={v:.6g}" for k, v in moved.items()) or "rest"
             value = "rigid"
         else:

@@ -21,16 +21,18 @@ def backends(as_json: bool) -> None:
     rows = []
     for e in reg.entries():
         ok = e.available
-        rows.append({
-            "kind": e.kind,
-            "name": e.name,
-            "distribution": e.distribution,
-            "version": e.version,
-            "plugin": e.plugin,
-            "available": ok,
-            "reason": None if ok else f"{type(e.error).__name__}: {e.error}",
-            "description": e.description,
-        })
+        rows.append(
+            {
+                "kind": e.kind,
+                "name": e.name,
+                "distribution": e.distribution,
+                "version": e.version,
+                "plugin": e.plugin,
+                "available": ok,
+                "reason": None if ok else f"{type(e.error).__name__}: {e.error}",
+                "description": e.description,
+            }
+        )
     failed = {name: f"{type(exc).__name__}: {exc}" for name, exc in reg.failed_plugins.items()}
     if as_json:
         click.echo(json.dumps({"entries": rows, "failed_plugins": failed}, indent=2))
@@ -40,8 +42,14 @@ def backends(as_json: bool) -> None:
         table.add_column(col)
     for r in rows:
         avail = "yes" if r["available"] else f"[red]no[/red]: {r['reason']}"
-        table.add_row(r["kind"], r["name"], r["distribution"] or r["plugin"], r["version"] or "",
-                      avail, r["description"])
+        table.add_row(
+            r["kind"],
+            r["name"],
+            r["distribution"] or r["plugin"],
+            r["version"] or "",
+            avail,
+            r["description"],
+        )
     console = Console()
     console.print(table)
     for name, why in failed.items():

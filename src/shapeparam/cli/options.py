@@ -33,8 +33,14 @@ def lattice_shape_option(*names: str, default: str, help: str) -> Any:
 
 def out_dir_option(default: str) -> Any:
     """``--out DIR``: the output folder (created if missing)."""
-    return click.option("--out", "-o", type=click.Path(file_okay=False, path_type=Path),
-                        default=default, show_default=True, help="Output folder.")
+    return click.option(
+        "--out",
+        "-o",
+        type=click.Path(file_okay=False, path_type=Path),
+        default=default,
+        show_default=True,
+        help="Output folder.",
+    )
 
 
 def _json_flag(ctx: Any, param: Any, value: bool) -> bool:
@@ -47,20 +53,32 @@ def _json_flag(ctx: Any, param: Any, value: bool) -> bool:
 
 def json_option() -> Any:
     """``--json``: one JSON document on stdout, errors included (progress stays on stderr)."""
-    return click.option("--json", "as_json", is_flag=True, callback=_json_flag,
-                        help="Print one JSON document on stdout instead of tables (errors too).")
+    return click.option(
+        "--json",
+        "as_json",
+        is_flag=True,
+        callback=_json_flag,
+        help="Print one JSON document on stdout instead of tables (errors too).",
+    )
 
 
 def force_option() -> Any:
     """``--force``: allow an output to replace one of the input files."""
-    return click.option("--force", is_flag=True,
-                        help="Allow the output to overwrite an input file.")
+    return click.option(
+        "--force", is_flag=True, help="Allow the output to overwrite an input file."
+    )
 
 
 def output_option(help: str) -> Any:
     """``-o/--output FILE`` (required): the file a command writes."""
-    return click.option("--output", "-o", "output", required=True,
-                        type=click.Path(dir_okay=False, path_type=Path), help=help)
+    return click.option(
+        "--output",
+        "-o",
+        "output",
+        required=True,
+        type=click.Path(dir_okay=False, path_type=Path),
+        help=help,
+    )
 
 
 def _parse_assignments(ctx: Any, param: Any, values: tuple[str, ...]) -> list[tuple[str, Any]]:
@@ -74,8 +92,8 @@ def _parse_assignments(ctx: Any, param: Any, values: tuple[str, ...]) -> list[tu
             numbers = [float(v) for v in raw.split(",")]
         except ValueError:
             raise click.BadParameter(
-                f"{text!r}: VALUE must be a number or comma-separated numbers", ctx=ctx,
-                param=param) from None
+                f"{text!r}: VALUE must be a number or comma-separated numbers", ctx=ctx, param=param
+            ) from None
         out.append((name, numbers[0] if len(numbers) == 1 else numbers))
     return out
 
@@ -83,21 +101,30 @@ def _parse_assignments(ctx: Any, param: Any, values: tuple[str, ...]) -> list[tu
 def set_option() -> Any:
     """``--set NAME=VALUE`` (repeatable): parsed to a list of ``(name, float or [floats])``."""
     return click.option(
-        "--set", "assignments", multiple=True, metavar="NAME=VALUE",
+        "--set",
+        "assignments",
+        multiple=True,
+        metavar="NAME=VALUE",
         callback=_parse_assignments,
         help="Target of a parameter (top=0.08, le=0,0), one component (top.y=0.08) or a "
-             "section-group input (tip.ry=0.05). Repeatable.")
+        "section-group input (tip.ry=0.05). Repeatable.",
+    )
 
 
 def best_fit_option() -> Any:
     """``--best-fit``: accept a least-squares best fit when targets cannot all be met."""
     return click.option(
-        "--best-fit", is_flag=True,
+        "--best-fit",
+        is_flag=True,
         help="Accept the least-squares best fit when the targets cannot all be met (otherwise "
-             "nothing is written and the exit code is 3).")
+        "nothing is written and the exit code is 3).",
+    )
 
 
 def ignore_bounds_option() -> Any:
     """``--ignore-bounds``: allow a target outside a design variable's bounds."""
-    return click.option("--ignore-bounds", is_flag=True,
-                        help="Allow targets outside their bounds (otherwise a usage error).")
+    return click.option(
+        "--ignore-bounds",
+        is_flag=True,
+        help="Allow targets outside their bounds (otherwise a usage error).",
+    )

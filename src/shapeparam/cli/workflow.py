@@ -26,7 +26,7 @@ from .options import (
     set_option,
 )
 
-__all__ = ["inspect", "deform", "sensitivities", "plot"]
+__all__ = ["deform", "inspect", "plot", "sensitivities"]
 
 _EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
 
@@ -34,10 +34,20 @@ _EXISTING = click.Path(exists=True, dir_okay=False, path_type=Path)
 # ---------------------------------------------------------------------------------- inspect
 @click.command()
 @click.argument("geometry", type=_EXISTING)
-@click.option("--points", default=8, show_default=True, type=click.IntRange(min=4),
-              help="Control points along the longest axis of the suggested lattice.")
-@click.option("--padding", default=0.1, show_default=True, type=click.FloatRange(min=0.0),
-              help="Margin of the suggested lattice, a fraction of the largest extent.")
+@click.option(
+    "--points",
+    default=8,
+    show_default=True,
+    type=click.IntRange(min=4),
+    help="Control points along the longest axis of the suggested lattice.",
+)
+@click.option(
+    "--padding",
+    default=0.1,
+    show_default=True,
+    type=click.FloatRange(min=0.0),
+    help="Margin of the suggested lattice, a fraction of the largest extent.",
+)
 @json_option()
 def inspect(geometry: Path, points: int, padding: float, as_json: bool) -> None:
     """Describe a geometry file: size, bounds, watertightness, components, a lattice to start.
@@ -75,12 +85,15 @@ def _print_cad(info: dict) -> None:
     table.add_column("property")
     table.add_column("value")
     lo, hi = cad["bounding_box"]
-    for key, value in (("faces", str(cad["faces"])), ("edges", str(cad["edges"])),
-                       ("shared edges", str(cad["shared_edges"])),
-                       ("surface types", ", ".join(cad["surface_types"])),
-                       ("poles", str(cad["poles"])),
-                       ("pole box min", "(" + ", ".join(f"{x:.6g}" for x in lo) + ")"),
-                       ("pole box max", "(" + ", ".join(f"{x:.6g}" for x in hi) + ")")):
+    for key, value in (
+        ("faces", str(cad["faces"])),
+        ("edges", str(cad["edges"])),
+        ("shared edges", str(cad["shared_edges"])),
+        ("surface types", ", ".join(cad["surface_types"])),
+        ("poles", str(cad["poles"])),
+        ("pole box min", "(" + ", ".join(f"{x:.6g}" for x in lo) + ")"),
+        ("pole box max", "(" + ", ".join(f"{x:.6g}" for x in hi) + ")"),
+    ):
         table.add_row(key, value)
     support.stdout_console().print(table)
 
@@ -97,36 +110,55 @@ def _print_survey(info: dict) -> None:
     def vec(v: list[float]) -> str:
         return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
 
-    rows = [("format", str(info.get("format"))), ("dimension", f"{info['dim']}D"),
-            ("vertices", str(info["vertices"]))]
+    rows = [
+        ("format", str(info.get("format"))),
+        ("dimension", f"{info['dim']}D"),
+        ("vertices", str(info["vertices"])),
+    ]
     if "faces" in info:
-        rows += [("faces", str(info["faces"])),
-                 ("watertight", "yes" if info["watertight"] else "[red]no[/red]"),
-                 ("consistent winding", "yes" if info["winding_consistent"] else "[red]no[/red]"),
-                 ("connected pieces", str(info["pieces"])),
-                 ("surface area", f"{info['area']:.6g}")]
+        rows += [
+            ("faces", str(info["faces"])),
+            ("watertight", "yes" if info["watertight"] else "[red]no[/red]"),
+            ("consistent winding", "yes" if info["winding_consistent"] else "[red]no[/red]"),
+            ("connected pieces", str(info["pieces"])),
+            ("surface area", f"{info['area']:.6g}"),
+        ]
         if "volume" in info:
             rows.append(("volume", f"{info['volume']:.6g}"))
         if info["degenerate_faces"]:
             rows.append(("degenerate faces", f"[yellow]{info['degenerate_faces']}[/yellow]"))
         if "component_ids" in info:
-            rows.append(("component ids", ", ".join(f"{k}: {v} faces"
-                                                    for k, v in info["component_ids"].items())))
+            rows.append(
+                (
+                    "component ids",
+                    ", ".join(f"{k}: {v} faces" for k, v in info["component_ids"].items()),
+                )
+            )
     else:
-        rows += [("segments", str(info["segments"])),
-                 ("closed", "yes" if info["closed"] else "no"),
-                 ("length", f"{info['length']:.6g}")]
+        rows += [
+            ("segments", str(info["segments"])),
+            ("closed", "yes" if info["closed"] else "no"),
+            ("length", f"{info['length']:.6g}"),
+        ]
         if "enclosed_area" in info:
             rows.append(("enclosed area", f"{info['enclosed_area']:.6g} ({info['orientation']})"))
-    rows += [("bounds min", vec(b["min"])), ("bounds max", vec(b["max"])),
-             ("extent", vec(b["extent"]))]
+    rows += [
+        ("bounds min", vec(b["min"])),
+        ("bounds max", vec(b["max"])),
+        ("extent", vec(b["extent"])),
+    ]
     if info["duplicate_vertices"]:
         rows.append(("duplicate vertices", f"[yellow]{info['duplicate_vertices']}[/yellow]"))
     if info["sections"]:
         rows.append(("sections", ", ".join(f"{k} ({v})" for k, v in info["sections"].items())))
     lat = info["lattice"]
-    rows.append(("suggested lattice", "x".join(map(str, lat["shape"]))
-                 + f", padding {lat['padding']:g} (spacing {lat['spacing']:.3g})"))
+    rows.append(
+        (
+            "suggested lattice",
+            "x".join(map(str, lat["shape"]))
+            + f", padding {lat['padding']:g} (spacing {lat['spacing']:.3g})",
+        )
+    )
     for key, value in rows:
         table.add_row(key, value)
     console.print(table)
@@ -138,44 +170,104 @@ def _print_survey(info: dict) -> None:
 # ---------------------------------------------------------------------------------- deform
 @click.command()
 @click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
-@click.option("--output", "--out", "-o", "output", required=True,
-              type=click.Path(path_type=Path),
-              help="Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...); "
-                   "with --mesh, the deformed volume mesh (.su2 .vtu .cgns, or an OpenFOAM case "
-                   "directory).")
+@click.option(
+    "--output",
+    "--out",
+    "-o",
+    "output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Deformed geometry to write (format by suffix: .stl .tri .dat .vtu ...); "
+    "with --mesh, the deformed volume mesh (.su2 .vtu .cgns, or an OpenFOAM case "
+    "directory).",
+)
 @set_option()
-@click.option("--lattice-out", type=click.Path(dir_okay=False, path_type=Path),
-              help="Also write the deformed lattice as a Plot3D FFD file.")
-@click.option("--points", "points_in", type=click.Path(exists=True, path_type=Path),
-              help="Also deform this point set (.npy, .zarr, .h5), streamed in chunks.")
-@click.option("--points-out", type=click.Path(dir_okay=False, path_type=Path),
-              help="Where the deformed --points go (.npy, written whole or not at all).")
-@click.option("--mesh", "mesh_path", type=click.Path(exists=True, path_type=Path),
-              help="A volume mesh to deform with the same deformation (.su2 .vtu .cgns, or an "
-                   "OpenFOAM case / polyMesh directory); --output names the deformed mesh.")
-@click.option("--freeze-layers", default=2, show_default=True, type=click.IntRange(0, 3),
-              help="With --mesh: outer control layers held still (2: motion C1 across the "
-                   "lattice boundary).")
-@click.option("--allow-inverted", is_flag=True,
-              help="With --mesh: write the mesh even if the deformation inverts cells.")
-@click.option("--chunk", type=click.IntRange(min=1), default=None,
-              help="Points moved at a time for --points and --mesh (bounds the memory) "
-                   "[default: 1,000,000 for --points, all at once for --mesh].")
-@click.option("--cad", "cad_in", type=_EXISTING, default=None, metavar="IN.step",
-              help="A STEP/IGES model to deform too; --output then names the deformed CAD file.")
-@click.option("--cad-method", type=click.Choice(["refit", "transfer"]), default="refit",
-              show_default=True, help="Back to CAD by refitting the faces or by moving their poles.")
-@click.option("--cad-tolerance", type=click.FloatRange(min=0.0, min_open=True), default=None,
-              help="Refit tolerance in model units [default: 1e-4 of the model's size].")
+@click.option(
+    "--lattice-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the deformed lattice as a Plot3D FFD file.",
+)
+@click.option(
+    "--points",
+    "points_in",
+    type=click.Path(exists=True, path_type=Path),
+    help="Also deform this point set (.npy, .zarr, .h5), streamed in chunks.",
+)
+@click.option(
+    "--points-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Where the deformed --points go (.npy, written whole or not at all).",
+)
+@click.option(
+    "--mesh",
+    "mesh_path",
+    type=click.Path(exists=True, path_type=Path),
+    help="A volume mesh to deform with the same deformation (.su2 .vtu .cgns, or an "
+    "OpenFOAM case / polyMesh directory); --output names the deformed mesh.",
+)
+@click.option(
+    "--freeze-layers",
+    default=2,
+    show_default=True,
+    type=click.IntRange(0, 3),
+    help="With --mesh: outer control layers held still (2: motion C1 across the lattice boundary).",
+)
+@click.option(
+    "--allow-inverted",
+    is_flag=True,
+    help="With --mesh: write the mesh even if the deformation inverts cells.",
+)
+@click.option(
+    "--chunk",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Points moved at a time for --points and --mesh (bounds the memory) "
+    "[default: 1,000,000 for --points, all at once for --mesh].",
+)
+@click.option(
+    "--cad",
+    "cad_in",
+    type=_EXISTING,
+    default=None,
+    metavar="IN.step",
+    help="A STEP/IGES model to deform too; --output then names the deformed CAD file.",
+)
+@click.option(
+    "--cad-method",
+    type=click.Choice(["refit", "transfer"]),
+    default="refit",
+    show_default=True,
+    help="Back to CAD by refitting the faces or by moving their poles.",
+)
+@click.option(
+    "--cad-tolerance",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=None,
+    help="Refit tolerance in model units [default: 1e-4 of the model's size].",
+)
 @best_fit_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
-def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path | None,
-           points_in: Path | None, points_out: Path | None, mesh_path: Path | None,
-           freeze_layers: int, allow_inverted: bool, chunk: int | None,
-           cad_in: Path | None, cad_method: str, cad_tolerance: float | None,
-           best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
+def deform(
+    case_file: Path,
+    output: Path,
+    assignments: list,
+    lattice_out: Path | None,
+    points_in: Path | None,
+    points_out: Path | None,
+    mesh_path: Path | None,
+    freeze_layers: int,
+    allow_inverted: bool,
+    chunk: int | None,
+    cad_in: Path | None,
+    cad_method: str,
+    cad_tolerance: float | None,
+    best_fit: bool,
+    ignore_bounds: bool,
+    force: bool,
+    as_json: bool,
+) -> None:
     """Solve a parameterization file and write the deformed geometry (or volume mesh).
 
     Targets come from the file; --set changes some of them for this run.  Prints the residual
@@ -217,27 +309,43 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
             lattices, disps = _lattices(case.model, result.D)
             writers.append((lattice_out, lambda: write_lattice(lattice_out, lattices, disps)))
         if mesh_path is not None:  # quality checked before anything is written
-            quality = _deform_mesh(case, result, mesh_path, output, freeze_layers,
-                                   allow_inverted, chunk, force)
+            quality = _deform_mesh(
+                case, result, mesh_path, output, freeze_layers, allow_inverted, chunk, force
+            )
         if cad_in is not None:  # checked (deviation, gaps, validity) before it is written
             cad_report = _deform_cad(case, cad_in, output, cad_method, cad_tolerance)
         support.write_all(writers)  # every output, or none of them
         written = ([str(output)] if mesh_path is not None or cad_in is not None else []) + [
-            str(p) for p, _ in writers]
+            str(p) for p, _ in writers
+        ]
         if points_in is not None:  # streamed: its own file, written whole or not at all
             from ._stream import stream_points
 
-            stream_points(case.model, result.D, points_in, points_out,
-                          chunk=chunk or 1_000_000, force=force, show=not as_json)
+            stream_points(
+                case.model,
+                result.D,
+                points_in,
+                points_out,
+                chunk=chunk or 1_000_000,
+                force=force,
+                show=not as_json,
+            )
             written.append(str(points_out))
     support.warn_out_of_bounds(rows)
     summary = {
-        "case": str(case_file), "written": written, "max_residual": result.max_residual,
-        "energy": result.energy, "iterations": result.iterations, "converged": result.converged,
-        "max_displacement": float(np.linalg.norm(result.points - case.model.geometry.points,
-                                                 axis=1).max(initial=0.0)),
-        "timings": result.timings, "parameters": rows,
-        "targets_met": not missed, "missed": [m["name"] for m in missed],
+        "case": str(case_file),
+        "written": written,
+        "max_residual": result.max_residual,
+        "energy": result.energy,
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "max_displacement": float(
+            np.linalg.norm(result.points - case.model.geometry.points, axis=1).max(initial=0.0)
+        ),
+        "timings": result.timings,
+        "parameters": rows,
+        "targets_met": not missed,
+        "missed": [m["name"] for m in missed],
     }
     if quality is not None:
         summary["mesh_quality"] = quality.as_dict()
@@ -248,20 +356,31 @@ def deform(case_file: Path, output: Path, assignments: list, lattice_out: Path |
         return
     console = support.stdout_console()
     console.print(support.residual_table(rows, f"{case_file.name}: residuals"))
-    console.print(f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
-                  f"{result.iterations} iteration(s), max displacement "
-                  f"{summary['max_displacement']:.4g}")
+    console.print(
+        f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
+        f"{result.iterations} iteration(s), max displacement "
+        f"{summary['max_displacement']:.4g}"
+    )
     if missed:
         support.stderr_console().print(
             f"[yellow]best fit[/yellow]: {len(missed)} target(s) not met: "
-            + ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed))
+            + ", ".join(f"{m['name']} by {m['max_residual']:.3g}" for m in missed)
+        )
     if quality is not None:
         console.print(_quality_table(quality))
     console.print(f"wrote {', '.join(written)}")
 
 
-def _deform_mesh(case, result, mesh_path: Path, output: Path, freeze_layers: int,
-                 allow_inverted: bool, chunk: int | None, force: bool):
+def _deform_mesh(
+    case,
+    result,
+    mesh_path: Path,
+    output: Path,
+    freeze_layers: int,
+    allow_inverted: bool,
+    chunk: int | None,
+    force: bool,
+):
     """Move a volume mesh by the solved deformation; check it; write it."""
     from ..io.volume_files import read_volume_mesh, write_volume_mesh
     from ..volume.check import deform_checked
@@ -272,8 +391,9 @@ def _deform_mesh(case, result, mesh_path: Path, output: Path, freeze_layers: int
     d = case.model.deformer.dim
     coords = tuple(range(d)) if mesh.dim > d else None
     with support.status(f"embedding {mesh.n_points} mesh points"):
-        md = MeshDeformation(case.model.deformer, mesh, freeze_layers=freeze_layers,
-                             coordinates=coords, chunk=chunk)
+        md = MeshDeformation(
+            case.model.deformer, mesh, freeze_layers=freeze_layers, coordinates=coords, chunk=chunk
+        )
         md.check_surface(case.model.geometry.points)
     with support.status("deforming and checking the mesh"):
         deformed, report = deform_checked(md, result.D, allow_inverted=allow_inverted)
@@ -295,9 +415,16 @@ def _quality_table(report):
         ("inverted cells", b.n_inverted, a.n_inverted),
         ("min volume", f"{b.min_volume:.4g}", f"{a.min_volume:.4g}"),
         ("max skewness", f"{b.max_skewness:.4g}", f"{a.max_skewness:.4g}"),
-        ("max non-orthogonality", f"{b.max_non_orthogonality:.3f}", f"{a.max_non_orthogonality:.3f}"),
-        ("min scaled Jacobian", "-" if b.min_scaled_jacobian is None else f"{b.min_scaled_jacobian:.4g}",
-         "-" if a.min_scaled_jacobian is None else f"{a.min_scaled_jacobian:.4g}"),
+        (
+            "max non-orthogonality",
+            f"{b.max_non_orthogonality:.3f}",
+            f"{a.max_non_orthogonality:.3f}",
+        ),
+        (
+            "min scaled Jacobian",
+            "-" if b.min_scaled_jacobian is None else f"{b.min_scaled_jacobian:.4g}",
+            "-" if a.min_scaled_jacobian is None else f"{a.min_scaled_jacobian:.4g}",
+        ),
     ]:
         table.add_row(label, str(x), str(y))
     if report.fold is not None:
@@ -314,8 +441,10 @@ def _deform_cad(case, cad_in: Path, output: Path, method: str, tolerance: float 
     from ..errors import InputError
 
     if output.suffix.lower() not in CAD_SUFFIXES:
-        raise InputError(f"with --cad, --output must be a CAD file ({', '.join(CAD_SUFFIXES)}), "
-                         f"got {output.name!r}")
+        raise InputError(
+            f"with --cad, --output must be a CAD file ({', '.join(CAD_SUFFIXES)}), "
+            f"got {output.name!r}"
+        )
     model = read_cad(cad_in)
     if method == "refit":
         if tolerance is None:
@@ -326,9 +455,14 @@ def _deform_cad(case, cad_in: Path, output: Path, method: str, tolerance: float 
         deformed = pole_transfer(model, case.model)
     rep = deformed.report()
     write_cad(deformed, output, overwrite=True, protect=(cad_in, *case.sources))
-    return {"method": deformed.method, "max_deviation": rep["max_deviation"],
-            "rms_deviation": rep["rms_deviation"], "max_gap": rep["max_gap"],
-            "faces": len(model.faces), "poles": rep["poles"]}
+    return {
+        "method": deformed.method,
+        "max_deviation": rep["max_deviation"],
+        "rms_deviation": rep["rms_deviation"],
+        "max_gap": rep["max_gap"],
+        "faces": len(model.faces),
+        "poles": rep["poles"],
+    }
 
 
 def _lattices(model, D):
@@ -338,8 +472,7 @@ def _lattices(model, D):
     parts, disps, start = [], [], 0
     for part in model.deformer.parts:
         if not isinstance(part, Lattice):
-            raise InputError(f"--lattice-out needs lattice deformers; this case uses "
-                             f"{part.name!r}")
+            raise InputError(f"--lattice-out needs lattice deformers; this case uses {part.name!r}")
         parts.append(part)
         disps.append(D[start : start + part.n_control])
         start += part.n_control
@@ -350,16 +483,29 @@ def _lattices(model, D):
 @click.command()
 @click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
 @output_option("VTK file to write (.vtu or .vtk) with one point field per parameter value.")
-@click.option("--param", "params", multiple=True, metavar="NAME",
-              help="A parameter (all its components), one component (top.y) or a group input "
-                   "(tip.ry). Repeatable; default the design variables.")
+@click.option(
+    "--param",
+    "params",
+    multiple=True,
+    metavar="NAME",
+    help="A parameter (all its components), one component (top.y) or a group input "
+    "(tip.ry). Repeatable; default the design variables.",
+)
 @set_option()
 @best_fit_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
-def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assignments: list,
-                  best_fit: bool, ignore_bounds: bool, force: bool, as_json: bool) -> None:
+def sensitivities(
+    case_file: Path,
+    output: Path,
+    params: tuple[str, ...],
+    assignments: list,
+    best_fit: bool,
+    ignore_bounds: bool,
+    force: bool,
+    as_json: bool,
+) -> None:
     """Write the exact sensitivity fields dT/dX of the surface as VTK point data.
 
     The case is solved first (with --set values); the fields are at that solution.  Each field
@@ -371,8 +517,9 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
     from ..io import write_vtk
 
     if output.suffix.lower() not in (".vtu", ".vtk"):
-        raise click.BadParameter(f"{output.name!r}: the output must be .vtu or .vtk",
-                                 param_hint="'-o'")
+        raise click.BadParameter(
+            f"{output.name!r}: the output must be .vtu or .vtk", param_hint="'-o'"
+        )
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
@@ -395,9 +542,13 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
             fields[f"dT_d{label}"] = field
             norms[label] = float(np.linalg.norm(field, axis=1).max(initial=0.0))
         write_vtk(output, case.model.deformed_geometry(), fields)
-    summary = {"case": str(case_file), "written": [str(output)],
-               "fields": [f"dT_d{lab}" for lab in labels], "max_norm": norms,
-               "max_residual": result.max_residual}
+    summary = {
+        "case": str(case_file),
+        "written": [str(output)],
+        "fields": [f"dT_d{lab}" for lab in labels],
+        "max_norm": norms,
+        "max_residual": result.max_residual,
+    }
     if as_json:
         support.emit_json(summary)
         return
@@ -418,22 +569,44 @@ def sensitivities(case_file: Path, output: Path, params: tuple[str, ...], assign
 @click.argument("case_file", metavar="CASE.toml", type=_EXISTING)
 @output_option("PNG picture to write.")
 @set_option()
-@click.option("--lattice/--no-lattice", default=True, show_default=True,
-              help="Draw the control lattice.")
-@click.option("--labels/--no-labels", default=True, show_default=True,
-              help="Write parameter names next to their vertices.")
-@click.option("--sensitivity", "sensitivity", metavar="NAME",
-              help="Colour the surface by |dT/dX| for one parameter value (top.y, tip.tz).")
-@click.option("--normal", is_flag=True,
-              help="With --sensitivity: colour by the signed normal component n·dT/dX "
-                   "(outward positive), the part that changes the shape.")
+@click.option(
+    "--lattice/--no-lattice", default=True, show_default=True, help="Draw the control lattice."
+)
+@click.option(
+    "--labels/--no-labels",
+    default=True,
+    show_default=True,
+    help="Write parameter names next to their vertices.",
+)
+@click.option(
+    "--sensitivity",
+    "sensitivity",
+    metavar="NAME",
+    help="Colour the surface by |dT/dX| for one parameter value (top.y, tip.tz).",
+)
+@click.option(
+    "--normal",
+    is_flag=True,
+    help="With --sensitivity: colour by the signed normal component n·dT/dX "
+    "(outward positive), the part that changes the shape.",
+)
 @best_fit_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
-def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels: bool,
-         sensitivity: str | None, normal: bool, best_fit: bool, ignore_bounds: bool,
-         force: bool, as_json: bool) -> None:
+def plot(
+    case_file: Path,
+    output: Path,
+    assignments: list,
+    lattice: bool,
+    labels: bool,
+    sensitivity: str | None,
+    normal: bool,
+    best_fit: bool,
+    ignore_bounds: bool,
+    force: bool,
+    as_json: bool,
+) -> None:
     """Draw a parameterization: geometry, lattice, pilot points, parameters labelled.
 
     The baseline is dashed, the solved shape (with --set values) solid; design variables are
@@ -443,8 +616,9 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
     from ..case.picture import plot_case
 
     if output.suffix.lower() != ".png":
-        raise click.BadParameter(f"{output.name!r}: the picture is written as .png",
-                                 param_hint="'-o'")
+        raise click.BadParameter(
+            f"{output.name!r}: the picture is written as .png", param_hint="'-o'"
+        )
     with support.json_errors(as_json):
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
@@ -458,11 +632,22 @@ def plot(case_file: Path, output: Path, assignments: list, lattice: bool, labels
         if sensitivity is not None:
             field, field_label = _sensitivity_field(case, sensitivity, normal=normal)
         with support.status("drawing"):
-            plot_case(case, output, points=result.points, D=result.D, lattice=lattice,
-                      labels=labels, field=field, field_label=field_label)
-    summary = {"case": str(case_file), "written": [str(output)],
-               "parameters": [p.name for p in case.model.parameters],
-               "max_residual": result.max_residual}
+            plot_case(
+                case,
+                output,
+                points=result.points,
+                D=result.D,
+                lattice=lattice,
+                labels=labels,
+                field=field,
+                field_label=field_label,
+            )
+    summary = {
+        "case": str(case_file),
+        "written": [str(output)],
+        "parameters": [p.name for p in case.model.parameters],
+        "max_residual": result.max_residual,
+    }
     if field is not None:
         summary["sensitivity"] = {"quantity": sensitivity, "max_norm": float(field.max())}
     if as_json:
@@ -481,8 +666,10 @@ def _sensitivity_field(case, name: str, *, normal: bool = False) -> tuple[np.nda
     except InputError as exc:
         raise click.BadParameter(str(exc), param_hint="'--sensitivity'") from None
     if len(labels) != 1:
-        raise click.BadParameter(f"{name!r} has {len(labels)} values; name one of them: "
-                                 f"{', '.join(labels)}", param_hint="'--sensitivity'")
+        raise click.BadParameter(
+            f"{name!r} has {len(labels)} values; name one of them: {', '.join(labels)}",
+            param_hint="'--sensitivity'",
+        )
     _, S = case.sensitivities(labels)
     n, d = case.model.points.shape
     field = S[:, 0].reshape(n, d)

@@ -41,7 +41,9 @@ __all__ = ["Angle"]
 def _pair(pair: ArrayLike, what: str) -> tuple[int, int]:
     arr = np.asarray(pair)
     if arr.dtype.kind not in "iu" or arr.shape != (2,):
-        raise InputError(f"angle: `{what}` must be a pair of vertex indices (from, to), got {pair!r}")
+        raise InputError(
+            f"angle: `{what}` must be a pair of vertex indices (from, to), got {pair!r}"
+        )
     i, j = (int(x) for x in arr)
     if i == j:
         raise InputError(f"angle: `{what}` joins vertex {i} to itself; no direction")
@@ -133,8 +135,10 @@ class Angle(NonlinearParameter):
         i = geometry.nearest(mid + [0.5 * (hi[0] - lo[0]), 0, 0])
         j = geometry.nearest(mid + [0, 0.5 * (hi[1] - lo[1]), 0])
         k = geometry.nearest(mid + [0, 0, 0.5 * (hi[2] - lo[2])])
-        return [cls((i, j), (i, k)), cls((i, j), (k, a if a not in (i, j, k) else c),
-                                        axis=(0.0, 0.0, 1.0))]
+        return [
+            cls((i, j), (i, k)),
+            cls((i, j), (k, a if a not in (i, j, k) else c), axis=(0.0, 0.0, 1.0)),
+        ]
 
     @property
     def size(self) -> int:
@@ -154,28 +158,33 @@ class Angle(NonlinearParameter):
         if self.axis is not None and d != 3:
             raise InputError(f"{self.label}: `axis` only applies to a 3D geometry")
         if self.direction is not None and self.direction.size != d:
-            raise InputError(f"{self.label}: `direction` has {self.direction.size} entries for "
-                             f"a {d}D geometry")
+            raise InputError(
+                f"{self.label}: `direction` has {self.direction.size} entries for a {d}D geometry"
+            )
         k = self.vertices.size
         M = np.zeros((2 * d, k * d))
         eye = np.eye(d)
         i, j = self._pos[0], self._pos[1]
-        M[:d, j * d:(j + 1) * d] += eye
-        M[:d, i * d:(i + 1) * d] -= eye
+        M[:d, j * d : (j + 1) * d] += eye
+        M[:d, i * d : (i + 1) * d] -= eye
         if self.second is not None:
             kk, ll = self._pos[2], self._pos[3]
-            M[d:, ll * d:(ll + 1) * d] += eye
-            M[d:, kk * d:(kk + 1) * d] -= eye
+            M[d:, ll * d : (ll + 1) * d] += eye
+            M[d:, kk * d : (kk + 1) * d] -= eye
         self._M = M
         u, w = self._directions(P)
         for vec, what in ((u, "first"), (w, "second")):
             seen = vec if self.axis is None else vec - (vec @ self.axis) * self.axis
-            ref = self.length_scale if (what == "first" or self.direction is None) \
+            ref = (
+                self.length_scale
+                if (what == "first" or self.direction is None)
                 else float(np.linalg.norm(vec))
+            )
             if np.linalg.norm(seen) <= 1e-12 * ref:
                 extra = " (it is parallel to `axis`)" if self.axis is not None else ""
-                raise InputError(f"{self.label}: the {what} direction has zero length on the "
-                                 f"baseline{extra}")
+                raise InputError(
+                    f"{self.label}: the {what} direction has zero length on the baseline{extra}"
+                )
         s, c = self._sin_cos(u, w)
         if not self.signed and s <= 1e-6 * np.hypot(s, c):
             raise InputError(
@@ -185,9 +194,12 @@ class Angle(NonlinearParameter):
         self._ref = float(np.arctan2(s, c))
         if not self.signed:
             self.target_domain = TargetDomain(
-                0.0, np.pi, open_lower=True, open_upper=True,
+                0.0,
+                np.pi,
+                open_lower=True,
+                open_upper=True,
                 reason="an unsigned 3D angle lies strictly between 0 and pi (no derivative at "
-                       "either end); give an `axis` for a signed angle",
+                "either end); give an `axis` for a signed angle",
             )
 
     # ------------------------------------------------------------------ kernels
@@ -220,8 +232,10 @@ class Angle(NonlinearParameter):
             q = np.cross(u, w)
             s = float(np.linalg.norm(q))
             if s <= 1e-14 * np.linalg.norm(u) * np.linalg.norm(w):
-                raise self._degenerate("the two directions have become parallel; the unsigned "
-                                       "angle is not differentiable there (give an `axis`)")
+                raise self._degenerate(
+                    "the two directions have become parallel; the unsigned "
+                    "angle is not differentiable there (give an `axis`)"
+                )
             qh = q / s
             Q = np.concatenate([-skew(w), skew(u)], axis=1)  # ∂q/∂(u, w)
             ds = Q.T @ qh
@@ -243,8 +257,10 @@ class Angle(NonlinearParameter):
         if order == 1:
             return grad, None
         H = (c * hs - s * hc) / rho2
-        H += ((s * s - c * c) * (np.outer(ds, dc) + np.outer(dc, ds))
-              - 2 * s * c * (np.outer(ds, ds) - np.outer(dc, dc))) / rho2**2
+        H += (
+            (s * s - c * c) * (np.outer(ds, dc) + np.outer(dc, ds))
+            - 2 * s * c * (np.outer(ds, ds) - np.outer(dc, dc))
+        ) / rho2**2
         return grad, H
 
     def _sin_cos(self, u: NDArray, w: NDArray) -> tuple[float, float]:

@@ -67,24 +67,28 @@ class EnclosedArea(NonlinearParameter):
     kind: ClassVar[str] = "enclosed-area"
     #: the area is measured with the baseline's orientation, so it is positive
     target_domain = TargetDomain(
-        0.0, open_lower=True,
+        0.0,
+        open_lower=True,
         reason="an area of zero or less turns the outline inside out (it would cross itself)",
     )
 
-    def __init__(self, loop: ArrayLike, *, planar_tol: float = 1e-6,
-                 name: str | None = None) -> None:
+    def __init__(
+        self, loop: ArrayLike, *, planar_tol: float = 1e-6, name: str | None = None
+    ) -> None:
         super().__init__(loop, name=name)
         if self.vertices.size < 3:
-            raise InputError(f"{self.label}: a loop needs at least 3 vertices, got "
-                             f"{self.vertices.size}")
+            raise InputError(
+                f"{self.label}: a loop needs at least 3 vertices, got {self.vertices.size}"
+            )
         if np.unique(self.vertices).size != self.vertices.size:
             raise InputError(f"{self.label}: repeated vertex in `loop`")
         self.planar_tol = float(planar_tol)
         self._sign = 1.0
 
     @classmethod
-    def of(cls, geometry: Geometry, section: str | None = None, *,
-           name: str | None = None) -> EnclosedArea:
+    def of(
+        cls, geometry: Geometry, section: str | None = None, *, name: str | None = None
+    ) -> EnclosedArea:
         """The area of a whole closed 2D polyline, or of a named section loop.
 
         Parameters
@@ -95,8 +99,9 @@ class EnclosedArea(NonlinearParameter):
         """
         if section is not None:
             if section not in geometry.sections:
-                raise InputError(f"no section {section!r}; sections: "
-                                 f"{', '.join(geometry.sections) or 'none'}")
+                raise InputError(
+                    f"no section {section!r}; sections: {', '.join(geometry.sections) or 'none'}"
+                )
             return cls(geometry.sections[section], name=name)
         if geometry.dim != 2 or geometry.faces is not None or not geometry.closed:
             raise InputError("EnclosedArea.of needs a closed 2D polyline or a `section` name")

@@ -112,8 +112,10 @@ class Collinearity(ResidualParameter):
         ell = float(np.linalg.norm(L))
         if ell <= 1e-12 * self.length_scale:
             a, b = int(self.vertices[0]), int(self.vertices[-1])
-            raise InputError(f"{self.label}: the end vertices {a} and {b} coincide on the "
-                             "baseline; there is no line")
+            raise InputError(
+                f"{self.label}: the end vertices {a} and {b} coincide on the "
+                "baseline; there is no line"
+            )
         if geometry.dim == 3:
             self._e0 = L / ell
             self._frame = normal_frame(self._e0)
@@ -126,8 +128,10 @@ class Collinearity(ResidualParameter):
         if s <= 1e-300:
             raise self._degenerate("the end vertices coincide; the line is undefined")
         if P.shape[1] == 3 and (L @ self._e0) <= MIN_COS * np.sqrt(s):
-            raise self._degenerate("the line has turned nearly 90 degrees from its baseline "
-                                   "direction; rebase the model to re-frame it")
+            raise self._degenerate(
+                "the line has turned nearly 90 degrees from its baseline "
+                "direction; rebase the model to re-frame it"
+            )
         return P[1:-1] - P[0], L, s
 
     def value(self, P: NDArray) -> NDArray:
@@ -161,9 +165,11 @@ class Collinearity(ResidualParameter):
             nL = N.T @ L  # (2,)
             Pi = np.eye(3) - np.outer(L, L) / s
             gd = np.repeat((N.T @ Pi)[None], m, axis=0).reshape(2 * m, 3)
-            gL = (-beta[:, None, None] / s * N.T[None]
-                  - nL[None, :, None] * D[:, None, :] / s
-                  + 2 * beta[:, None, None] * nL[None, :, None] * L[None, None, :] / s**2)
+            gL = (
+                -beta[:, None, None] / s * N.T[None]
+                - nL[None, :, None] * D[:, None, :] / s
+                + 2 * beta[:, None, None] * nL[None, :, None] * L[None, None, :] / s**2
+            )
             gL = gL.reshape(2 * m, 3)
             elems = np.repeat(self._elements(), 2, axis=0)
         g = self._to_vertices(gd, gL)  # (rows, 3, d)
@@ -184,8 +190,11 @@ class Collinearity(ResidualParameter):
             Dp = np.stack([-D[:, 1], D[:, 0]], axis=1)
             Rp = np.array([[0.0, -1.0], [1.0, 0.0]])
             HdL = np.broadcast_to(Rp / ell - np.outer(Lp, L) / ell**3, (m, 2, 2))
-            HLL = ((Dp[:, :, None] * L[None, None, :] + L[None, :, None] * Dp[:, None, :]) / ell**3
-                   - c[:, None, None] * eye / ell**3 + 3 * c[:, None, None] * LL / ell**5)
+            HLL = (
+                (Dp[:, :, None] * L[None, None, :] + L[None, :, None] * Dp[:, None, :]) / ell**3
+                - c[:, None, None] * eye / ell**3
+                + 3 * c[:, None, None] * LL / ell**5
+            )
             HdL = w[:, None, None] * HdL
             HLL = w[:, None, None] * HLL
         else:
@@ -193,16 +202,24 @@ class Collinearity(ResidualParameter):
             alpha = om @ L
             beta = D @ L
             a3, b3 = alpha[:, None, None], beta[:, None, None]
-            HdL = (-(a3 * eye + L[None, :, None] * om[:, None, :]) / s + 2 * a3 * LL / s**2)
+            HdL = -(a3 * eye + L[None, :, None] * om[:, None, :]) / s + 2 * a3 * LL / s**2
             X = b3 * om[:, :, None] + a3 * D[:, :, None]  # (m, 3, 1): βω + αd
             Xv = X[..., 0]
-            HLL = -((om[:, :, None] * D[:, None, :] + D[:, :, None] * om[:, None, :]) / s
-                    - 2 * Xv[:, :, None] * L[None, None, :] / s**2
-                    - 2 * L[None, :, None] * Xv[:, None, :] / s**2
-                    - 2 * a3 * b3 * eye / s**2 + 8 * a3 * b3 * LL / s**3)
+            HLL = -(
+                (om[:, :, None] * D[:, None, :] + D[:, :, None] * om[:, None, :]) / s
+                - 2 * Xv[:, :, None] * L[None, None, :] / s**2
+                - 2 * L[None, :, None] * Xv[:, None, :] / s**2
+                - 2 * a3 * b3 * eye / s**2
+                + 8 * a3 * b3 * LL / s**3
+            )
         Z = np.zeros((m, d, d))
-        Hy = np.concatenate([np.concatenate([Z, HdL], axis=2),
-                             np.concatenate([HdL.transpose(0, 2, 1), HLL], axis=2)], axis=1)
+        Hy = np.concatenate(
+            [
+                np.concatenate([Z, HdL], axis=2),
+                np.concatenate([HdL.transpose(0, 2, 1), HLL], axis=2),
+            ],
+            axis=1,
+        )
         M = np.block([[-eye, eye, 0 * eye], [-eye, 0 * eye, eye]])  # (a, p, b) -> (d, L)
         blocks = np.einsum("ki,mkl,lj->mij", M, Hy, M)
         return assemble_blocks(self._elements(), blocks, self.vertices.size)

@@ -52,9 +52,10 @@ class Distance(NonlinearParameter):
     kind: ClassVar[str] = "distance"
     #: a distance is positive; at 0 it has no derivative (no direction between the vertices)
     target_domain = TargetDomain(
-        0.0, open_lower=True,
+        0.0,
+        open_lower=True,
         reason="a distance is positive, and at 0 it has no derivative; to make two vertices "
-               "coincide use a RelativePosition (linear) instead",
+        "coincide use a RelativePosition (linear) instead",
     )
 
     def __init__(self, vertex_i: int, vertex_j: int, *, name: str | None = None) -> None:

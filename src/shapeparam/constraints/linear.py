@@ -21,7 +21,7 @@ from ..core.parameter import AXES, ShapeParameter, parse_components
 from ..errors import InputError
 from ..geometry import Geometry
 
-__all__ = ["PilotPoint", "RelativePosition", "FixedRegion", "LinearConstraint"]
+__all__ = ["FixedRegion", "LinearConstraint", "PilotPoint", "RelativePosition"]
 
 
 class _ComponentParameter(ShapeParameter):
@@ -220,9 +220,7 @@ class FixedRegion(_ComponentParameter):
         k, d = P.shape
         nc = comps.size
         cols = (np.arange(k)[:, None] * d + comps[None, :]).reshape(-1)
-        return sps.csr_array(
-            (np.ones(k * nc), (np.arange(k * nc), cols)), shape=(k * nc, k * d)
-        )
+        return sps.csr_array((np.ones(k * nc), (np.arange(k * nc), cols)), shape=(k * nc, k * d))
 
 
 class LinearConstraint(ShapeParameter):
@@ -246,12 +244,16 @@ class LinearConstraint(ShapeParameter):
         b, c = n // 3, (2 * n) // 3
         M = np.random.default_rng(9).normal(size=(2, 2 * geometry.dim))
         return [cls([b, c], M)]
+
     linear: ClassVar[bool] = True
 
     def __init__(self, vertices: ArrayLike, matrix: Any, *, name: str | None = None) -> None:
         super().__init__(vertices, name=name)
-        M = sps.csr_array(matrix) if sps.issparse(matrix) else sps.csr_array(np.atleast_2d(
-            np.asarray(matrix, dtype=np.float64)))
+        M = (
+            sps.csr_array(matrix)
+            if sps.issparse(matrix)
+            else sps.csr_array(np.atleast_2d(np.asarray(matrix, dtype=np.float64)))
+        )
         if not np.isfinite(M.data).all():
             raise InputError(f"{self.label}: `matrix` has a non-finite entry")
         self.matrix = M

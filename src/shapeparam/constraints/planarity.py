@@ -105,8 +105,9 @@ class Planarity(ResidualParameter):
         N = np.cross(P[b] - P[a], P[c] - P[a])
         extent = float(np.max(P.max(axis=0) - P.min(axis=0)))
         if len({a, b, c}) < 3 or np.linalg.norm(N) <= 1e-10 * extent**2:
-            raise InputError(f"{self.label}: the vertices are collinear on the baseline; "
-                             "they span no plane")
+            raise InputError(
+                f"{self.label}: the vertices are collinear on the baseline; they span no plane"
+            )
         self._anchors = (a, b, c)
         self._others = np.setdiff1d(np.arange(self.vertices.size), [a, b, c])
 
@@ -141,8 +142,9 @@ class Planarity(ResidualParameter):
         ga = mu @ self._G(P)  # (r, 9) through N
         ga[:, 0:3] -= n  # through q = p_i − a
         rows = np.concatenate([np.repeat(np.arange(r), 3), np.repeat(np.arange(r), 9)])
-        cols = np.concatenate([(self._others[:, None] * 3 + np.arange(3)).ravel(),
-                               np.tile(self._anchor_cols(), r)])
+        cols = np.concatenate(
+            [(self._others[:, None] * 3 + np.arange(3)).ravel(), np.tile(self._anchor_cols(), r)]
+        )
         vals = np.concatenate([np.tile(n, r), ga.ravel()])
         return sps.csr_array((vals, (rows, cols)), shape=(r, 3 * self.vertices.size))
 
@@ -162,8 +164,8 @@ class Planarity(ResidualParameter):
         G[:, self._anchor_cols()] = self._G(P)
         Qm = np.zeros((3, 3 * k))
         for i, wi in zip(self._others, w):
-            Qm[:, 3 * i:3 * i + 3] += wi * np.eye(3)
-        Qm[:, 3 * a:3 * a + 3] -= w.sum() * np.eye(3)
+            Qm[:, 3 * i : 3 * i + 3] += wi * np.eye(3)
+        Qm[:, 3 * a : 3 * a + 3] -= w.sum() * np.eye(3)
         Gs, Qs = sps.csr_array(G), sps.csr_array(Qm)
         H = Gs.T @ sps.csr_array(HNN @ G + HNq @ Qm) + Qs.T @ sps.csr_array(HNq @ G)
         # second derivative of μ·N (μ fixed): blocks −[μ]× at (a,b), (b,c), (c,a)
@@ -176,8 +178,10 @@ class Planarity(ResidualParameter):
                 rows.append((3 * x + rr).ravel())
                 cols.append((3 * y + cc).ravel())
                 vals.append(blk.ravel())
-        H = H + sps.csr_array((np.concatenate(vals), (np.concatenate(rows),
-                               np.concatenate(cols))), shape=(3 * k, 3 * k))
+        H = H + sps.csr_array(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(3 * k, 3 * k),
+        )
         return sps.csr_array(H)
 
     def describe(self) -> dict[str, Any]:

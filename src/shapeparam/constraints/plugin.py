@@ -33,8 +33,12 @@ def shapeparam_register_constraints(registry: Registry) -> None:
     distance, areas, volume, angle, collinearity and planarity parameters."""
     from . import linear
 
-    for cls in (linear.PilotPoint, linear.RelativePosition, linear.FixedRegion,
-                linear.LinearConstraint):
+    for cls in (
+        linear.PilotPoint,
+        linear.RelativePosition,
+        linear.FixedRegion,
+        linear.LinearConstraint,
+    ):
         registry.add_parameter(cls.kind, cls)
     for name, path in NONLINEAR.items():
         registry.add_parameter(name, path, description=_DESCRIPTIONS[name])

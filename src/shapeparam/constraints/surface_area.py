@@ -79,9 +79,7 @@ class SurfaceArea(NonlinearParameter):
     """
 
     kind: ClassVar[str] = "surface-area"
-    target_domain = TargetDomain(
-        0.0, open_lower=True, reason="a surface area is positive"
-    )
+    target_domain = TargetDomain(0.0, open_lower=True, reason="a surface area is positive")
 
     def __init__(self, faces: ArrayLike, *, name: str | None = None) -> None:
         faces_g, verts, local = local_faces(faces, name or self.kind)
@@ -90,8 +88,9 @@ class SurfaceArea(NonlinearParameter):
         self._local = local
 
     @classmethod
-    def of(cls, geometry: Geometry, faces: ArrayLike | None = None, *,
-           name: str | None = None) -> SurfaceArea:
+    def of(
+        cls, geometry: Geometry, faces: ArrayLike | None = None, *, name: str | None = None
+    ) -> SurfaceArea:
         """The area of ``geometry``'s triangles, or of the faces with indices ``faces``."""
         if geometry.faces is None:
             raise InputError("SurfaceArea.of needs a geometry with faces")
@@ -118,8 +117,9 @@ class SurfaceArea(NonlinearParameter):
         tiny = nn <= 1e-14 * self.length_scale**2
         if tiny.any():
             f = int(np.flatnonzero(tiny)[0])
-            raise InputError(f"{self.label}: face {self.faces[f].tolist()} has zero area on "
-                             "the baseline")
+            raise InputError(
+                f"{self.label}: face {self.faces[f].tolist()} has zero area on the baseline"
+            )
 
     def _normals(self, P: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         X, N, nn = face_normals(np.asarray(P, dtype=np.float64), self._local)
@@ -147,8 +147,8 @@ class SurfaceArea(NonlinearParameter):
         H = np.einsum("mki,mkl,mlj->mij", G, proj, G) / nn[:, None, None]
         S = -skew(n)  # ∇²(n̂·N) block (a, b) = (b, c) = (c, a)
         for p, q in ((0, 1), (1, 2), (2, 0)):
-            H[:, 3 * p:3 * p + 3, 3 * q:3 * q + 3] += S
-            H[:, 3 * q:3 * q + 3, 3 * p:3 * p + 3] -= S
+            H[:, 3 * p : 3 * p + 3, 3 * q : 3 * q + 3] += S
+            H[:, 3 * q : 3 * q + 3, 3 * p : 3 * p + 3] -= S
         return assemble_blocks(self._local, 0.5 * w * H, self.vertices.size)
 
     def describe(self) -> dict[str, Any]:

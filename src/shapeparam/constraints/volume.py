@@ -65,10 +65,14 @@ def check_closed(faces: NDArray, what: str) -> None:
         a, b = divmod(int(keys[e]), n)
         users = owner[inverse == e].tolist()
         if counts[e] == 1:
-            raise InputError(f"{what}: the surface is open: edge ({a}, {b}) belongs to face "
-                             f"{users[0]} only; the enclosed volume needs a closed surface")
-        raise InputError(f"{what}: the surface is non-manifold: edge ({a}, {b}) is shared by "
-                         f"{counts[e]} faces {users}")
+            raise InputError(
+                f"{what}: the surface is open: edge ({a}, {b}) belongs to face "
+                f"{users[0]} only; the enclosed volume needs a closed surface"
+            )
+        raise InputError(
+            f"{what}: the surface is non-manifold: edge ({a}, {b}) is shared by "
+            f"{counts[e]} faces {users}"
+        )
     directed = tails * n + heads
     dkeys, dinv, dcounts = np.unique(directed, return_inverse=True, return_counts=True)
     twice = np.flatnonzero(dcounts > 1)
@@ -76,8 +80,10 @@ def check_closed(faces: NDArray, what: str) -> None:
         e = int(twice[0])
         a, b = divmod(int(dkeys[e]), n)
         users = owner[dinv == e].tolist()
-        raise InputError(f"{what}: inconsistent orientation: faces {users} both traverse edge "
-                         f"{a} -> {b}; orient all faces the same way (outward or inward)")
+        raise InputError(
+            f"{what}: inconsistent orientation: faces {users} both traverse edge "
+            f"{a} -> {b}; orient all faces the same way (outward or inward)"
+        )
 
 
 class EnclosedVolume(NonlinearParameter):
@@ -109,7 +115,8 @@ class EnclosedVolume(NonlinearParameter):
     kind: ClassVar[str] = "volume"
     #: the volume is measured with the baseline's orientation, so it is positive
     target_domain = TargetDomain(
-        0.0, open_lower=True,
+        0.0,
+        open_lower=True,
         reason="a volume of zero or less flattens the surface or turns it inside out",
     )
 
@@ -181,21 +188,34 @@ class EnclosedVolume(NonlinearParameter):
         Q = Q - Q.mean(axis=0)
         opp, edge, sign = self._edges()
         n_edges = self._edge_ends[0].size
-        s = np.stack([np.bincount(edge, weights=-sign * Q[opp, j], minlength=n_edges)
-                      for j in range(3)], axis=1) * w  # (E, 3): block (a, b) = [s]×
+        s = (
+            np.stack(
+                [np.bincount(edge, weights=-sign * Q[opp, j], minlength=n_edges) for j in range(3)],
+                axis=1,
+            )
+            * w
+        )  # (E, 3): block (a, b) = [s]×
         a, b = self._edge_ends
         k = self.vertices.size
         # [s]× entries: (0,1) −s2, (0,2) s1, (1,0) s2, (1,2) −s0, (2,0) −s1, (2,1) s0
-        pattern = ((0, 1, 2, -1.0), (0, 2, 1, 1.0), (1, 0, 2, 1.0), (1, 2, 0, -1.0),
-                   (2, 0, 1, -1.0), (2, 1, 0, 1.0))
+        pattern = (
+            (0, 1, 2, -1.0),
+            (0, 2, 1, 1.0),
+            (1, 0, 2, 1.0),
+            (1, 2, 0, -1.0),
+            (2, 0, 1, -1.0),
+            (2, 1, 0, 1.0),
+        )
         rows, cols, vals = [], [], []
         for i, j, c, sg in pattern:
             v = sg * s[:, c]
             rows += [3 * a + i, 3 * b + i]
             cols += [3 * b + j, 3 * a + j]
             vals += [v, -v]  # block (b, a) = [s]×ᵀ = −[s]×
-        return sps.csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=(3 * k, 3 * k))
+        return sps.csr_array(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(3 * k, 3 * k),
+        )
 
     def _edges(self) -> tuple[NDArray, NDArray, NDArray]:
         """Per directed edge of the faces (local numbering), cached: the opposite corner, the

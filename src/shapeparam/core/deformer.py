@@ -283,8 +283,11 @@ class Deformer(ABC):
 def _init_parameters(cls: type) -> dict[str, inspect.Parameter]:
     """The named parameters of ``cls.__init__`` (no ``self``, ``*args``, ``**kwargs``)."""
     params = inspect.signature(cls.__init__).parameters
-    return {n: p for n, p in params.items() if n != "self"
-            and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
+    return {
+        n: p
+        for n, p in params.items()
+        if n != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+    }
 
 
 class CompositeDeformer(Deformer):

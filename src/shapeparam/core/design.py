@@ -314,14 +314,17 @@ class Design:
             x = np.array([val[n][0] for n in m.inputs], dtype=np.float64)
             y = np.asarray(m.evaluate(x), dtype=np.float64).reshape(-1)
             if y.size != m.output_size:
-                raise InputError(f"{type(m).__name__} returned {y.size} values, expected "
-                                 f"{m.output_size}")
+                raise InputError(
+                    f"{type(m).__name__} returned {y.size} values, expected {m.output_size}"
+                )
             G = None
             if with_jacobian:
                 Jm = np.asarray(m.jacobian(x), dtype=np.float64)
                 if Jm.shape != (m.output_size, len(m.inputs)):
-                    raise InputError(f"{type(m).__name__} returned a jacobian of shape "
-                                     f"{Jm.shape}, expected {(m.output_size, len(m.inputs))}")
+                    raise InputError(
+                        f"{type(m).__name__} returned a jacobian of shape "
+                        f"{Jm.shape}, expected {(m.output_size, len(m.inputs))}"
+                    )
                 Jin = np.concatenate([jac[n] for n in m.inputs]) if m.inputs else np.zeros((0, p))
                 G = Jm @ Jin
             start = 0
@@ -346,7 +349,9 @@ class Design:
                 out[sl] = jac[name]
         return out[:, cols]
 
-    def _variable_columns(self, variables: Iterable[str] | None, free: Mapping[str, float]) -> NDArray:
+    def _variable_columns(
+        self, variables: Iterable[str] | None, free: Mapping[str, float]
+    ) -> NDArray:
         names = list(free)
         if variables is None:
             return np.arange(len(names))

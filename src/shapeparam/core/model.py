@@ -38,11 +38,11 @@ from ..errors import InputError, ShapeParamError, SolveError
 from ..geometry import Geometry
 from .deformer import Deformer, Embedding, expand_basis
 from .energy import Energy
+from .limits import check_factorization_size
 from .newton import NewtonKKT, NewtonOutcome, NonlinearProblem
 from .orientation import FoldCheck
 from .parameter import ShapeParameter
 from .result import SolveResult
-from .limits import check_factorization_size
 from .sanity import DISPLACEMENT_LIMIT, check_solution
 from .solver import DENSE_LIMIT, KKTFactorization, factorize
 from .stacked import ParameterStack, StackedParameters
@@ -82,10 +82,12 @@ def check_solve_controls(
         except (TypeError, ValueError):
             s = float("nan")
         if not s > 0:  # NaN fails too
-            raise InputError(f"`max_time` must be a positive number of seconds or None, "
-                             f"got {max_time!r}")
+            raise InputError(
+                f"`max_time` must be a positive number of seconds or None, got {max_time!r}"
+            )
         max_time = s
     return t, mi, mt, max_time
+
 
 Handle = ShapeParameter | str
 
@@ -244,7 +246,9 @@ class ShapeModel:
             try:
                 return cls(**dict(options or {}))
             except TypeError as exc:
-                raise InputError(f"energy {energy!r}: bad options {dict(options or {})}: {exc}") from exc
+                raise InputError(
+                    f"energy {energy!r}: bad options {dict(options or {})}: {exc}"
+                ) from exc
         raise InputError(f"`energy` must be an Energy or a registry name, got {energy!r}")
 
     # ------------------------------------------------------------------ properties
@@ -460,11 +464,17 @@ class ShapeModel:
             return self._system
         d = self._deformer.dim
         N = self._deformer.n_dof
-        method = self.solver if self.solver != "auto" else ("dense" if N <= DENSE_LIMIT else "sparse")
+        method = (
+            self.solver if self.solver != "auto" else ("dense" if N <= DENSE_LIMIT else "sparse")
+        )
         check_factorization_size(N, self.n_values, d, method)  # before any assembly
         stack = ParameterStack.of(self._params, d)
         verts = stack.vertices
-        W = self._embedding.rows(verts) if verts.size else sps.csr_array((0, self._deformer.n_control))
+        W = (
+            self._embedding.rows(verts)
+            if verts.size
+            else sps.csr_array((0, self._deformer.n_control))
+        )
         Wx = expand_basis(W, d)
         linear = stack.linear and self._energy.is_quadratic
         sys = _System(stack, W, Wx, self._geometry.points[verts], linear)
@@ -479,11 +489,13 @@ class ShapeModel:
         """The matrices and stacked parameters the Newton–KKT iteration works from."""
         energy, deformer = self._energy, self._deformer
         term = None if energy.is_quadratic else (lambda D: energy.linear_term(deformer, D))
-        return NonlinearProblem(K=self.K, W=sys.W, P0=sys.P0, stack=sys.stack,
-                                size=self._scale(), linear_term=term)
+        return NonlinearProblem(
+            K=self.K, W=sys.W, P0=sys.P0, stack=sys.stack, size=self._scale(), linear_term=term
+        )
 
-    def stacked(self, points: ArrayLike | None = None, *,
-                weights: ArrayLike | None = None) -> StackedParameters:
+    def stacked(
+        self, points: ArrayLike | None = None, *, weights: ArrayLike | None = None
+    ) -> StackedParameters:
         """The parameters' values, jacobian (and weighted Hessian) at the current surface.
 
         Parameters
@@ -550,8 +562,13 @@ class ShapeModel:
         controls = check_solve_controls(
             tol=self.tol if tol is None else tol,
             max_iter=mi,
-            max_total_iter=(max_total_iter if max_total_iter is not None
-                            else self.max_total_iter if max_iter is None else None),
+            max_total_iter=(
+                max_total_iter
+                if max_total_iter is not None
+                else self.max_total_iter
+                if max_iter is None
+                else None
+            ),
             max_time=self.max_time if max_time is None else max_time,
         )
         saved = dict(self._targets)
@@ -568,8 +585,9 @@ class ShapeModel:
         self.result = result
         return result
 
-    def _solve(self, tol: float, max_iter: int, max_total_iter: int,
-               max_time: float | None) -> SolveResult:
+    def _solve(
+        self, tol: float, max_iter: int, max_total_iter: int, max_time: float | None
+    ) -> SolveResult:
         t0 = time.perf_counter()
         sys = self._build_system()
         t1 = time.perf_counter()
@@ -579,8 +597,9 @@ class ShapeModel:
             D = flat.reshape(self._D.shape)
             iterations, history = 1, []
         else:
-            out = self._newton(sys, X, tol=tol, max_iter=max_iter,
-                               max_total_iter=max_total_iter, max_time=max_time)
+            out = self._newton(
+                sys, X, tol=tol, max_iter=max_iter, max_total_iter=max_total_iter, max_time=max_time
+            )
             D, iterations, history = out.D.reshape(self._D.shape), out.iterations, out.history
         t2 = time.perf_counter()
         points = self._embedding.apply(D)
@@ -591,8 +610,14 @@ class ShapeModel:
             history = [float(np.abs(X - vals).max()) if X.size else 0.0]
         flat = D.reshape(-1)
         energy = float(flat @ (self.K @ flat))
-        check_solution(D, points, energy, size=self._scale(), limit=self.displacement_limit,
-                       condition=getattr(sys.fac, "condition", None))
+        check_solution(
+            D,
+            points,
+            energy,
+            size=self._scale(),
+            limit=self.displacement_limit,
+            condition=getattr(sys.fac, "condition", None),
+        )
         names = self.names
         sl = [slice(a, b) for a, b in zip(sys.offsets[:-1], sys.offsets[1:])]
         if self._folds is None:
@@ -600,8 +625,9 @@ class ShapeModel:
         flipped = self._folds.folded(points)
         if flipped.size and self.flips == "raise":
             word = self._folds.word
-            shown = ", ".join(map(str, flipped[:8].tolist())) + (", ..." if flipped.size > 8
-                                                                 else "")
+            shown = ", ".join(map(str, flipped[:8].tolist())) + (
+                ", ..." if flipped.size > 8 else ""
+            )
             raise SolveError(
                 f"the solve turned {flipped.size} of {len(self._folds.elements)} {word}s over "
                 f"({word}s {shown}): the targets ask for a surface that folds onto itself; "
@@ -629,20 +655,31 @@ class ShapeModel:
         return max(float(np.max(b[1] - b[0])), 1e-300)
 
     def _newton(
-        self, sys: _System, X: NDArray, *, tol: float, max_iter: int, max_total_iter: int,
+        self,
+        sys: _System,
+        X: NDArray,
+        *,
+        tol: float,
+        max_iter: int,
+        max_total_iter: int,
         max_time: float | None,
     ) -> NewtonOutcome:
         """Newton–KKT iteration of Eq. 8 from the current deformation (see
         :class:`~shapeparam.core.newton.NewtonKKT`).
 
         The full target change is tried first; if that stage fails, the targets are reached by
-        continuation (:meth:`NewtonKKT.run <shapeparam.core.newton.NewtonKKT.run>`).  ``history`` holds the max residual after each
-        iteration (against the targets of the stage it belongs to).  Raises
-        :class:`SolveError` with the residuals; nothing of the model is changed here.
+        continuation (:meth:`NewtonKKT.run <shapeparam.core.newton.NewtonKKT.run>`).
+        ``history`` holds the max residual after each iteration (against the targets of the
+        stage it belongs to).  Raises :class:`SolveError` with the residuals; nothing of the model is changed here.
         """
-        newton = NewtonKKT(self._nonlinear_problem(sys), tol=tol, max_iter=max_iter,
-                           method=self.solver, max_total_iter=max_total_iter,
-                           max_time=max_time)
+        newton = NewtonKKT(
+            self._nonlinear_problem(sys),
+            tol=tol,
+            max_iter=max_iter,
+            method=self.solver,
+            max_total_iter=max_total_iter,
+            max_time=max_time,
+        )
         out = newton.run(self._D.reshape(-1).copy(), X)
         self._newton_state = newton  # its curvature cache serves gain() at this solution
         return out
@@ -659,16 +696,21 @@ class ShapeModel:
         if self._gain is not None:
             return self._gain
         if not self._params:
-            raise InputError("the model has no shape parameters: add one before asking for "
-                             "sensitivities")
+            raise InputError(
+                "the model has no shape parameters: add one before asking for sensitivities"
+            )
         sys = self._build_system()
         if sys.linear:
             self._gain = sys.fac.gain()
             return self._gain
         newton = self._newton_state
         if newton is None or newton.stack is not sys.stack:
-            newton = NewtonKKT(self._nonlinear_problem(sys), tol=self.tol,
-                               max_iter=self.max_iter, method=self.solver)
+            newton = NewtonKKT(
+                self._nonlinear_problem(sys),
+                tol=self.tol,
+                max_iter=self.max_iter,
+                method=self.solver,
+            )
         self._gain = newton.sensitivity(self._D.reshape(-1))
         return self._gain
 
@@ -829,11 +871,14 @@ class ShapeModel:
     def describe(self) -> dict[str, Any]:
         """A JSON-able summary (deformer, energy, parameters)."""
         return {
-            "geometry": {"name": self._geometry.name, "n_points": self._geometry.n_points,
-                         "dim": self._geometry.dim},
+            "geometry": {
+                "name": self._geometry.name,
+                "n_points": self._geometry.n_points,
+                "dim": self._geometry.dim,
+            },
             "deformer": self._deformer.describe(),
             "energy": self._energy.describe(),
-            "parameters": [dict(p.describe(), target=self._targets[id(p)].tolist())
-                           for p in self._params],
+            "parameters": [
+                dict(p.describe(), target=self._targets[id(p)].tolist()) for p in self._params
+            ],
         }
-

@@ -13,6 +13,7 @@ they keep their single cached solve.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -872,7 +873,7 @@ def _project_grouped(Hp: sps.coo_array, grouped: tuple, d: int, nc: int) -> NDAr
     order = np.argsort(pair, kind="stable")
     pair = pair[order]
     bounds = np.concatenate([[0], np.flatnonzero(np.diff(pair)) + 1, [pair.size]])
-    for a, b in zip(bounds[:-1], bounds[1:]):
+    for a, b in itertools.pairwise(bounds):
         if a == b:
             continue
         key = int(pair[a])

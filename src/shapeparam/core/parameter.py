@@ -48,9 +48,7 @@ def parse_components(components: str | ArrayLike | None, dim: int, *, what: str)
         out = []
         for ch in letters:
             if ch not in AXES[:dim]:
-                raise InputError(
-                    f"{what}: unknown component {ch!r}; choose from {AXES[:dim]!r}"
-                )
+                raise InputError(f"{what}: unknown component {ch!r}; choose from {AXES[:dim]!r}")
             out.append(AXES.index(ch))
     else:
         out = [int(c) for c in np.atleast_1d(np.asarray(components)).ravel()]
@@ -100,8 +98,10 @@ class TargetDomain(NamedTuple):
         """The domain in words: ``"> 0"``, ``"in [0, 3.14159]"``."""
         lo, hi = np.isfinite(self.lower), np.isfinite(self.upper)
         if lo and hi:
-            return (f"in {'(' if self.open_lower else '['}{self.lower:g}, {self.upper:g}"
-                    f"{')' if self.open_upper else ']'}")
+            return (
+                f"in {'(' if self.open_lower else '['}{self.lower:g}, {self.upper:g}"
+                f"{')' if self.open_upper else ']'}"
+            )
         if lo:
             return f"{'>' if self.open_lower else '>='} {self.lower:g}"
         if hi:
@@ -158,7 +158,7 @@ class ShapeParameter(ABC):
         self.dim = geometry.dim
         self._bind(geometry)
 
-    def _bind(self, geometry: Geometry) -> None:
+    def _bind(self, geometry: Geometry) -> None:  # noqa: B027 - an optional hook, not abstract
         """Hook for subclasses: parse components, check topology (default: nothing)."""
 
     @property
@@ -264,11 +264,9 @@ def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
 
         new, where = _DEPRECATED[name]
         warnings.warn(
-            f"{__name__}.{name} is deprecated and will be removed in the next release; "
-            f"use {where}",
+            f"{__name__}.{name} is deprecated and will be removed in the next release; use {where}",
             DeprecationWarning,
             stacklevel=2,
         )
         return globals()[new]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-

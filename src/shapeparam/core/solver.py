@@ -40,7 +40,7 @@ from ..errors import SolveError
 from .kkt import KKTFactorization
 from .rowspace import ROW_SPACE_LIMIT, _row_space  # noqa: F401 - ROW_SPACE_LIMIT re-exported
 
-__all__ = ["KKTFactorization", "DenseNullSpace", "SparseKKT", "factorize", "DENSE_LIMIT"]
+__all__ = ["DENSE_LIMIT", "DenseNullSpace", "KKTFactorization", "SparseKKT", "factorize"]
 
 #: Above this many unknowns ``N`` the sparse KKT factorization is used by default.
 DENSE_LIMIT = 4000
@@ -238,8 +238,9 @@ class SparseKKT(KKTFactorization):
     def multipliers(self, grad: NDArray) -> NDArray:
         # [[K, Jᵀ], [J, 0]] [x; λ] = [−grad; 0]: at a KKT point grad ∈ range(Jᵀ), so x = 0 and λ
         # is exact (through the factorization already made, not an iterative least squares)
-        sol = self._refined(np.concatenate([-np.asarray(grad, dtype=np.float64),
-                                            np.zeros(self._mu)]))
+        sol = self._refined(
+            np.concatenate([-np.asarray(grad, dtype=np.float64), np.zeros(self._mu)])
+        )
         return self._merge.T @ sol[self._N :]
 
 

@@ -13,22 +13,40 @@ import numpy as np
 
 from ..cli.options import lattice_shape_option, out_dir_option
 
-TITLES = {"least-squares": "least-squares (Eq. 3)", "laplacian": "lattice Laplacian (Eq. 9-10)",
-          "elastic": "elastic (Eq. 11-13)"}
-FIGURES = {"least-squares": "fig3-least-squares.png", "laplacian": "fig5-laplacian.png",
-           "elastic": "fig6-elastic.png"}
+TITLES = {
+    "least-squares": "least-squares (Eq. 3)",
+    "laplacian": "lattice Laplacian (Eq. 9-10)",
+    "elastic": "elastic (Eq. 11-13)",
+}
+FIGURES = {
+    "least-squares": "fig3-least-squares.png",
+    "laplacian": "fig5-laplacian.png",
+    "elastic": "fig6-elastic.png",
+}
 
 
 @click.command()
 @out_dir_option(default="out/airfoil")
-@click.option("--points", "n_points", default=201, show_default=True, type=click.IntRange(min=7),
-              help="Vertices of the NACA 0012 polyline.")
+@click.option(
+    "--points",
+    "n_points",
+    default=201,
+    show_default=True,
+    type=click.IntRange(min=7),
+    help="Vertices of the NACA 0012 polyline.",
+)
 @lattice_shape_option("--coarse", default="6x4", help="Coarse lattice, control points per axis.")
 @lattice_shape_option("--fine", default="18x10", help="Fine lattice, control points per axis.")
-@click.option("--lift", default=0.05, show_default=True, type=float,
-              help="Upward move of the upper pilot point at 40 % chord, in chords.")
-def airfoil(out: Path, n_points: int, coarse: tuple[int, ...], fine: tuple[int, ...],
-            lift: float) -> None:
+@click.option(
+    "--lift",
+    default=0.05,
+    show_default=True,
+    type=float,
+    help="Upward move of the upper pilot point at 40 % chord, in chords.",
+)
+def airfoil(
+    out: Path, n_points: int, coarse: tuple[int, ...], fine: tuple[int, ...], lift: float
+) -> None:
     """Paper Fig. 3-7: one constrained NACA 0012 deformation, three energies, two lattices.
 
     The upper pilot point at 40 % chord moves up by LIFT while the leading edge, the trailing
@@ -54,8 +72,11 @@ def airfoil(out: Path, n_points: int, coarse: tuple[int, ...], fine: tuple[int, 
         written = _figures(study, out)
     summary = study.summary()
     summary["wall_s"] = elapsed
-    summary["machine"] = {"python": platform.python_version(), "platform": platform.platform(),
-                          "processor": platform.processor() or platform.machine()}
+    summary["machine"] = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+    }
     summary["figures"] = [p.name for p in written]
     from ..io.atomic import atomic_write
 
@@ -65,18 +86,34 @@ def airfoil(out: Path, n_points: int, coarse: tuple[int, ...], fine: tuple[int, 
         fh.write(_markdown(summary))
 
     table = Table(title=f"NACA 0012, {n_points} vertices: Fig. 3-7 study")
-    for col in ("energy", "lattice", "set-up ms", "solve ms", "max residual", "DᵀKD", "far field",
-                "mean |u|"):
+    for col in (
+        "energy",
+        "lattice",
+        "set-up ms",
+        "solve ms",
+        "max residual",
+        "DᵀKD",
+        "far field",
+        "mean |u|",
+    ):
         table.add_column(col, justify="right" if col not in ("energy", "lattice") else "left")
     for row in summary["cases"]:
-        table.add_row(row["energy"], "x".join(map(str, row["shape"])),
-                      f"{1e3 * row['setup_s']:.1f}", f"{1e3 * row['solve_s']:.2f}",
-                      f"{row['max_residual']:.1e}", f"{row['energy_value']:.3e}",
-                      f"{row['far_field']:.3f}", f"{row['mean_displacement']:.3f}")
+        table.add_row(
+            row["energy"],
+            "x".join(map(str, row["shape"])),
+            f"{1e3 * row['setup_s']:.1f}",
+            f"{1e3 * row['solve_s']:.2f}",
+            f"{row['max_residual']:.1e}",
+            f"{row['energy_value']:.3e}",
+            f"{row['far_field']:.3f}",
+            f"{row['mean_displacement']:.3f}",
+        )
     console.print(table)
     rc = summary["resolution_change"]
-    console.print("change of the surface deformation from the coarse to the fine lattice: "
-                  + ", ".join(f"{e} {100 * rc[e]:.0f} %" for e in ENERGIES))
+    console.print(
+        "change of the surface deformation from the coarse to the fine lattice: "
+        + ", ".join(f"{e} {100 * rc[e]:.0f} %" for e in ENERGIES)
+    )
     console.print(f"wrote {len(written)} figures and report.md/report.json to {out}")
 
 
@@ -108,8 +145,10 @@ def _figures(study: Any, out: Path) -> list[Path]:
             ax.set_title(f"{'x'.join(map(str, case.lattice_shape))} lattice", fontsize=10)
         axes[0, 0].legend(loc="lower left", fontsize=7, ncol=2)
         change = study.resolution_changes()[energy]
-        fig.suptitle(f"{TITLES[energy]}: coarse -> fine changes the deformation by "
-                     f"{100 * change:.0f} %", fontsize=11)
+        fig.suptitle(
+            f"{TITLES[energy]}: coarse -> fine changes the deformation by {100 * change:.0f} %",
+            fontsize=11,
+        )
         save_figure(fig, out / fname)
         written.append(out / fname)
 
@@ -117,8 +156,11 @@ def _figures(study: Any, out: Path) -> list[Path]:
     for ax, energy, color in zip(axes[0], ("laplacian", "elastic"), ("tab:green", "tab:purple")):
         case = study.case(energy, "fine")
         panel(ax, case, color=color, label=energy)
-        ax.set_title(f"{TITLES[energy]}: max residual {case.max_residual:.0e}, "
-                     f"far field {case.far_field:.2f}", fontsize=9)
+        ax.set_title(
+            f"{TITLES[energy]}: max residual {case.max_residual:.0e}, "
+            f"far field {case.far_field:.2f}",
+            fontsize=9,
+        )
     fig.suptitle("Fig. 7: two lattice deformations satisfying the same constraints", fontsize=11)
     save_figure(fig, out / "fig7-ambiguity.png")
     written.append(out / "fig7-ambiguity.png")

@@ -28,13 +28,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..airfoil import naca4, station
-from ..core.model import ShapeModel
 from ..constraints.linear import PilotPoint
+from ..core.model import ShapeModel
 from ..geometry import Geometry
 from ..lattice.lattice import Lattice
 
-__all__ = ["ENERGIES", "StudyCase", "Study", "run_study", "resolution_change", "far_field",
-           "FAR_RADIUS"]
+__all__ = [
+    "ENERGIES",
+    "FAR_RADIUS",
+    "Study",
+    "StudyCase",
+    "far_field",
+    "resolution_change",
+    "run_study",
+]
 
 #: radius (chords) beyond which a displacement counts as far field
 FAR_RADIUS = 0.3
@@ -94,7 +101,9 @@ class Study:
     def resolution_changes(self) -> dict[str, float]:
         """Per energy: relative change of the surface displacement from coarse to fine."""
         return {
-            e: resolution_change(self.case(e, "coarse").displacement, self.case(e, "fine").displacement)
+            e: resolution_change(
+                self.case(e, "coarse").displacement, self.case(e, "fine").displacement
+            )
             for e in ENERGIES
         }
 
@@ -102,17 +111,28 @@ class Study:
         """JSON-able numbers for the report."""
         rows = []
         for (e, res), c in self.cases.items():
-            rows.append({
-                "energy": e, "lattice": res, "shape": list(c.lattice_shape),
-                "setup_s": c.setup_s, "solve_s": c.solve_s, "max_residual": c.max_residual,
-                "energy_value": c.energy_value, "far_field": c.far_field,
-                "mean_displacement": c.mean_displacement,
-            })
+            rows.append(
+                {
+                    "energy": e,
+                    "lattice": res,
+                    "shape": list(c.lattice_shape),
+                    "setup_s": c.setup_s,
+                    "solve_s": c.solve_s,
+                    "max_residual": c.max_residual,
+                    "energy_value": c.energy_value,
+                    "far_field": c.far_field,
+                    "mean_displacement": c.mean_displacement,
+                }
+            )
         return {
-            "airfoil": self.airfoil.name, "n_points": self.airfoil.n_points,
-            "moved_vertex": self.moved_vertex, "pinned_vertices": self.pinned_vertices,
-            "lift": self.lift, "lattices": {k: list(v) for k, v in self.shapes.items()},
-            "cases": rows, "resolution_change": self.resolution_changes(),
+            "airfoil": self.airfoil.name,
+            "n_points": self.airfoil.n_points,
+            "moved_vertex": self.moved_vertex,
+            "pinned_vertices": self.pinned_vertices,
+            "lift": self.lift,
+            "lattices": {k: list(v) for k, v in self.shapes.items()},
+            "cases": rows,
+            "resolution_change": self.resolution_changes(),
         }
 
 
@@ -121,8 +141,9 @@ def resolution_change(u_coarse: NDArray, u_fine: NDArray) -> float:
     return float(np.linalg.norm(u_fine - u_coarse) / np.linalg.norm(u_fine))
 
 
-def far_field(points: NDArray, displacement: NDArray, center: NDArray, *,
-              radius: float = FAR_RADIUS) -> float:
+def far_field(
+    points: NDArray, displacement: NDArray, center: NDArray, *, radius: float = FAR_RADIUS
+) -> float:
     """Largest ``|u_i|`` over the points farther than ``radius`` from ``center``."""
     mag = np.linalg.norm(displacement, axis=1)
     far = np.linalg.norm(points - center, axis=1) > radius
@@ -186,6 +207,7 @@ def run_study(
                 energy_value=res.energy,
                 far_field=far_field(foil.points, res.points - foil.points, foil.points[up]) / lift,
                 mean_displacement=float(
-                    np.linalg.norm(res.points - foil.points, axis=1).mean() / lift),
+                    np.linalg.norm(res.points - foil.points, axis=1).mean() / lift
+                ),
             )
     return study

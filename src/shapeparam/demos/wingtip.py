@@ -53,8 +53,7 @@ def _points_per_section(value: str) -> int | str:
 
 
 def _param_option(name: str, help: str) -> Any:
-    return click.option(f"--{name.replace('_', '-')}", name, type=float, default=None,
-                        help=help)
+    return click.option(f"--{name.replace('_', '-')}", name, type=float, default=None, help=help)
 
 
 def _help(name: str) -> str:
@@ -64,26 +63,57 @@ def _help(name: str) -> str:
     info = PARAMETERS[name]
     unit = {"deg": "degrees", "chord": "chords", "-": ""}[info.unit]
     text = info.help[0].upper() + info.help[1:] + (f", {unit}" if unit else "") + "."
-    defaults = [f"{kind} {DEFAULTS[kind][name]:g}" for kind in ("cwing", "winglet")
-                if name in DEFAULTS[kind]]
+    defaults = [
+        f"{kind} {DEFAULTS[kind][name]:g}"
+        for kind in ("cwing", "winglet")
+        if name in DEFAULTS[kind]
+    ]
     return f"{text} [default: {', '.join(defaults)}]"
 
 
 @click.command()
-@click.option("--kind", type=click.Choice(["cwing", "winglet"]), default="cwing", show_default=True,
-              help="C-wing (vertical fence and inboard extension) or blended winglet.")
+@click.option(
+    "--kind",
+    type=click.Choice(["cwing", "winglet"]),
+    default="cwing",
+    show_default=True,
+    help="C-wing (vertical fence and inboard extension) or blended winglet.",
+)
 @out_dir_option(default="out/wingtip")
-@click.option("--n-span", default=85, show_default=True, type=click.IntRange(min=8),
-              help="Spanwise stations of the baseline wing (section loops).")
-@click.option("--n-chord", default=100, show_default=True, type=click.IntRange(min=8),
-              help="Vertices per section loop (even).")
+@click.option(
+    "--n-span",
+    default=85,
+    show_default=True,
+    type=click.IntRange(min=8),
+    help="Spanwise stations of the baseline wing (section loops).",
+)
+@click.option(
+    "--n-chord",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=8),
+    help="Vertices per section loop (even).",
+)
 @click.option("--code", default="0012", show_default=True, help="NACA 4-digit section.")
-@lattice_shape_option("--lattice", default="4x20x3",
-                      help="Lattice control points along x (chord), y (span), z (thickness).")
-@click.option("--energy", type=click.Choice(["laplacian", "elastic", "least-squares"]),
-              default="laplacian", show_default=True, help="Lattice energy that picks the deformation.")
-@click.option("--points-per-section", "pps", default="10", show_default=True,
-              help="Vertices pinned per constrained section (integer >= 4, or 'all').")
+@lattice_shape_option(
+    "--lattice",
+    default="4x20x3",
+    help="Lattice control points along x (chord), y (span), z (thickness).",
+)
+@click.option(
+    "--energy",
+    type=click.Choice(["laplacian", "elastic", "least-squares"]),
+    default="laplacian",
+    show_default=True,
+    help="Lattice energy that picks the deformation.",
+)
+@click.option(
+    "--points-per-section",
+    "pps",
+    default="10",
+    show_default=True,
+    help="Vertices pinned per constrained section (integer >= 4, or 'all').",
+)
 @_param_option("span", _help("span"))
 @_param_option("height", _help("height"))
 @_param_option("cant", _help("cant"))
@@ -91,18 +121,49 @@ def _help(name: str) -> str:
 @_param_option("tip_twist", _help("tip_twist"))
 @_param_option("tip_taper", _help("tip_taper"))
 @_param_option("extension", _help("extension"))
-@click.option("--family/--no-family", default=True, show_default=True,
-              help="Also generate and draw a family of six instances (Fig. 10).")
-@click.option("--pictures/--no-pictures", default=True, show_default=True,
-              help="Draw the PNG pictures (the slowest part).")
-@click.option("--dpi", default=110, show_default=True, type=click.IntRange(min=30),
-              help="Resolution of the PNG pictures.")
-@click.option("--repeat", default=50, show_default=True, type=click.IntRange(min=1),
-              help="Timed deformations (random parameter sets) for the timing statistics.")
+@click.option(
+    "--family/--no-family",
+    default=True,
+    show_default=True,
+    help="Also generate and draw a family of six instances (Fig. 10).",
+)
+@click.option(
+    "--pictures/--no-pictures",
+    default=True,
+    show_default=True,
+    help="Draw the PNG pictures (the slowest part).",
+)
+@click.option(
+    "--dpi",
+    default=110,
+    show_default=True,
+    type=click.IntRange(min=30),
+    help="Resolution of the PNG pictures.",
+)
+@click.option(
+    "--repeat",
+    default=50,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Timed deformations (random parameter sets) for the timing statistics.",
+)
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the timed sets.")
-def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
-            lattice: tuple[int, ...], energy: str, pps: str, family: bool, pictures: bool,
-            dpi: int, repeat: int, seed: int, **params: float | None) -> None:
+def wingtip(
+    kind: str,
+    out: Path,
+    n_span: int,
+    n_chord: int,
+    code: str,
+    lattice: tuple[int, ...],
+    energy: str,
+    pps: str,
+    family: bool,
+    pictures: bool,
+    dpi: int,
+    repeat: int,
+    seed: int,
+    **params: float | None,
+) -> None:
     """Paper §5.A, Fig. 9-12: turn a straight wing into a C-wing or a blended winglet.
 
     A straight NACA wing (N_SPAN x N_CHORD vertices, 8,500 by default) is parameterized by
@@ -128,8 +189,9 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
 
     console = Console()
     if len(lattice) != 3:
-        raise click.BadParameter("the wing lattice is 3D: give three numbers like 4x20x3",
-                                 param_hint="--lattice")
+        raise click.BadParameter(
+            "the wing lattice is 3D: give three numbers like 4x20x3", param_hint="--lattice"
+        )
     if n_chord % 2:
         raise click.BadParameter(f"{n_chord} is odd; give an even number", param_hint="--n-chord")
     if kind != "cwing" and params.get("extension") is not None:
@@ -142,14 +204,26 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
     t0 = time.perf_counter()
     wing = wingtip_baseline(kind, n_span=n_span, n_chord=n_chord, code=code)
     t_base = time.perf_counter() - t0
-    gen = WingtipGenerator(wing, kind, lattice_shape=lattice, energy=energy,
-                           points_per_section=_points_per_section(pps))
+    gen = WingtipGenerator(
+        wing,
+        kind,
+        lattice_shape=lattice,
+        energy=energy,
+        points_per_section=_points_per_section(pps),
+    )
     values = gen.parameters(**overrides)  # validate before the expensive part
-    labels = {"embed": "embedding the surface in the lattice", "energy": "energy matrix K",
-              "sections": "section groups and the wingtip map",
-              "factorize": "factorizing the constraint system"}
-    columns = (TextColumn("{task.description:<44}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-               TimeElapsedColumn())
+    labels = {
+        "embed": "embedding the surface in the lattice",
+        "energy": "energy matrix K",
+        "sections": "section groups and the wingtip map",
+        "factorize": "factorizing the constraint system",
+    }
+    columns = (
+        TextColumn("{task.description:<44}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=console, transient=False) as progress:
         task = progress.add_task("precomputation", total=len(labels))
         stages = gen.prepare()
@@ -157,7 +231,9 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
         for stage in stages:
             progress.advance(task)
             nxt = list(labels)[min(list(labels).index(stage) + 1, len(labels) - 1)]
-            progress.update(task, description=labels[nxt] if stage != "factorize" else "precomputation done")
+            progress.update(
+                task, description=labels[nxt] if stage != "factorize" else "precomputation done"
+            )
 
     times = _time_deformations(gen, values, repeat, seed)
     result = gen.generate(**values)
@@ -178,14 +254,20 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
     from ..io.vtk import write_vtk
 
     vtu = out / f"{stem}-sensitivity.vtu"
-    write_vtk(vtu, instance, {
-        "dT_dn": dT_dn,
-        "sensitivity": magnitude,
-        "sensitivity_normal": normal_part,
-        "dT_dX_frobenius": np.linalg.norm(sens, axis=(1, 2)),
-        "dT_dX_x": sens[:, :, 0], "dT_dX_y": sens[:, :, 1], "dT_dX_z": sens[:, :, 2],
-        "displacement": instance.points - wing.points,
-    })
+    write_vtk(
+        vtu,
+        instance,
+        {
+            "dT_dn": dT_dn,
+            "sensitivity": magnitude,
+            "sensitivity_normal": normal_part,
+            "dT_dX_frobenius": np.linalg.norm(sens, axis=(1, 2)),
+            "dT_dX_x": sens[:, :, 0],
+            "dT_dX_y": sens[:, :, 1],
+            "dT_dX_z": sens[:, :, 2],
+            "displacement": instance.points - wing.points,
+        },
+    )
     written.append(vtu)
 
     family_reports: list[dict[str, Any]] = []
@@ -203,29 +285,57 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
         with Progress(*columns, console=console) as progress:
             n_pics = 3 + int(family)
             task = progress.add_task("drawing pictures", total=n_pics)
-            written += _pictures(gen, wing, instance, values, stem, out, dpi, group, vertex,
-                                 [("|dT/dX · n_p|: surface motion", magnitude),
-                                  ("|n · dT/dX · n_p|: its normal part (shape change)",
-                                   normal_part)],
-                                 family_points, progress, task)
+            written += _pictures(
+                gen,
+                wing,
+                instance,
+                values,
+                stem,
+                out,
+                dpi,
+                group,
+                vertex,
+                [
+                    ("|dT/dX · n_p|: surface motion", magnitude),
+                    ("|n · dT/dX · n_p|: its normal part (shape change)", normal_part),
+                ],
+                family_points,
+                progress,
+                task,
+            )
 
     report = {
-        "options": {k: (str(v) if isinstance(v, Path) else v)
-                    for k, v in click.get_current_context().params.items()},
+        "options": {
+            k: (str(v) if isinstance(v, Path) else v)
+            for k, v in click.get_current_context().params.items()
+        },
         "kind": kind,
-        "setup": {**gen.describe(), "baseline_s": t_base, "times_s": dict(gen.timings),
-                  "n_chord": n_chord, "n_span": n_span, "code": code},
+        "setup": {
+            **gen.describe(),
+            "baseline_s": t_base,
+            "times_s": dict(gen.timings),
+            "n_chord": n_chord,
+            "n_span": n_span,
+            "code": code,
+        },
         "deformation_ms": times,
         "parameters": values,
         "instance": report_instance,
         "family": family_reports,
-        "sensitivity": {"group": group.name, "vertex": int(vertex),
-                        "pilot_point": instance.points[vertex].tolist(),
-                        "normal": normal.tolist(), "max": float(magnitude.max()),
-                        "at_pilot": float(magnitude[vertex]),
-                        "max_normal_part": float(normal_part.max())},
-        "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                    "processor": platform.processor() or platform.machine()},
+        "sensitivity": {
+            "group": group.name,
+            "vertex": int(vertex),
+            "pilot_point": instance.points[vertex].tolist(),
+            "normal": normal.tolist(),
+            "max": float(magnitude.max()),
+            "at_pilot": float(magnitude[vertex]),
+            "max_normal_part": float(normal_part.max()),
+        },
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+        },
     }
     report_path = out / f"{stem}-report.json"
     report["files"] = [p.name for p in written] + [report_path.name]
@@ -237,7 +347,9 @@ def wingtip(kind: str, out: Path, n_span: int, n_chord: int, code: str,
 
 
 # ---------------------------------------------------------------------------------------- parts
-def _time_deformations(gen: Any, values: dict[str, float], repeat: int, seed: int) -> dict[str, Any]:
+def _time_deformations(
+    gen: Any, values: dict[str, float], repeat: int, seed: int
+) -> dict[str, Any]:
     """Time ``repeat`` deformations (solve + apply) at random parameter sets near ``values``."""
     rng = np.random.default_rng(seed)
     sets = []
@@ -254,8 +366,13 @@ def _time_deformations(gen: Any, values: dict[str, float], repeat: int, seed: in
         gen.generate(**v)
         ms.append(1e3 * (time.perf_counter() - t))
     arr = np.array(ms)
-    return {"n": int(arr.size), "mean": float(arr.mean()), "median": float(np.median(arr)),
-            "min": float(arr.min()), "max": float(arr.max())}
+    return {
+        "n": int(arr.size),
+        "mean": float(arr.mean()),
+        "median": float(np.median(arr)),
+        "min": float(arr.min()),
+        "max": float(arr.max()),
+    }
 
 
 def _instance_report(label: str, gen: Any, result: Any, values: dict[str, float]) -> dict[str, Any]:
@@ -276,9 +393,21 @@ def _instance_report(label: str, gen: Any, result: Any, values: dict[str, float]
     }
 
 
-def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem: str, out: Path,
-              dpi: int, group: Any, vertex: int, fields: list[tuple[str, np.ndarray]],
-              family_points: list[tuple[str, np.ndarray]], progress: Any, task: Any) -> list[Path]:
+def _pictures(
+    gen: Any,
+    wing: Any,
+    instance: Any,
+    values: dict[str, float],
+    stem: str,
+    out: Path,
+    dpi: int,
+    group: Any,
+    vertex: int,
+    fields: list[tuple[str, np.ndarray]],
+    family_points: list[tuple[str, np.ndarray]],
+    progress: Any,
+    task: Any,
+) -> list[Path]:
     from ..plotting import save_figure
     from ..plotting import wing as render
     from ..wing.metrics import profile
@@ -287,15 +416,19 @@ def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem
     faces = wing.faces
     pinned = np.concatenate([g.vertices for g in gen.groups])
     text = ", ".join(f"{k} {v:g}" for k, v in values.items())
-    fig = render.figure_instance(wing.points, instance.points, faces, pinned=pinned,
-                                 title=f"{gen.kind}: {text}")
+    fig = render.figure_instance(
+        wing.points, instance.points, faces, pinned=pinned, title=f"{gen.kind}: {text}"
+    )
     save_figure(fig, out / f"{stem}-instance.png", dpi=dpi)
     written.append(out / f"{stem}-instance.png")
     progress.advance(task)
 
     if family_points:
-        fig = render.figure_family(family_points, faces, title=f"a family of {gen.kind} instances "
-                                   "from one parameterization (Fig. 10)")
+        fig = render.figure_family(
+            family_points,
+            faces,
+            title=f"a family of {gen.kind} instances from one parameterization (Fig. 10)",
+        )
         save_figure(fig, out / f"{stem}-family.png", dpi=dpi)
         written.append(out / f"{stem}-family.png")
         progress.advance(task)
@@ -306,27 +439,41 @@ def _pictures(gen: Any, wing: Any, instance: Any, values: dict[str, float], stem
     panels = []
     p = profile(tip.section, wing.points, instance.points, group=tip, x=x_tip)
     c = pres["tip"]
-    panels.append({**p, "name": f"tip section ({tip.name}): constrained, {c.n_pinned} pinned",
-                   "summary": f"max {c.max_pct:.3f} %, RMS {c.rms_pct:.3f} % chord; pinned "
-                              f"{c.pinned_max_pct:.1e} %"})
+    panels.append(
+        {
+            **p,
+            "name": f"tip section ({tip.name}): constrained, {c.n_pinned} pinned",
+            "summary": f"max {c.max_pct:.3f} %, RMS {c.rms_pct:.3f} % chord; pinned "
+            f"{c.pinned_max_pct:.1e} %",
+        }
+    )
     mid = pres["tip_midway"]
     if mid is not None:
         sec = next(s for s in _midway_sections(gen) if s.name == mid.section)
         p = profile(sec, wing.points, instance.points)
-        panels.append({**p, "name": f"midway to the next inboard section ({mid.section}): "
-                                    "unconstrained",
-                       "summary": f"max {mid.max_pct:.3f} %, RMS {mid.rms_pct:.3f} % chord "
-                                  "(vs best-fit rigid motion + scale)"})
+        panels.append(
+            {
+                **p,
+                "name": f"midway to the next inboard section ({mid.section}): unconstrained",
+                "summary": f"max {mid.max_pct:.3f} %, RMS {mid.rms_pct:.3f} % chord "
+                "(vs best-fit rigid motion + scale)",
+            }
+        )
     fig = render.figure_preservation(panels, title="airfoil preservation (Fig. 11)")
     save_figure(fig, out / f"{stem}-preservation.png", dpi=dpi)
     written.append(out / f"{stem}-preservation.png")
     progress.advance(task)
 
     where = "vertical surface" if gen.kind == "cwing" else "winglet"
-    fig = render.figure_sensitivity(instance.points, faces, fields, instance.points[vertex],
-                                    title=f"Fig. 12: exact sensitivity to the normal motion n_p of "
-                                          f"pilot point {vertex} (red star; {group.name}, inboard "
-                                          f"face of the {where})")
+    fig = render.figure_sensitivity(
+        instance.points,
+        faces,
+        fields,
+        instance.points[vertex],
+        title=f"Fig. 12: exact sensitivity to the normal motion n_p of "
+        f"pilot point {vertex} (red star; {group.name}, inboard "
+        f"face of the {where})",
+    )
     save_figure(fig, out / f"{stem}-sensitivity.png", dpi=dpi)
     written.append(out / f"{stem}-sensitivity.png")
     progress.advance(task)
@@ -346,38 +493,58 @@ def _print_tables(console: Any, report: dict[str, Any]) -> None:
     from rich.table import Table
 
     s = report["setup"]
-    t = Table(title=f"wingtip generator ({report['kind']}): set-up", show_header=False,
-              box=box.SIMPLE_HEAD)
+    t = Table(
+        title=f"wingtip generator ({report['kind']}): set-up",
+        show_header=False,
+        box=box.SIMPLE_HEAD,
+    )
     t.add_column("item")
     t.add_column("value", justify="right")
     rows = [
         ("surface vertices", f"{s['n_vertices']:,}"),
         ("lattice", f"{'x'.join(map(str, s['lattice_shape']))} = {s['n_control']} control points"),
         ("energy", s["energy"]),
-        ("constrained sections", f"{len(s['sections'])} x {s['points_per_section']} pinned vertices"),
+        (
+            "constrained sections",
+            f"{len(s['sections'])} x {s['points_per_section']} pinned vertices",
+        ),
         ("constraint rows / system size", f"{s['n_constraints']} / {s['system_size']}"),
-        ("set-up: embed / energy / factorize", " / ".join(
-            f"{1e3 * s['times_s'][k]:.0f} ms" for k in ("embed", "energy", "factorize"))),
+        (
+            "set-up: embed / energy / factorize",
+            " / ".join(f"{1e3 * s['times_s'][k]:.0f} ms" for k in ("embed", "energy", "factorize")),
+        ),
     ]
     d = report["deformation_ms"]
-    rows.append(("deformation (solve + apply)",
-                 f"{d['median']:.2f} ms median, {d['min']:.2f}-{d['max']:.2f} ms over {d['n']}"))
+    rows.append(
+        (
+            "deformation (solve + apply)",
+            f"{d['median']:.2f} ms median, {d['min']:.2f}-{d['max']:.2f} ms over {d['n']}",
+        )
+    )
     for r in rows:
         t.add_row(*r)
     console.print(t)
 
-    t = Table(title="instances: max residual; airfoil preservation, max and RMS in % chord "
-                    "(Fig. 11), at the tip, midway inboard of it, worst constrained / free section",
-              box=box.SIMPLE_HEAD, padding=(0, 1))
+    t = Table(
+        title="instances: max residual; airfoil preservation, max and RMS in % chord "
+        "(Fig. 11), at the tip, midway inboard of it, worst constrained / free section",
+        box=box.SIMPLE_HEAD,
+        padding=(0, 1),
+    )
     t.add_column("instance", no_wrap=True, overflow="ellipsis", max_width=14)
     for col in ("resid", "tip", "tip rms", "mid", "mid rms", "cons", "free"):
         t.add_column(col, justify="right", no_wrap=True)
     for inst in [report["instance"]] + report["family"]:
         mid = inst["tip_midway"] or {}
         wu = inst["worst_unconstrained"] or {}
-        t.add_row(inst["label"], f"{inst['max_residual']:.0e}",
-                  f"{inst['tip']['max_pct']:.3f}", f"{inst['tip']['rms_pct']:.3f}",
-                  f"{mid.get('max_pct', float('nan')):.3f}", f"{mid.get('rms_pct', float('nan')):.3f}",
-                  f"{inst['worst_constrained']['max_pct']:.3f}",
-                  f"{wu.get('max_pct', float('nan')):.3f}")
+        t.add_row(
+            inst["label"],
+            f"{inst['max_residual']:.0e}",
+            f"{inst['tip']['max_pct']:.3f}",
+            f"{inst['tip']['rms_pct']:.3f}",
+            f"{mid.get('max_pct', float('nan')):.3f}",
+            f"{mid.get('rms_pct', float('nan')):.3f}",
+            f"{inst['worst_constrained']['max_pct']:.3f}",
+            f"{wu.get('max_pct', float('nan')):.3f}",
+        )
     console.print(t)

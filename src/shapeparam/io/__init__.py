@@ -33,7 +33,6 @@ from .pygem_prm import read_prm, write_prm
 from .su2_ffd import read_su2_config_ffd, read_su2_ffd, write_su2_ffd
 from .vtk import read_vtk, write_vtk
 
-
 __all__ = [
     "SUFFIXES",
     "atomic_write",

@@ -150,9 +150,9 @@ def _first_crossing(points: NDArray, chunk: int = 512) -> tuple[int, int] | None
         return None
 
     def orient(p, q, r):
-        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (
-            q[..., 1] - p[..., 1]
-        ) * (r[..., 0] - p[..., 0])
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+            r[..., 0] - p[..., 0]
+        )
 
     idx = np.arange(n)
     for start in range(0, n, chunk):

@@ -122,8 +122,11 @@ def _check_stl_size(p: Path, data: bytes) -> None:
     ascii_like = head[:5].lower() == b"solid" and b"\x00" not in data[:4096]
     if ascii_like:
         return
-    declared = f"its header declares {n} triangles ({84 + 50 * n} bytes)" if n is not None \
+    declared = (
+        f"its header declares {n} triangles ({84 + 50 * n} bytes)"
+        if n is not None
         else "shorter than the 84-byte header"
+    )
     raise FileFormatError(p, f"truncated or damaged binary STL: {len(data)} bytes, {declared}")
 
 

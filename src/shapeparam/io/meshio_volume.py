@@ -3,8 +3,8 @@
 Volume cells (tetrahedra, hexahedra, prisms, pyramids — or triangles and quads of a 2D mesh)
 become :attr:`VolumeMesh.cells`; lower-dimensional cells are boundary elements, grouped into
 markers by 0/1 cell-data arrays ``marker:NAME`` (as :func:`write_meshio_volume` writes them,
-one per marker, which ParaView shows by name) or else into one marker ``"boundary"``.  CGNS goes through meshio's HDF5 reader and writer (``h5py``): points and cells
-only, so markers are not kept in a CGNS file.
+one per marker, which ParaView shows by name) or else into one marker ``"boundary"``.  CGNS goes
+through meshio's HDF5 reader and writer (``h5py``): points and cells only, so markers are not kept in a CGNS file.
 """
 
 from __future__ import annotations

@@ -121,5 +121,3 @@ def write_volume_mesh(path: PathLike, mesh: VolumeMesh, *, overwrite: bool = Fal
     from .meshio_volume import write_meshio_volume
 
     return write_meshio_volume(out, mesh, overwrite=overwrite)
-
-

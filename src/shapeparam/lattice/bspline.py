@@ -51,17 +51,17 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 
 __all__ = [
-    "AxisConvention",
     "CONVENTIONS",
+    "AxisConvention",
+    "blender_basis",
+    "blender_basis_rows",
+    "blender_weights",
+    "clamped_basis",
+    "clamped_basis_rows",
     "clamped_degree",
     "clamped_knots",
     "greville",
     "uniform_positions",
-    "clamped_basis",
-    "blender_weights",
-    "blender_basis",
-    "clamped_basis_rows",
-    "blender_basis_rows",
 ]
 
 

@@ -95,17 +95,17 @@ from ..core.energy import Energy
 from ..errors import EnergyNotApplicableError, InputError
 
 __all__ = [
-    "LaplacianEnergy",
-    "ElasticEnergy",
-    "Stencil",
-    "STENCILS",
     "DEFAULT_STENCIL",
-    "EnergyInfo",
     "LATTICE_ENERGIES",
-    "lattice_laplacian",
+    "STENCILS",
+    "ElasticEnergy",
+    "EnergyInfo",
+    "LaplacianEnergy",
+    "Stencil",
+    "constitutive_matrix",
     "elastic_stiffness",
     "lame_parameters",
-    "constitutive_matrix",
+    "lattice_laplacian",
 ]
 
 
@@ -164,9 +164,7 @@ def _stencil(stencil: int | str | None, dim: int) -> Stencil:
     table = STENCILS[dim]
     if key not in table:
         valid = ", ".join(f"{k!r}" for k in table)
-        raise InputError(
-            f"`stencil` {stencil!r} is not a {dim}D Laplacian stencil; valid: {valid}"
-        )
+        raise InputError(f"`stencil` {stencil!r} is not a {dim}D Laplacian stencil; valid: {valid}")
     return table[key]
 
 
@@ -214,8 +212,10 @@ def lattice_laplacian(shape: tuple[int, ...], stencil: int | str | None = None) 
     weights = 1.0 / degree[r]
     diag = np.where(degree > 0, -1.0, 0.0)
     L = sps.coo_array(
-        (np.concatenate([weights, diag]), (np.concatenate([r, np.arange(n)]),
-                                            np.concatenate([c, np.arange(n)]))),
+        (
+            np.concatenate([weights, diag]),
+            (np.concatenate([r, np.arange(n)]), np.concatenate([c, np.arange(n)])),
+        ),
         shape=(n, n),
     )
     return sps.csr_array(L.tocsr())
@@ -603,8 +603,7 @@ def __getattr__(name: str):  # PEP 562: deprecated aliases warn on use
 
         new, where = _DEPRECATED[name]
         warnings.warn(
-            f"{__name__}.{name} is deprecated and will be removed in the next release; "
-            f"use {where}",
+            f"{__name__}.{name} is deprecated and will be removed in the next release; use {where}",
             DeprecationWarning,
             stacklevel=2,
         )

@@ -73,19 +73,23 @@ def _shape(shape: int | str | Sequence[int], d: int) -> tuple[int, ...]:
         try:
             shape = [int(s) for s in shape.lower().split("x")]
         except ValueError:
-            raise InputError(f"`shape` {shape!r} is not a shape like \"18x7\"") from None
+            raise InputError(f'`shape` {shape!r} is not a shape like "18x7"') from None
     raw = (shape,) * d if np.isscalar(shape) else tuple(shape)  # type: ignore[arg-type]
     if len(raw) != d:
-        raise InputError(f"`shape` must have {d} entries ({d} integers, one per axis of the "
-                         f"{d}D geometry), got {len(raw)}: {list(raw)}")
+        raise InputError(
+            f"`shape` must have {d} entries ({d} integers, one per axis of the "
+            f"{d}D geometry), got {len(raw)}: {list(raw)}"
+        )
     out = []
     for s in raw:
         if isinstance(s, bool) or not float(s).is_integer():
             raise InputError(f"`shape` entries must be integers, got {raw}")
         out.append(int(s))
     if min(out) < 2:
-        raise InputError(f"lattice shape must be >= 2 on every axis (at least 2 control points), "
-                         f"got `shape`={tuple(out)}")
+        raise InputError(
+            f"lattice shape must be >= 2 on every axis (at least 2 control points), "
+            f"got `shape`={tuple(out)}"
+        )
     return tuple(out)
 
 
@@ -142,10 +146,18 @@ class Lattice(Deformer):
 
     name: ClassVar[str] = "lattice"
     option_names: ClassVar[tuple[str, ...]] = (
-        "shape", "padding", "box", "rotation", "convention", "outside", "file", "block",
+        "shape",
+        "padding",
+        "box",
+        "rotation",
+        "convention",
+        "outside",
+        "file",
+        "block",
     )
     option_choices: ClassVar[Mapping[str, tuple[str, ...]]] = {
-        "convention": tuple(sorted(CONVENTIONS)), "outside": _OUTSIDE,
+        "convention": tuple(sorted(CONVENTIONS)),
+        "outside": _OUTSIDE,
     }
     path_options: ClassVar[tuple[str, ...]] = ("file",)
 
@@ -238,8 +250,7 @@ class Lattice(Deformer):
         if (lengths <= 0).any():
             axis = int(np.flatnonzero(lengths <= 0)[0])
             raise InputError(
-                f"`geometry` is flat along lattice axis {axis}: give that axis a positive "
-                "`padding`"
+                f"`geometry` is flat along lattice axis {axis}: give that axis a positive `padding`"
             )
         lattice = cls(R @ (lo - margin), lengths, shape, **kw)
         lattice.recipe = {"shape": list(lattice.shape), "padding": padding, **kw}
@@ -270,8 +281,9 @@ class Lattice(Deformer):
         d = geometry.dim
         unknown = sorted(set(options) - set(cls.option_names))
         if unknown:
-            raise InputError(f"unknown lattice option `{unknown[0]}`; options: "
-                             f"{', '.join(cls.option_names)}")
+            raise InputError(
+                f"unknown lattice option `{unknown[0]}`; options: {', '.join(cls.option_names)}"
+            )
         common = {k: options.pop(k) for k in ("convention", "outside") if k in options}
         if "file" in options:
             for key in ("shape", "padding", "box", "rotation"):
@@ -279,8 +291,9 @@ class Lattice(Deformer):
                     raise InputError(f"`{key}` comes from the Plot3D `file`; remove it")
             lattice = _box_lattice(options["file"], block=options.get("block"), **common)
             if lattice.dim != d:
-                raise InputError(f"`file` {options['file']} holds a {lattice.dim}D lattice for a "
-                                 f"{d}D geometry")
+                raise InputError(
+                    f"`file` {options['file']} holds a {lattice.dim}D lattice for a {d}D geometry"
+                )
             return lattice
         if "block" in options:
             raise InputError("`block` only applies with `file`")

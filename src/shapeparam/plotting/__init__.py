@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["new_figure", "draw_polyline", "draw_lattice", "draw_pilots", "save_figure"]
+__all__ = ["draw_lattice", "draw_pilots", "draw_polyline", "new_figure", "save_figure"]
 
 
 def _plt() -> Any:
@@ -25,17 +25,20 @@ def _plt() -> Any:
     return plt
 
 
-def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 6.0, height: float = 3.0,
-               **kw: Any) -> tuple[Any, Any]:
+def new_figure(
+    nrows: int = 1, ncols: int = 1, *, width: float = 6.0, height: float = 3.0, **kw: Any
+) -> tuple[Any, Any]:
     """A figure with ``nrows x ncols`` axes of ``width x height`` inches each."""
     plt = _plt()
-    fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows), squeeze=False,
-                             **kw)
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(width * ncols, height * nrows), squeeze=False, **kw
+    )
     return fig, axes
 
 
-def draw_polyline(ax: Any, points: NDArray, *, closed: bool = True, scale_y: float = 1.0,
-                  **style: Any) -> Any:
+def draw_polyline(
+    ax: Any, points: NDArray, *, closed: bool = True, scale_y: float = 1.0, **style: Any
+) -> Any:
     """Draw a 2D polyline ``(n, 2)``; ``scale_y`` exaggerates thickness (paper: ×2)."""
     pts = np.asarray(points)
     if closed:
@@ -44,8 +47,9 @@ def draw_polyline(ax: Any, points: NDArray, *, closed: bool = True, scale_y: flo
     return ax
 
 
-def draw_lattice(ax: Any, lattice: Any, D: NDArray | None = None, *, scale_y: float = 1.0,
-                 **style: Any) -> Any:
+def draw_lattice(
+    ax: Any, lattice: Any, D: NDArray | None = None, *, scale_y: float = 1.0, **style: Any
+) -> Any:
     """Draw a 2D lattice's control net, displaced by ``D`` ``(n_control, 2)`` if given."""
     grid = np.array(lattice.control_grid, dtype=float)
     if D is not None:
@@ -55,13 +59,13 @@ def draw_lattice(ax: Any, lattice: Any, D: NDArray | None = None, *, scale_y: fl
         ax.plot(grid[i, :, 0], grid[i, :, 1] * scale_y, **style)
     for j in range(grid.shape[1]):
         ax.plot(grid[:, j, 0], grid[:, j, 1] * scale_y, **style)
-    ax.plot(grid[..., 0].ravel(), grid[..., 1].ravel() * scale_y, ".", ms=2.5,
-            color=style["color"])
+    ax.plot(grid[..., 0].ravel(), grid[..., 1].ravel() * scale_y, ".", ms=2.5, color=style["color"])
     return ax
 
 
-def draw_pilots(ax: Any, points: NDArray, moved: list[int], pinned: list[int], *,
-                scale_y: float = 1.0) -> Any:
+def draw_pilots(
+    ax: Any, points: NDArray, moved: list[int], pinned: list[int], *, scale_y: float = 1.0
+) -> Any:
     """Mark moved pilot points (red triangles) and pinned ones (black squares)."""
     p = np.asarray(points)
     if pinned:

@@ -97,8 +97,13 @@ def draw_surface(
     return coll
 
 
-def draw_projection(ax: Any, surfaces: Sequence[tuple[NDArray, NDArray, Sequence[float]]], *,
-                    view: str = "rear", title: str | None = None) -> None:
+def draw_projection(
+    ax: Any,
+    surfaces: Sequence[tuple[NDArray, NDArray, Sequence[float]]],
+    *,
+    view: str = "rear",
+    title: str | None = None,
+) -> None:
     """Orthographic 2D view of triangulations on plain axes (painter's order, equal aspect).
 
     Parameters
@@ -116,8 +121,11 @@ def draw_projection(ax: Any, surfaces: Sequence[tuple[NDArray, NDArray, Sequence
         tri = points[faces]
         order = np.argsort(tri[:, :, depth].mean(axis=1), kind="stable")
         poly = tri[order][:, :, [h, v]]
-        ax.add_collection(PolyCollection(poly, facecolors=shade(tri, rgb)[order],
-                                         edgecolors="face", linewidths=0.2))
+        ax.add_collection(
+            PolyCollection(
+                poly, facecolors=shade(tri, rgb)[order], edgecolors="face", linewidths=0.2
+            )
+        )
         polys.append(poly)
     poly = np.concatenate(polys)
     pts = poly.reshape(-1, 2)
@@ -135,8 +143,16 @@ def draw_projection(ax: Any, surfaces: Sequence[tuple[NDArray, NDArray, Sequence
         ax.set_title(title, fontsize=10)
 
 
-def frame(ax: Any, clouds: Sequence[NDArray], *, view: str = "iso", title: str | None = None,
-          labels: bool = True, margin: float = 0.03, zoom: float = 1.0) -> None:
+def frame(
+    ax: Any,
+    clouds: Sequence[NDArray],
+    *,
+    view: str = "iso",
+    title: str | None = None,
+    labels: bool = True,
+    margin: float = 0.03,
+    zoom: float = 1.0,
+) -> None:
     """Equal-aspect orthographic framing of the points ``clouds`` and a named camera view."""
     pts = np.concatenate([np.asarray(c).reshape(-1, 3) for c in clouds])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -175,8 +191,14 @@ def _ticks(lo: float, hi: float) -> NDArray:
     return np.arange(np.ceil(lo / step) * step, hi + 1e-9, step)
 
 
-def figure_instance(baseline: NDArray, instance: NDArray, faces: NDArray, *,
-                    title: str = "", pinned: NDArray | None = None) -> Any:
+def figure_instance(
+    baseline: NDArray,
+    instance: NDArray,
+    faces: NDArray,
+    *,
+    title: str = "",
+    pinned: NDArray | None = None,
+) -> Any:
     """Baseline (blue) and one instance (orange) in three views (paper Fig. 9).
 
     Parameters
@@ -196,20 +218,28 @@ def figure_instance(baseline: NDArray, instance: NDArray, faces: NDArray, *,
     if pinned is not None:
         p = instance[pinned]
         ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=5, c="k", depthshade=False, zorder=3)
-    frame(ax, clouds, zoom=1.35,
-          title="baseline (blue) and instance (orange); black dots: pinned section vertices")
-    for row, view, label in ((1, "rear", "rear view (from behind): y right, z up"),
-                             (2, "top", "top view: y right, x (flow) down")):
+    frame(
+        ax,
+        clouds,
+        zoom=1.35,
+        title="baseline (blue) and instance (orange); black dots: pinned section vertices",
+    )
+    for row, view, label in (
+        (1, "rear", "rear view (from behind): y right, z up"),
+        (2, "top", "top view: y right, x (flow) down"),
+    ):
         ax = fig.add_subplot(grid[row])
-        draw_projection(ax, [(baseline, faces, BLUE), (instance, faces, ORANGE)], view=view,
-                        title=label)
+        draw_projection(
+            ax, [(baseline, faces, BLUE), (instance, faces, ORANGE)], view=view, title=label
+        )
     if title:
         fig.suptitle(title, fontsize=12)
     return fig
 
 
-def figure_family(instances: Sequence[tuple[str, NDArray]], faces: NDArray, *, ncols: int = 3,
-                  title: str = "") -> Any:
+def figure_family(
+    instances: Sequence[tuple[str, NDArray]], faces: NDArray, *, ncols: int = 3, title: str = ""
+) -> Any:
     """A grid of instances (Fig. 10): each panel titled with its parameters."""
     n = len(instances)
     ncols = max(1, min(ncols, n))
@@ -225,8 +255,14 @@ def figure_family(instances: Sequence[tuple[str, NDArray]], faces: NDArray, *, n
     return fig
 
 
-def figure_sensitivity(points: NDArray, faces: NDArray, fields: Sequence[tuple[str, NDArray]],
-                       pilot: NDArray, *, title: str = "") -> Any:
+def figure_sensitivity(
+    points: NDArray,
+    faces: NDArray,
+    fields: Sequence[tuple[str, NDArray]],
+    pilot: NDArray,
+    *,
+    title: str = "",
+) -> Any:
     """Surface colour maps of per-vertex sensitivity magnitudes (Fig. 12), one panel each.
 
     Parameters
@@ -250,14 +286,28 @@ def figure_sensitivity(points: NDArray, faces: NDArray, fields: Sequence[tuple[s
     for i, (label, values) in enumerate(fields):
         ax = fig.add_subplot(1, len(fields), i + 1, projection="3d")
         ax.computed_zorder = False  # keep the pilot-point star on top
-        draw_surface(ax, points, faces, face_values=values[faces].mean(axis=1), cmap=cmap,
-                     norm=norm).set_zorder(1)
-        ax.scatter([pilot[0]], [pilot[1]], [pilot[2]], marker="*", s=260, c="red",
-                   edgecolors="k", depthshade=False, zorder=5)
+        draw_surface(
+            ax, points, faces, face_values=values[faces].mean(axis=1), cmap=cmap, norm=norm
+        ).set_zorder(1)
+        ax.scatter(
+            [pilot[0]],
+            [pilot[1]],
+            [pilot[2]],
+            marker="*",
+            s=260,
+            c="red",
+            edgecolors="k",
+            depthshade=False,
+            zorder=5,
+        )
         frame(ax, [points], title=label, zoom=1.25)
         axes.append(ax)
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.6,
-                 label="sensitivity (per unit motion of the pilot point)")
+    fig.colorbar(
+        ScalarMappable(norm=norm, cmap=cmap),
+        ax=axes,
+        shrink=0.6,
+        label="sensitivity (per unit motion of the pilot point)",
+    )
     if title:
         fig.suptitle(title, fontsize=12)
     return fig
@@ -279,17 +329,20 @@ def figure_preservation(panels: Sequence[dict[str, Any]], *, title: str = "") ->
         ref, dfm, dev, pin = p["reference"], p["deformed"], p["deviation"], p["pinned"]
         ax = fig.add_subplot(grid[0, i])
         loop = np.vstack([ref, ref[:1]])
-        ax.plot(loop[:, 0], loop[:, 1], "-", color=BLUE, lw=2.2, label="rigidly transformed original")
+        ax.plot(
+            loop[:, 0], loop[:, 1], "-", color=BLUE, lw=2.2, label="rigidly transformed original"
+        )
         loop = np.vstack([dfm, dfm[:1]])
         ax.plot(loop[:, 0], loop[:, 1], "--", color=ORANGE, lw=1.4, label="deformed")
         if pin.any():
-            ax.plot(dfm[pin, 0], dfm[pin, 1], "o", mfc="none", mec="k", ms=7, label="pinned vertices")
+            ax.plot(
+                dfm[pin, 0], dfm[pin, 1], "o", mfc="none", mec="k", ms=7, label="pinned vertices"
+            )
         ax.set_aspect("equal")
         ax.set_xlabel("x / c")
         ax.set_ylabel("z / c")
         ax.set_title(p["name"], fontsize=10)
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.5), ncol=3,
-                  frameon=False)
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.5), ncol=3, frameon=False)
         ax2 = fig.add_subplot(grid[1, i])
         order = np.arange(len(dev))
         ax2.plot(order, dev, "-", color="k", lw=1.0)

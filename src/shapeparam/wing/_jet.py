@@ -67,8 +67,9 @@ class Jet:
 
     def __truediv__(self, other: Jet | Number) -> Jet:
         o = self._lift(other)
-        return Jet(self.value / o.value,
-                   (self.grad * o.value - o.grad * self.value) / (o.value * o.value))
+        return Jet(
+            self.value / o.value, (self.grad * o.value - o.grad * self.value) / (o.value * o.value)
+        )
 
     def __rtruediv__(self, other: Jet | Number) -> Jet:
         return self._lift(other) / self

@@ -167,11 +167,13 @@ def straight_wing(
     pts[:, :, 0] = loop[None, :, 0]
     pts[:, :, 1] = stations[:, None]
     pts[:, :, 2] = loop[None, :, 1]
-    faces = np.concatenate([
-        _side_faces(n_span, n_chord),
-        _cap_faces(0, n_chord, outward_minus_y=True),
-        _cap_faces((n_span - 1) * n_chord, n_chord, outward_minus_y=False),
-    ])
+    faces = np.concatenate(
+        [
+            _side_faces(n_span, n_chord),
+            _cap_faces(0, n_chord, outward_minus_y=True),
+            _cap_faces((n_span - 1) * n_chord, n_chord, outward_minus_y=False),
+        ]
+    )
     sections = {f"station-{k}": np.arange(k * n_chord, (k + 1) * n_chord) for k in range(n_span)}
     metadata = {
         "code": str(code),
@@ -184,8 +186,13 @@ def straight_wing(
         "trailing_edge": 0,
         "quarter_chord": 0.25 * chord,
     }
-    return Geometry(pts.reshape(-1, 3), faces=faces, sections=sections,
-                    name=name or f"wing-naca{code}", metadata=metadata)
+    return Geometry(
+        pts.reshape(-1, 3),
+        faces=faces,
+        sections=sections,
+        name=name or f"wing-naca{code}",
+        metadata=metadata,
+    )
 
 
 def write_surface(geometry: Geometry, path: str | os.PathLike[str], **options: Any) -> Path:

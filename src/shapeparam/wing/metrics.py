@@ -86,7 +86,9 @@ def similarity_fit(P: ArrayLike, Q: ArrayLike) -> tuple[float, NDArray, NDArray]
     P = np.asarray(P, dtype=np.float64)
     Q = np.asarray(Q, dtype=np.float64)
     if P.shape != Q.shape or P.ndim != 2 or P.shape[0] < 3:
-        raise InputError(f"similarity_fit needs two (k, d) arrays, k >= 3; got {P.shape}, {Q.shape}")
+        raise InputError(
+            f"similarity_fit needs two (k, d) arrays, k >= 3; got {P.shape}, {Q.shape}"
+        )
     mp, mq = P.mean(axis=0), Q.mean(axis=0)
     A, B = P - mp, Q - mq
     U, S, Vt = np.linalg.svd(B.T @ A / P.shape[0])
@@ -132,8 +134,16 @@ def constrained_preservation(
     chord = float(np.linalg.norm(ref[sec.trailing_edge] - ref[sec.leading_edge]))
     mx, rms = _stats(dev, chord)
     pinned = np.linalg.norm(deformed[group.vertices] - group.positions(x), axis=1)
-    return Preservation(sec.name, True, chord, mx, rms, 100.0 * float(pinned.max()) / chord,
-                        int(sec.loop.size), int(group.vertices.size))
+    return Preservation(
+        sec.name,
+        True,
+        chord,
+        mx,
+        rms,
+        100.0 * float(pinned.max()) / chord,
+        int(sec.loop.size),
+        int(group.vertices.size),
+    )
 
 
 def unconstrained_preservation(section: Section, rest: NDArray, deformed: NDArray) -> Preservation:
@@ -196,5 +206,9 @@ def profile(
     if e3[np.argmax(np.abs(e3))] < 0:
         e3 = -e3
     frame = np.stack([e1, e3], axis=1) / c0
-    return {"reference": (P - le) @ frame, "deformed": (back - le) @ frame,
-            "deviation": dev, "pinned": pinned}
+    return {
+        "reference": (P - le) @ frame,
+        "deformed": (back - le) @ frame,
+        "deviation": dev,
+        "pinned": pinned,
+    }

@@ -109,7 +109,10 @@ class WingParameters(DesignMap):
     """
 
     def __init__(
-        self, groups: Sequence[SectionGroup], *, chord: float | None = None,
+        self,
+        groups: Sequence[SectionGroup],
+        *,
+        chord: float | None = None,
         per_section: bool = True,
     ) -> None:
         self.groups = list(groups)
@@ -148,9 +151,17 @@ class WingParameters(DesignMap):
 
     def defaults(self) -> dict[str, float]:
         """The baseline: its span and chord, no sweep, taper 1, no twist, dihedral 0."""
-        base = {"span": self.span0, "sweep": 0.0, "taper": 1.0, "chord": self.chord0,
-                "twist_root": 0.0, "twist_tip": 0.0, "dihedral": 0.0,
-                "thickness_root": 1.0, "thickness_tip": 1.0}
+        base = {
+            "span": self.span0,
+            "sweep": 0.0,
+            "taper": 1.0,
+            "chord": self.chord0,
+            "twist_root": 0.0,
+            "twist_tip": 0.0,
+            "dihedral": 0.0,
+            "thickness_root": 1.0,
+            "thickness_tip": 1.0,
+        }
         out = {}
         for n in self._inputs:
             kind, _, _ = n.partition("@")
@@ -175,11 +186,20 @@ class WingParameters(DesignMap):
             roll = v["dihedral"] + get(f"dihedral@{g.name}", 0.0)
             scale = (v["chord"] / self.chord0) * (1.0 + (v["taper"] - 1.0) * eta)
             scale = scale * get(f"chord@{g.name}", 1.0)
-            row = [y_new * tan_sweep, y_new - (g.pivot[1] - self.y_root), y_new * tan_dih,
-                   roll * _DEG, twist * _DEG, zero, scale]
+            row = [
+                y_new * tan_sweep,
+                y_new - (g.pivot[1] - self.y_root),
+                y_new * tan_dih,
+                roll * _DEG,
+                twist * _DEG,
+                zero,
+                scale,
+            ]
             if g.thickness_axis is not None:
-                tau = get("thickness_root", 1.0) + (get("thickness_tip", 1.0)
-                                                    - get("thickness_root", 1.0)) * eta
+                tau = (
+                    get("thickness_root", 1.0)
+                    + (get("thickness_tip", 1.0) - get("thickness_root", 1.0)) * eta
+                )
                 row.append(tau * get(f"thickness@{g.name}", 1.0))
             out += row
         return out
@@ -200,8 +220,9 @@ def _pinned_chord(group: SectionGroup) -> float:
     return float(np.linalg.norm(pos[sec.te_vertex] - pos[sec.le_vertex]))
 
 
-def straight_edge(geometry: Geometry, vertices: ArrayLike, *, name: str | None = None,
-                  slide: bool = False) -> ShapeParameter:
+def straight_edge(
+    geometry: Geometry, vertices: ArrayLike, *, name: str | None = None, slide: bool = False
+) -> ShapeParameter:
     """Keep a line of vertices straight (a leading or trailing edge, paper §4).
 
     With ``slide=False`` (default) each inner vertex stays at its baseline fraction ``η_i``

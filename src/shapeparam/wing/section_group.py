@@ -175,8 +175,13 @@ class SectionGroup(DesignMap):
         """
         verts = section.representative(points, n)
         axis = _thickness_axis(section, points) if thickness else None
-        group = cls(name or section.name, verts, points[verts],
-                    section.chord_point(points, pivot_fraction), thickness_axis=axis)
+        group = cls(
+            name or section.name,
+            verts,
+            points[verts],
+            section.chord_point(points, pivot_fraction),
+            thickness_axis=axis,
+        )
         group.section = section
         return group
 
@@ -199,8 +204,9 @@ class SectionGroup(DesignMap):
         try:
             return self._keys.index(key)
         except ValueError:
-            raise InputError(f"section group {self.name!r} has no input {key!r}; "
-                             f"inputs: {', '.join(self._keys)}") from None
+            raise InputError(
+                f"section group {self.name!r} has no input {key!r}; inputs: {', '.join(self._keys)}"
+            ) from None
 
     def defaults(self) -> dict[str, float]:
         return {f"{self.name}.{k}": float(v) for k, v in zip(self._keys, self.initial())}
@@ -218,8 +224,9 @@ class SectionGroup(DesignMap):
     def _parts(self, x: NDArray) -> tuple[NDArray, NDArray, NDArray, float, float]:
         x = np.asarray(x, dtype=np.float64).ravel()
         if x.size != len(self._keys):
-            raise InputError(f"section group {self.name!r} takes {len(self._keys)} inputs, "
-                             f"got {x.size}")
+            raise InputError(
+                f"section group {self.name!r} takes {len(self._keys)} inputs, got {x.size}"
+            )
         tau = float(x[7]) if self.thickness_axis is not None else 1.0
         Y = self.rest - self.pivot
         if self.thickness_axis is not None:
@@ -237,8 +244,9 @@ class SectionGroup(DesignMap):
         """The group's transform at parameters ``x`` applied to any points ``(j, 3)``."""
         x = np.asarray(x, dtype=np.float64).ravel()
         if x.size != len(self._keys):
-            raise InputError(f"section group {self.name!r} takes {len(self._keys)} inputs, "
-                             f"got {x.size}")
+            raise InputError(
+                f"section group {self.name!r} takes {len(self._keys)} inputs, got {x.size}"
+            )
         Y = as_points(points, name="points", dim=3) - self.pivot
         if self.thickness_axis is not None:
             a = self.thickness_axis
@@ -322,8 +330,9 @@ def add_section_group(
     """
     model: ShapeModel = design.model
     pts = (geometry or model.geometry).points
-    group = SectionGroup.from_section(section, pts, n=n, pivot_fraction=pivot_fraction,
-                                      name=name, thickness=thickness)
+    group = SectionGroup.from_section(
+        section, pts, n=n, pivot_fraction=pivot_fraction, name=name, thickness=thickness
+    )
     model.add(group.parameter(), target=group.evaluate(group.initial()))
     design.add(group)
     return group

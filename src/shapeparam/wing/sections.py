@@ -299,8 +299,10 @@ def slice_section(
     mesh = geometry.to_trimesh()
     path = mesh.section(plane_origin=o, plane_normal=nrm)
     if path is None:
-        raise InputError(f"the plane through {o.tolist()} with normal {nrm.tolist()} misses "
-                         f"geometry {geometry.name!r}")
+        raise InputError(
+            f"the plane through {o.tolist()} with normal {nrm.tolist()} misses "
+            f"geometry {geometry.name!r}"
+        )
     curves = [np.asarray(c) for c in path.discrete]
     best = min(curves, key=lambda c: float(np.min(np.linalg.norm(c - o, axis=1))))
     from scipy.spatial import cKDTree
@@ -312,5 +314,6 @@ def slice_section(
         if v not in seen:
             seen.add(v)
             loop.append(v)
-    return section_from_loop(geometry, np.array(loop, dtype=np.int64), name=name,
-                             chord_axis=chord_axis)
+    return section_from_loop(
+        geometry, np.array(loop, dtype=np.int64), name=name, chord_axis=chord_axis
+    )

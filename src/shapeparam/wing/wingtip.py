@@ -89,17 +89,31 @@ PARAMETERS: dict[str, ParameterInfo] = {
         ParameterInfo("radius", "chord", "juncture radius"),
         ParameterInfo("tip_twist", "deg", "twist at the tip, nose up positive"),
         ParameterInfo("tip_taper", "-", "tip chord over root chord"),
-        ParameterInfo("extension", "chord", "C-wing only: length of the inboard horizontal "
-                      "extension"),
+        ParameterInfo(
+            "extension", "chord", "C-wing only: length of the inboard horizontal extension"
+        ),
     )
 }
 
 #: reference (default) parameters per kind
 DEFAULTS: dict[str, dict[str, float]] = {
-    "winglet": {"span": 4.0, "height": 0.9, "cant": 75.0, "radius": 0.4,
-                "tip_twist": -4.0, "tip_taper": 0.55},
-    "cwing": {"span": 3.5, "height": 1.0, "cant": 90.0, "radius": 0.3,
-              "tip_twist": 0.0, "tip_taper": 0.8, "extension": 0.7},
+    "winglet": {
+        "span": 4.0,
+        "height": 0.9,
+        "cant": 75.0,
+        "radius": 0.4,
+        "tip_twist": -4.0,
+        "tip_taper": 0.55,
+    },
+    "cwing": {
+        "span": 3.5,
+        "height": 1.0,
+        "cant": 90.0,
+        "radius": 0.3,
+        "tip_twist": 0.0,
+        "tip_taper": 0.8,
+        "extension": 0.7,
+    },
 }
 
 #: candidate constrained stations per kind, (path segment, fraction along it), in priority order:
@@ -109,8 +123,19 @@ DEFAULTS: dict[str, dict[str, float]] = {
 #: lattices (all are kept on the default 4 x 20 x 3 lattice).
 STATIONS: dict[str, tuple[tuple[int, float], ...]] = {
     "winglet": ((0, 0.0), (2, 1.0), (1, 0.5), (2, 0.5), (1, 0.0), (1, 1.0), (0, 0.5), (0, 0.85)),
-    "cwing": ((0, 0.0), (4, 1.0), (1, 0.5), (3, 0.5), (2, 0.5), (1, 0.0), (1, 1.0), (3, 1.0),
-              (4, 0.5), (0, 0.5), (0, 0.85)),
+    "cwing": (
+        (0, 0.0),
+        (4, 1.0),
+        (1, 0.5),
+        (3, 0.5),
+        (2, 0.5),
+        (1, 0.0),
+        (1, 1.0),
+        (3, 1.0),
+        (4, 0.5),
+        (0, 0.5),
+        (0, 0.85),
+    ),
 }
 #: the station whose group carries the pilot point of the sensitivity picture (Fig. 12): the
 #: middle of the winglet / of the C-wing's vertical surface
@@ -178,8 +203,13 @@ class WingtipPath:
             L1 = (v["height"] - R * (1 - cg)) / sg
             return [("line", L0, 0.0), ("arc", R, g), ("line", L1, 0.0)]
         L1 = (v["height"] - 2 * R) / sg
-        return [("line", L0, 0.0), ("arc", R, g), ("line", L1, 0.0),
-                ("arc", R, np.pi - g), ("line", v["extension"], 0.0)]
+        return [
+            ("line", L0, 0.0),
+            ("arc", R, g),
+            ("line", L1, 0.0),
+            ("arc", R, np.pi - g),
+            ("line", v["extension"], 0.0),
+        ]
 
     def lengths(self, v: Mapping[str, Any]) -> list[Any]:
         """Arc length of each segment."""
@@ -251,8 +281,9 @@ class WingtipMap(DesignMap):
         self.ramp = np.clip((self.stations - start) / (self.semispan - start), 0.0, 1.0)
 
     def _place(self, y: float) -> tuple[int, float]:
-        j = int(np.clip(np.searchsorted(self.bounds, y, side="right") - 1, 0,
-                        self.path.n_segments - 1))
+        j = int(
+            np.clip(np.searchsorted(self.bounds, y, side="right") - 1, 0, self.path.n_segments - 1)
+        )
         u = (y - self.bounds[j]) / (self.bounds[j + 1] - self.bounds[j])
         return j, float(u)
 
@@ -272,10 +303,17 @@ class WingtipMap(DesignMap):
         v = dict(zip(self.path.names, jet.Jet.variables(xs) if jets else xs))
         out: list[Any] = []
         deg = np.pi / 180.0
-        for g, y_k, (j, u), w in zip(self.groups, self.stations, self.placement, self.ramp):
+        for _g, y_k, (j, u), w in zip(self.groups, self.stations, self.placement, self.ramp):
             py, pz, phi = self.path.point(v, j, u)
-            out += [0.0, py - y_k, pz, phi, v["tip_twist"] * (deg * w), 0.0,
-                    1.0 + (v["tip_taper"] - 1.0) * w]
+            out += [
+                0.0,
+                py - y_k,
+                pz,
+                phi,
+                v["tip_twist"] * (deg * w),
+                0.0,
+                1.0 + (v["tip_taper"] - 1.0) * w,
+            ]
         return out
 
     def evaluate(self, x: NDArray) -> NDArray:
@@ -286,7 +324,11 @@ class WingtipMap(DesignMap):
 
 
 def wingtip_baseline(
-    kind: str = "cwing", *, n_span: int = 85, n_chord: int = 100, code: str = "0012",
+    kind: str = "cwing",
+    *,
+    n_span: int = 85,
+    n_chord: int = 100,
+    code: str = "0012",
     reference: Mapping[str, float] | None = None,
 ) -> Geometry:
     """The straight wing whose semispan is the reference path length of ``kind``.
@@ -298,8 +340,9 @@ def wingtip_baseline(
     ref = {**DEFAULTS[kind], **dict(reference or {})}
     path.check(ref)
     semispan = float(sum(float(x) for x in path.lengths(ref)))
-    return straight_wing(code, semispan=semispan, n_span=n_span, n_chord=n_chord,
-                         name=f"wing-naca{code}-{kind}")
+    return straight_wing(
+        code, semispan=semispan, n_span=n_span, n_chord=n_chord, name=f"wing-naca{code}-{kind}"
+    )
 
 
 class WingtipGenerator:
@@ -403,8 +446,10 @@ class WingtipGenerator:
         self.dropped = []
         for seg, u in self.station_spec:
             if not 0 <= int(seg) < path.n_segments or not 0.0 <= float(u) <= 1.0:
-                raise InputError(f"bad wingtip station {(seg, u)}: segment in "
-                                 f"0..{path.n_segments - 1}, fraction in [0, 1]")
+                raise InputError(
+                    f"bad wingtip station {(seg, u)}: segment in "
+                    f"0..{path.n_segments - 1}, fraction in [0, 1]"
+                )
             y = y0 + bounds[int(seg)] + float(u) * (bounds[int(seg) + 1] - bounds[int(seg)])
             if "span_stations" in self.wing.metadata:
                 sec = station_section(self.wing, y)
@@ -437,10 +482,12 @@ class WingtipGenerator:
         t = time.perf_counter()
         self.design = Design(self.model)
         secs = self.select_sections()
-        self.groups = [add_section_group(self.design, s, n=self.points_per_section)
-                       for s, _ in secs]
-        self.map = WingtipMap(self.kind, self.groups, [y for _, y in secs], self.semispan,
-                              self.reference)
+        self.groups = [
+            add_section_group(self.design, s, n=self.points_per_section) for s, _ in secs
+        ]
+        self.map = WingtipMap(
+            self.kind, self.groups, [y for _, y in secs], self.semispan, self.reference
+        )
         self.design.add(self.map)
         self.timings["sections"] = time.perf_counter() - t
         yield "sections"
@@ -476,8 +523,10 @@ class WingtipGenerator:
         """The reference parameters with ``overrides`` (validated)."""
         bad = set(overrides) - set(self.parameter_names)
         if bad:
-            raise InputError(f"unknown wingtip parameter(s) {sorted(bad)} for a {self.kind}; "
-                             f"known: {', '.join(self.parameter_names)}")
+            raise InputError(
+                f"unknown wingtip parameter(s) {sorted(bad)} for a {self.kind}; "
+                f"known: {', '.join(self.parameter_names)}"
+            )
         out = {k: float(self.reference[k]) for k in self.parameter_names}
         out.update({k: float(v) for k, v in overrides.items()})
         WingtipPath(self.kind).check(out)
@@ -563,8 +612,10 @@ class WingtipGenerator:
         assert self.model is not None
         rest, pts = self.wing.points, self.model.points
         q = design.quantities()
-        cons = [constrained_preservation(g, np.array([q[n][0] for n in g.inputs]), rest, pts)
-                for g in self.groups]
+        cons = [
+            constrained_preservation(g, np.array([q[n][0] for n in g.inputs]), rest, pts)
+            for g in self.groups
+        ]
         ordered = sorted(self.groups, key=lambda g: rest[g.vertices, 1].mean())
         mids = []
         for a, b in itertools.pairwise(ordered):

@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 
 from shapeparam.errors import FileFormatError, InputError
 from shapeparam.io.atomic import atomic_write
+
 from .evaluator import Evaluation, Gradient, _plain
 
 __all__ = ["Checkpoint", "PhaseLog"]
@@ -89,8 +90,12 @@ class PhaseLog:
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON-able content."""
-        return {"evaluations": self.evaluations, "gradients": self.gradients,
-                "iterations": self.iterations, "extra": _plain(self.extra)}
+        return {
+            "evaluations": self.evaluations,
+            "gradients": self.gradients,
+            "iterations": self.iterations,
+            "extra": _plain(self.extra),
+        }
 
 
 class Checkpoint:
@@ -141,8 +146,10 @@ class Checkpoint:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise FileFormatError(self.path, f"not a {FORMAT} file")
         if data.get("version") != VERSION:
-            raise FileFormatError(self.path, f"checkpoint version {data.get('version')!r}, "
-                                             f"this program reads version {VERSION}")
+            raise FileFormatError(
+                self.path,
+                f"checkpoint version {data.get('version')!r}, this program reads version {VERSION}",
+            )
         old = data.get("config", {})
         keys = sorted((set(old) | set(self.config)) - self.mutable)
         diff = [k for k in keys if old.get(k) != self.config.get(k)]
@@ -164,7 +171,11 @@ class Checkpoint:
         """Write the file atomically (no-op in memory)."""
         if self.path is None:
             return
-        data = {"format": FORMAT, "version": VERSION, "config": self.config,
-                "sections": {name: log.as_dict() for name, log in self.sections.items()}}
+        data = {
+            "format": FORMAT,
+            "version": VERSION,
+            "config": self.config,
+            "sections": {name: log.as_dict() for name, log in self.sections.items()},
+        }
         with atomic_write(self.path) as fh:
             json.dump(data, fh, allow_nan=True)

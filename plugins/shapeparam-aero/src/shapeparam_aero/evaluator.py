@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shapeparam.errors import InputError, ShapeParamError
+
 from .flow import AirfoilAnalysis, AirfoilSolver
 from .objective import PAPER_POINTS, DesignPoint, objective_gradient, objective_value
 from .parallel import FlowCase, ParallelAnalyzer
@@ -113,22 +114,32 @@ class Evaluation:
     def as_record(self) -> dict[str, Any]:
         """A JSON-able dict (floats round-trip exactly)."""
         return {
-            "x": self.x.tolist(), "objective": self.objective, "cl": self.cl.tolist(),
-            "cd": self.cd.tolist(), "alpha": self.alpha.tolist(),
-            "converged": list(self.converged), "sweeps": list(self.sweeps),
-            "check": _plain(self.check), "failed": self.failed, "seconds": self.seconds,
+            "x": self.x.tolist(),
+            "objective": self.objective,
+            "cl": self.cl.tolist(),
+            "cd": self.cd.tolist(),
+            "alpha": self.alpha.tolist(),
+            "converged": list(self.converged),
+            "sweeps": list(self.sweeps),
+            "check": _plain(self.check),
+            "failed": self.failed,
+            "seconds": self.seconds,
         }
 
     @classmethod
     def from_record(cls, rec: dict[str, Any]) -> Evaluation:
         """Inverse of :meth:`as_record`."""
         return cls(
-            x=np.array(rec["x"], dtype=np.float64), objective=float(rec["objective"]),
-            cl=np.array(rec["cl"], dtype=np.float64), cd=np.array(rec["cd"], dtype=np.float64),
+            x=np.array(rec["x"], dtype=np.float64),
+            objective=float(rec["objective"]),
+            cl=np.array(rec["cl"], dtype=np.float64),
+            cd=np.array(rec["cd"], dtype=np.float64),
             alpha=np.array(rec["alpha"], dtype=np.float64),
             converged=[bool(c) for c in rec["converged"]],
-            sweeps=[int(s) for s in rec["sweeps"]], check=dict(rec["check"]),
-            failed=rec.get("failed"), seconds=float(rec.get("seconds", 0.0)),
+            sweeps=[int(s) for s in rec["sweeps"]],
+            check=dict(rec["check"]),
+            failed=rec.get("failed"),
+            seconds=float(rec.get("seconds", 0.0)),
         )
 
 
@@ -171,10 +182,16 @@ class Gradient:
     def as_record(self) -> dict[str, Any]:
         """A JSON-able dict (floats round-trip exactly)."""
         return {
-            "x": self.x.tolist(), "gradient": self.gradient.tolist(), "dcl": self.dcl.tolist(),
-            "dcd": self.dcd.tolist(), "steps": self.steps.tolist(), "n_cases": self.n_cases,
-            "failed": list(self.failed), "max_residual": self.max_residual,
-            "min_margin": self.min_margin, "seconds": self.seconds,
+            "x": self.x.tolist(),
+            "gradient": self.gradient.tolist(),
+            "dcl": self.dcl.tolist(),
+            "dcd": self.dcd.tolist(),
+            "steps": self.steps.tolist(),
+            "n_cases": self.n_cases,
+            "failed": list(self.failed),
+            "max_residual": self.max_residual,
+            "min_margin": self.min_margin,
+            "seconds": self.seconds,
         }
 
     @classmethod
@@ -183,10 +200,14 @@ class Gradient:
         return cls(
             x=np.array(rec["x"], dtype=np.float64),
             gradient=np.array(rec["gradient"], dtype=np.float64),
-            dcl=np.array(rec["dcl"], dtype=np.float64), dcd=np.array(rec["dcd"], dtype=np.float64),
-            steps=np.array(rec["steps"], dtype=np.float64), n_cases=int(rec["n_cases"]),
-            failed=list(rec["failed"]), max_residual=float(rec["max_residual"]),
-            min_margin=float(rec["min_margin"]), seconds=float(rec.get("seconds", 0.0)),
+            dcl=np.array(rec["dcl"], dtype=np.float64),
+            dcd=np.array(rec["dcd"], dtype=np.float64),
+            steps=np.array(rec["steps"], dtype=np.float64),
+            n_cases=int(rec["n_cases"]),
+            failed=list(rec["failed"]),
+            max_residual=float(rec["max_residual"]),
+            min_margin=float(rec["min_margin"]),
+            seconds=float(rec.get("seconds", 0.0)),
         )
 
 
@@ -333,8 +354,10 @@ class FlowEvaluator:
         P = self.space.shape(theta)
         check = self.space.check(theta, P)
         flow_pts, _ = unit_chord(P)
-        cases = [FlowCase(flow_pts, mach=pt.mach, alpha=float(a), start=self._anchor[j])
-                 for j, (pt, a) in enumerate(zip(self.points, alpha))]
+        cases = [
+            FlowCase(flow_pts, mach=pt.mach, alpha=float(a), start=self._anchor[j])
+            for j, (pt, a) in enumerate(zip(self.points, alpha))
+        ]
         results = self.run_cases(cases)
         k = len(self.points)
         cl, cd = np.full(k, np.nan), np.full(k, np.nan)
@@ -350,10 +373,19 @@ class FlowEvaluator:
         J = self.failure_objective if failed else objective_value(self.points, cl, cd)
         if failed is None:
             self._live = (x.tobytes(), list(results))  # type: ignore[arg-type]
-        return Evaluation(x=x, objective=J, cl=cl, cd=cd, alpha=alpha.copy(),
-                          converged=converged, sweeps=sweeps, check=check, failed=failed,
-                          seconds=time.perf_counter() - t0,
-                          results=None if failed else list(results))  # type: ignore[arg-type]
+        return Evaluation(
+            x=x,
+            objective=J,
+            cl=cl,
+            cd=cd,
+            alpha=alpha.copy(),
+            converged=converged,
+            sweeps=sweeps,
+            check=check,
+            failed=failed,
+            seconds=time.perf_counter() - t0,
+            results=None if failed else list(results),
+        )  # type: ignore[arg-type]
 
     def _steps(self, x: NDArray, bounds: NDArray | None) -> NDArray:
         p = self.n_geometric
@@ -404,14 +436,21 @@ class FlowEvaluator:
                     min_margin = min([min_margin, *chk["margin"].values()])
                     pts, _ = unit_chord(Pi)
                     for j, pt in enumerate(self.points):
-                        cases.append(FlowCase(pts, mach=pt.mach, alpha=float(alpha[j]),
-                                              start=base[j]))
+                        cases.append(
+                            FlowCase(pts, mach=pt.mach, alpha=float(alpha[j]), start=base[j])
+                        )
                         keys.append((i, j))
                 else:
                     j = i - p
                     pts, _ = unit_chord(P)
-                    cases.append(FlowCase(pts, mach=self.points[j].mach,
-                                          alpha=float(alpha[j] + h[i]), start=base[j]))
+                    cases.append(
+                        FlowCase(
+                            pts,
+                            mach=self.points[j].mach,
+                            alpha=float(alpha[j] + h[i]),
+                            start=base[j],
+                        )
+                    )
                     keys.append((i, j))
             results = self.run_cases(cases)
             n_cases += len(cases)
@@ -437,10 +476,18 @@ class FlowEvaluator:
                 break
         cl = np.array([r.cl for r in base])
         g = objective_gradient(self.points, cl, dcl, dcd)
-        return Gradient(x=x, gradient=g, dcl=dcl, dcd=dcd, steps=h, n_cases=n_cases,
-                        failed=failed, max_residual=max_res,
-                        min_margin=float(min_margin) if math.isfinite(min_margin) else 0.0,
-                        seconds=time.perf_counter() - t0)
+        return Gradient(
+            x=x,
+            gradient=g,
+            dcl=dcl,
+            dcd=dcd,
+            steps=h,
+            n_cases=n_cases,
+            failed=failed,
+            max_residual=max_res,
+            min_margin=float(min_margin) if math.isfinite(min_margin) else 0.0,
+            seconds=time.perf_counter() - t0,
+        )
 
     def _base_results(self, x: NDArray) -> list[AirfoilAnalysis]:
         """The unperturbed analyses at ``x`` (from the last evaluation, or run now); they become
@@ -452,8 +499,9 @@ class FlowEvaluator:
             if ev.failed:
                 from .flow import FlowSolverError
 
-                raise FlowSolverError(f"cannot differentiate at a design whose analysis fails: "
-                                      f"{ev.failed}")
+                raise FlowSolverError(
+                    f"cannot differentiate at a design whose analysis fails: {ev.failed}"
+                )
             assert ev.results is not None
             base = ev.results
         self._anchor = list(base)

@@ -157,8 +157,13 @@ class AirfoilAnalysis:
             values={"cl": self.cl, "cd": self.cd, "cm": self.cm, "alpha": self.alpha},
             converged=self.converged,
             run_dir=None if run_dir is None else Path(run_dir),
-            info={"mach": self.mach, "x": self.x, "cp_upper": self.cp_upper,
-                  "cp_lower": self.cp_lower, **self.info},
+            info={
+                "mach": self.mach,
+                "x": self.x,
+                "cp_upper": self.cp_upper,
+                "cp_lower": self.cp_lower,
+                **self.info,
+            },
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -502,8 +507,12 @@ class AirfoilSolver(FlowSolver):
         path.mkdir(parents=True, exist_ok=True)
         with atomic_write(path / "airfoil.dat") as fh:
             np.savetxt(fh, pts, fmt="%.17g")
-        spec = {"mach": float(mach), "alpha": None if alpha is None else float(alpha),
-                "cl": None if cl is None else float(cl), "airfoil": "airfoil.dat"}
+        spec = {
+            "mach": float(mach),
+            "alpha": None if alpha is None else float(alpha),
+            "cl": None if cl is None else float(cl),
+            "airfoil": "airfoil.dat",
+        }
         run = FlowRun(run_dir=path, solver=self.name, spec=spec)
         run.write_spec()
         return run
@@ -523,10 +532,12 @@ class AirfoilSolver(FlowSolver):
         try:
             pts = np.loadtxt(path / str(run.spec.get("airfoil", "airfoil.dat")), ndmin=2)
         except (OSError, ValueError) as exc:
-            raise FlowSolverError(f"cannot read the airfoil of the run in {path}: {exc}",
-                                  run_dir=path) from exc
-        res = self.analyze(pts, mach=run.spec["mach"], alpha=run.spec.get("alpha"),
-                           cl=run.spec.get("cl"))
+            raise FlowSolverError(
+                f"cannot read the airfoil of the run in {path}: {exc}", run_dir=path
+            ) from exc
+        res = self.analyze(
+            pts, mach=run.spec["mach"], alpha=run.spec.get("alpha"), cl=run.spec.get("cl")
+        )
         with atomic_write(path / "result.json") as fh:
             json.dump(res.as_dict(), fh, indent=1)
         return res.to_flow_result(path)

@@ -105,8 +105,6 @@ def objective_gradient(
     dcl = np.atleast_2d(np.asarray(dcl, dtype=np.float64))
     dcd = np.atleast_2d(np.asarray(dcd, dtype=np.float64))
     if dcl.shape != dcd.shape or dcl.shape[0] != cl.size:
-        raise InputError(
-            f"`dcl` {dcl.shape} and `dcd` {dcd.shape} must both be ({cl.size}, p)"
-        )
+        raise InputError(f"`dcl` {dcl.shape} and `dcd` {dcd.shape} must both be ({cl.size}, p)")
     weight = -2.0 * (1.0 - cl / target) / target
     return dcd.sum(axis=0) + weight @ dcl

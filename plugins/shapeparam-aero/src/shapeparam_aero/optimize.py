@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import Bounds, minimize
 
 from shapeparam.errors import InputError, ShapeParamError
+
 from .checkpoint import PhaseLog
 from .evaluator import Evaluation, FlowEvaluator, Gradient
 from .flow import FlowSolverError
@@ -96,13 +97,20 @@ class PhaseResult:
     def summary(self) -> dict[str, Any]:
         """A JSON-able summary (without the per-evaluation list)."""
         return {
-            "name": self.name, "x0": self.x0.tolist(), "x": self.x.tolist(),
-            "start": self.start.as_record(), "final": self.final.as_record(),
-            "status": self.status, "message": self.message,
+            "name": self.name,
+            "x0": self.x0.tolist(),
+            "x": self.x.tolist(),
+            "start": self.start.as_record(),
+            "final": self.final.as_record(),
+            "status": self.status,
+            "message": self.message,
             "n_iterations": max(len(self.iterations) - 1, 0),
-            "n_evaluations": self.n_evaluations, "n_gradients": self.n_gradients,
-            "n_replayed": self.n_replayed, "min_margin": self.min_margin,
-            "max_residual": self.max_residual, "seconds": self.seconds,
+            "n_evaluations": self.n_evaluations,
+            "n_gradients": self.n_gradients,
+            "n_replayed": self.n_replayed,
+            "min_margin": self.min_margin,
+            "max_residual": self.max_residual,
+            "seconds": self.seconds,
         }
 
 
@@ -177,8 +185,9 @@ def optimize_phase(
     geometry_checks = {"min_margin": math.inf, "max_residual": 0.0}
 
     def note(ev: Evaluation) -> None:
-        geometry_checks["max_residual"] = max(geometry_checks["max_residual"],
-                                              float(ev.check["max_residual"]))
+        geometry_checks["max_residual"] = max(
+            geometry_checks["max_residual"], float(ev.check["max_residual"])
+        )
         margins = list(ev.check["margin"].values())
         geometry_checks["min_margin"] = min([geometry_checks["min_margin"], *margins])
 
@@ -201,9 +210,19 @@ def optimize_phase(
         stats["seconds"] += ev.seconds
         seen[key] = ev
         note(ev)
-        emit("evaluation", {"phase": name, "objective": ev.objective, "cl": ev.cl.tolist(),
-                            "cd": ev.cd.tolist(), "alpha": ev.alpha.tolist(),
-                            "failed": ev.failed, "seconds": ev.seconds, "replayed": replayed})
+        emit(
+            "evaluation",
+            {
+                "phase": name,
+                "objective": ev.objective,
+                "cl": ev.cl.tolist(),
+                "cd": ev.cd.tolist(),
+                "alpha": ev.alpha.tolist(),
+                "failed": ev.failed,
+                "seconds": ev.seconds,
+                "replayed": replayed,
+            },
+        )
         return ev
 
     grads: dict[bytes, Gradient] = {}
@@ -225,9 +244,17 @@ def optimize_phase(
         grads[key] = g
         geometry_checks["max_residual"] = max(geometry_checks["max_residual"], g.max_residual)
         geometry_checks["min_margin"] = min(geometry_checks["min_margin"], g.min_margin)
-        emit("gradient", {"phase": name, "n_cases": g.n_cases, "seconds": g.seconds,
-                          "failed": g.failed, "replayed": replayed,
-                          "norm": float(np.linalg.norm(g.gradient * scale))})
+        emit(
+            "gradient",
+            {
+                "phase": name,
+                "n_cases": g.n_cases,
+                "seconds": g.seconds,
+                "failed": g.failed,
+                "replayed": replayed,
+                "norm": float(np.linalg.norm(g.gradient * scale)),
+            },
+        )
         return g
 
     log.iterations = []
@@ -235,13 +262,21 @@ def optimize_phase(
 
     def record(x: NDArray, ev: Evaluation) -> None:
         rec = {
-            "phase": name, "iteration": len(records), "x": x.tolist(),
-            "objective": ev.objective, "cl": ev.cl.tolist(), "cd": ev.cd.tolist(),
-            "alpha": ev.alpha.tolist(), "converged": list(ev.converged),
-            "thickness": dict(ev.check["thickness"]), "margin": dict(ev.check["margin"]),
+            "phase": name,
+            "iteration": len(records),
+            "x": x.tolist(),
+            "objective": ev.objective,
+            "cl": ev.cl.tolist(),
+            "cd": ev.cd.tolist(),
+            "alpha": ev.alpha.tolist(),
+            "converged": list(ev.converged),
+            "thickness": dict(ev.check["thickness"]),
+            "margin": dict(ev.check["margin"]),
             "max_residual": float(ev.check["max_residual"]),
             "evaluations": stats["evaluations"] + stats["replayed"],
-            "gradients": len(grads), "seconds": stats["seconds"], "failed": ev.failed,
+            "gradients": len(grads),
+            "seconds": stats["seconds"],
+            "failed": ev.failed,
         }
         records.append(rec)
         log.iterations.append(rec)
@@ -250,8 +285,9 @@ def optimize_phase(
 
     start = evaluation(xref)
     if start.failed:
-        raise FlowSolverError(f"{name}: the flow analysis fails at the start design: "
-                              f"{start.failed}")
+        raise FlowSolverError(
+            f"{name}: the flow analysis fails at the start design: {start.failed}"
+        )
     record(xref, start)
     status, message = 9, "no iterations requested"
     if max_iter > 0:
@@ -280,8 +316,14 @@ def optimize_phase(
                 status, message = 9, "iteration limit reached"
                 break
             try:
-                res = minimize(fun, u, jac=jac, method="SLSQP", bounds=ubox,
-                               options={"maxiter": remaining, "ftol": ftol * abs(f0)})
+                res = minimize(
+                    fun,
+                    u,
+                    jac=jac,
+                    method="SLSQP",
+                    bounds=ubox,
+                    options={"maxiter": remaining, "ftol": ftol * abs(f0)},
+                )
             except _Budget:
                 status, message = 9, "iteration limit reached"
                 break
@@ -294,16 +336,32 @@ def optimize_phase(
                 break
             best = min(records, key=lambda r: r["objective"])
             u = (np.asarray(best["x"]) - xref) / scale
-            emit("restart", {"phase": name, "status": status, "message": message,
-                             "iteration": len(records) - 1})
+            emit(
+                "restart",
+                {
+                    "phase": name,
+                    "status": status,
+                    "message": message,
+                    "iteration": len(records) - 1,
+                },
+            )
     best = min(records, key=lambda r: r["objective"])
     x_best = np.asarray(best["x"], dtype=np.float64)
     final = evaluation(x_best)
     return PhaseResult(
-        name=name, x0=xref, x=x_best, start=start, final=final, iterations=records,
-        status=status, message=message, n_evaluations=stats["evaluations"],
-        n_gradients=stats["gradients"], n_replayed=stats["replayed"],
+        name=name,
+        x0=xref,
+        x=x_best,
+        start=start,
+        final=final,
+        iterations=records,
+        status=status,
+        message=message,
+        n_evaluations=stats["evaluations"],
+        n_gradients=stats["gradients"],
+        n_replayed=stats["replayed"],
         min_margin=float(geometry_checks["min_margin"]),
-        max_residual=float(geometry_checks["max_residual"]), seconds=stats["seconds"],
+        max_residual=float(geometry_checks["max_residual"]),
+        seconds=stats["seconds"],
         evaluations=list(seen.values()),
     )

@@ -94,13 +94,17 @@ class PilotSpec:
 
 #: Phase I pilot points (Fig. 13): two on each surface, fore and mid chord.
 PHASE1_PILOTS: tuple[PilotSpec, ...] = (
-    PilotSpec("upper", 0.15), PilotSpec("upper", 0.45),
-    PilotSpec("lower", 0.15), PilotSpec("lower", 0.45),
+    PilotSpec("upper", 0.15),
+    PilotSpec("upper", 0.45),
+    PilotSpec("lower", 0.15),
+    PilotSpec("lower", 0.45),
 )
 #: Phase II additions (Fig. 15): two on each surface near the trailing edge.
 PHASE2_PILOTS: tuple[PilotSpec, ...] = (
-    PilotSpec("upper", 0.78), PilotSpec("upper", 0.92),
-    PilotSpec("lower", 0.78), PilotSpec("lower", 0.92),
+    PilotSpec("upper", 0.78),
+    PilotSpec("upper", 0.92),
+    PilotSpec("lower", 0.78),
+    PilotSpec("lower", 0.92),
 )
 
 
@@ -200,8 +204,9 @@ class AirfoilParameterization:
             raise InputError("`geometry` needs metadata['leading_edge'] (see airfoil.naca4)")
         self.bounds = bounds or Bounds()
         self.baseline = foil
-        self.model = ShapeModel(foil, deformer=Lattice.around(foil, shape=tuple(lattice_shape)),
-                                energy=energy)
+        self.model = ShapeModel(
+            foil, deformer=Lattice.around(foil, shape=tuple(lattice_shape)), energy=energy
+        )
         self.design = Design(self.model)
         self._vars: list[_Variable] = []
         self._pilots: list[PilotSpec] = []
@@ -231,13 +236,21 @@ class AirfoilParameterization:
         dx0, t0 = P[up] - P[lo]
         mid = 0.5 * (P[up] + P[lo])
         self.model.add(RelativePosition(up, lo, components="xy"), name=f"thickness{tag}")
-        self.model.add(LinearConstraint([up, lo], [[0.5, 0.0, 0.5, 0.0], [0.0, 0.5, 0.0, 0.5]]),
-                       name=f"station{tag}")
+        self.model.add(
+            LinearConstraint([up, lo], [[0.5, 0.0, 0.5, 0.0], [0.0, 0.5, 0.0, 0.5]]),
+            name=f"station{tag}",
+        )
         t, xv, yv = f"t{tag}", f"x{tag}", f"y{tag}"
-        self.design.add(LinearMap([t], [(f"thickness{tag}", 2)], [[0.0], [1.0]],
-                                  offset=[dx0, 0.0], defaults={t: t0}))
-        self.design.add(LinearMap([xv, yv], [(f"station{tag}", 2)], np.eye(2),
-                                  defaults={xv: mid[0], yv: mid[1]}))
+        self.design.add(
+            LinearMap(
+                [t], [(f"thickness{tag}", 2)], [[0.0], [1.0]], offset=[dx0, 0.0], defaults={t: t0}
+            )
+        )
+        self.design.add(
+            LinearMap(
+                [xv, yv], [(f"station{tag}", 2)], np.eye(2), defaults={xv: mid[0], yv: mid[1]}
+            )
+        )
         b = self.bounds
         self._vars += [
             _Variable(t, t0, t0 + b.thickening, "thickness"),
@@ -268,8 +281,9 @@ class AirfoilParameterization:
         p0 = self.model.points[vertex]
         self.model.add(PilotPoint(vertex), name=name)
         xv, yv = f"{name}.x", f"{name}.y"
-        self.design.add(LinearMap([xv, yv], [(name, 2)], np.eye(2),
-                                  defaults={xv: p0[0], yv: p0[1]}))
+        self.design.add(
+            LinearMap([xv, yv], [(name, 2)], np.eye(2), defaults={xv: p0[0], yv: p0[1]})
+        )
         b = self.bounds
         self._vars += [
             _Variable(xv, p0[0] - b.pilot_dx, p0[0] + b.pilot_dx, "pilot"),
@@ -371,8 +385,10 @@ class AirfoilParameterization:
     def measure(self, points: ArrayLike) -> dict[str, NDArray]:
         """Every parameter's value measured on a surface ``(n, 2)``."""
         P = np.asarray(points, dtype=np.float64)
-        return {p.name: np.asarray(p.value(P[p.vertices]), dtype=np.float64)
-                for p in self.model.parameters}
+        return {
+            p.name: np.asarray(p.value(P[p.vertices]), dtype=np.float64)
+            for p in self.model.parameters
+        }
 
     def check(self, theta: ArrayLike, points: ArrayLike) -> dict[str, Any]:
         """How exactly a surface realises design ``theta``.
@@ -387,8 +403,9 @@ class AirfoilParameterization:
         """
         measured = self.measure(points)
         targets = self.targets(theta)
-        residual = max((float(np.abs(measured[k] - targets[k]).max()) for k in measured),
-                       default=0.0)
+        residual = max(
+            (float(np.abs(measured[k] - targets[k]).max()) for k in measured), default=0.0
+        )
         thickness, margin = {}, {}
         for v in self._vars:
             if v.kind != "thickness":
@@ -411,8 +428,9 @@ class AirfoilParameterization:
     def moved_vertices(self) -> list[int]:
         """Vertices driven by design variables (stations and pilot points), for pictures."""
         pinned = set(self._pinned)
-        return sorted({int(v) for p in self.model.parameters if p.name not in pinned
-                       for v in p.vertices})
+        return sorted(
+            {int(v) for p in self.model.parameters if p.name not in pinned for v in p.vertices}
+        )
 
     def pinned_vertices(self) -> list[int]:
         """Vertices of the pinned parameters."""
@@ -449,8 +467,10 @@ class AirfoilParameterization:
     def describe(self) -> dict[str, Any]:
         """A JSON-able summary: variables with bounds, pilots, lattice, energy."""
         return {
-            "variables": [{"name": v.name, "kind": v.kind, "lower": v.lower, "upper": v.upper}
-                          for v in self._vars],
+            "variables": [
+                {"name": v.name, "kind": v.kind, "lower": v.lower, "upper": v.upper}
+                for v in self._vars
+            ],
             "pilots": [{"name": s.name, "surface": s.surface, "x": s.x} for s in self._pilots],
             "pinned": self.pinned,
             "lattice": list(getattr(self.model.deformer, "shape", ())),

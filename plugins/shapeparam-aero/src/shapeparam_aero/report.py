@@ -46,9 +46,11 @@ def table2(result: StudyResult) -> list[dict[str, Any]]:
     fixed-lift validation at the primary point (``validation``: ``cd``, ``ld``, ``alpha``).
     """
     i = _primary(result)
-    evs = {"initial": result.phase1.start if result.phase1 else None,
-           "phase1": result.phase1.final if result.phase1 else None,
-           "phase2": result.phase2.final if result.phase2 else None}
+    evs = {
+        "initial": result.phase1.start if result.phase1 else None,
+        "phase1": result.phase1.final if result.phase1 else None,
+        "phase2": result.phase2.final if result.phase2 else None,
+    }
     base_cd = None
     rows = []
     for key, ev in evs.items():
@@ -57,8 +59,11 @@ def table2(result: StudyResult) -> list[dict[str, Any]]:
         cd = float(ev.cd[i])
         base_cd = cd if base_cd is None else base_cd
         row: dict[str, Any] = {
-            "airfoil": key, "cl": float(ev.cl[i]), "cd": cd,
-            "ld": float(ev.cl[i] / cd) if cd > 0 else math.inf, "alpha": float(ev.alpha[i]),
+            "airfoil": key,
+            "cl": float(ev.cl[i]),
+            "cd": cd,
+            "ld": float(ev.cl[i] / cd) if cd > 0 else math.inf,
+            "alpha": float(ev.alpha[i]),
             "secondary": [float(c) for j, c in enumerate(ev.cl) if j != i],
             "secondary_alpha": [float(a) for j, a in enumerate(ev.alpha) if j != i],
             "cd_all": [float(c) for c in ev.cd],
@@ -70,10 +75,14 @@ def table2(result: StudyResult) -> list[dict[str, Any]]:
         label = result.config.points[i].label
         if label in val and "cd" in val[label]:
             v = val[label]
-            row["validation"] = {"cl": v["cl"], "cd": v["cd"], "alpha": v["alpha"],
-                                 "ld": v["cl"] / v["cd"] if v["cd"] > 0 else math.inf,
-                                 "all": {k: r.get("cd") for k, r in val.items()},
-                                 "alpha_all": {k: r.get("alpha") for k, r in val.items()}}
+            row["validation"] = {
+                "cl": v["cl"],
+                "cd": v["cd"],
+                "alpha": v["alpha"],
+                "ld": v["cl"] / v["cd"] if v["cd"] > 0 else math.inf,
+                "all": {k: r.get("cd") for k, r in val.items()},
+                "alpha_all": {k: r.get("alpha") for k, r in val.items()},
+            }
         rows.append(row)
     v0 = rows[0].get("validation") if rows else None
     for row in rows:
@@ -89,8 +98,9 @@ def _constraint_summary(result: StudyResult) -> dict[str, Any]:
             continue
         iters = phase.iterations
         out[phase.name] = {
-            "min_margin_iterations": min((min(r["margin"].values()) for r in iters),
-                                         default=math.nan),
+            "min_margin_iterations": min(
+                (min(r["margin"].values()) for r in iters), default=math.nan
+            ),
             "max_residual_iterations": max((r["max_residual"] for r in iters), default=0.0),
             "min_margin_all_designs": phase.min_margin,
             "max_residual_all_designs": phase.max_residual,
@@ -102,8 +112,10 @@ def _constraint_summary(result: StudyResult) -> dict[str, Any]:
 
 def _compact(data: dict[str, Any]) -> dict[str, Any]:
     drop = ("x", "cp_upper", "cp_lower")
-    return {k: {p: {kk: vv for kk, vv in r.items() if kk not in drop} for p, r in v.items()}
-            for k, v in data.items()}
+    return {
+        k: {p: {kk: vv for kk, vv in r.items() if kk not in drop} for p, r in v.items()}
+        for k, v in data.items()
+    }
 
 
 def summary(result: StudyResult) -> dict[str, Any]:
@@ -153,7 +165,8 @@ def markdown(result: StudyResult, *, figures: list[str] | None = None) -> str:
         "",
         "## Table 2 analogue (optimization mesh, at the optimizer's angles of attack)",
         "",
-        "| airfoil | C_L | C_D | L/D | alpha (deg) | " + " | ".join(f"C_L @ {s}" for s in secondary)
+        "| airfoil | C_L | C_D | L/D | alpha (deg) | "
+        + " | ".join(f"C_L @ {s}" for s in secondary)
         + " | drag reduction | paper C_D | paper L/D | paper secondary C_L |",
         "|---|---:|---:|---:|---:|" + "---:|" * len(secondary) + "---:|---:|---:|---|",
     ]
@@ -161,18 +174,23 @@ def markdown(result: StudyResult, *, figures: list[str] | None = None) -> str:
         p = r["paper"]
         lines.append(
             f"| {TITLES[r['airfoil']]} | {r['cl']:.4f} | {r['cd']:.5f} | {r['ld']:.0f} | "
-            f"{r['alpha']:.3f} | " + " | ".join(f"{c:.4f}" for c in r["secondary"])
+            f"{r['alpha']:.3f} | "
+            + " | ".join(f"{c:.4f}" for c in r["secondary"])
             + f" | {100 * r['drag_reduction']:.1f} % | {p['cd']:.4f} | {p['ld']} | "
-            + ", ".join(f"{c:.2f}" for c in p["secondary"]) + " |"
+            + ", ".join(f"{c:.2f}" for c in p["secondary"])
+            + " |"
         )
     if any("validation" in r for r in rows):
         labels = [p.label for p in cfg.points]
         lines += [
             "",
-            (f"## Validation: fixed-lift analyses on the "
-             f"{'x'.join(map(str, cfg.validation_mesh))} mesh"),
+            (
+                f"## Validation: fixed-lift analyses on the "
+                f"{'x'.join(map(str, cfg.validation_mesh))} mesh"
+            ),
             "",
-            "| airfoil | " + " | ".join(f"C_D @ {s}" for s in labels)
+            "| airfoil | "
+            + " | ".join(f"C_D @ {s}" for s in labels)
             + f" | L/D @ {labels[i]} | alpha @ {labels[i]} | drag reduction @ {labels[i]} |",
             "|---|" + "---:|" * len(labels) + "---:|---:|---:|",
         ]
@@ -191,8 +209,10 @@ def markdown(result: StudyResult, *, figures: list[str] | None = None) -> str:
         va = result.validation_alpha
         lines += [
             "",
-            (f"## Validation at the optimizer's angles of attack "
-             f"({'x'.join(map(str, cfg.validation_mesh))} mesh, cold starts)"),
+            (
+                f"## Validation at the optimizer's angles of attack "
+                f"({'x'.join(map(str, cfg.validation_mesh))} mesh, cold starts)"
+            ),
             "",
             "| airfoil | " + " | ".join(f"C_L / C_D @ {s}" for s in labels) + " |",
             "|---|" + "---:|" * len(labels),
@@ -203,75 +223,122 @@ def markdown(result: StudyResult, *, figures: list[str] | None = None) -> str:
             cells = []
             for s_ in labels:
                 r = va[key].get(s_, {})
-                cells.append(f"{_fmt(r.get('cl'), '.4f')} / {_fmt(r.get('cd'), '.5f')}"
-                             if "cl" in r else "failed")
+                cells.append(
+                    f"{_fmt(r.get('cl'), '.4f')} / {_fmt(r.get('cd'), '.5f')}"
+                    if "cl" in r
+                    else "failed"
+                )
             lines.append(f"| {TITLES[key]} | " + " | ".join(cells) + " |")
-    failed = [(k, p, r["failed"]) for k, v in result.validation.items() for p, r in v.items()
-              if "failed" in r]
+    failed = [
+        (k, p, r["failed"])
+        for k, v in result.validation.items()
+        for p, r in v.items()
+        if "failed" in r
+    ]
     if failed:
         lines += ["", "Fixed-lift analyses that failed (n/a above):", ""]
         lines += [f"* {TITLES[k]} at {p}: {msg}" for k, p, msg in failed]
     cons = _constraint_summary(result)
-    lines += ["", "## Geometric constraints", "",
-              "Lower bounds (baseline thickness): "
-              + ", ".join(f"{k} = {v:.6f}" for k, v in cons["bounds"].items()) + ".", "",
-              ("| phase | designs analysed | min (thickness - bound), iterates | "
-               "min (thickness - bound), every design | max constraint residual |"),
-              "|---|---:|---:|---:|---:|"]
+    lines += [
+        "",
+        "## Geometric constraints",
+        "",
+        "Lower bounds (baseline thickness): "
+        + ", ".join(f"{k} = {v:.6f}" for k, v in cons["bounds"].items())
+        + ".",
+        "",
+        (
+            "| phase | designs analysed | min (thickness - bound), iterates | "
+            "min (thickness - bound), every design | max constraint residual |"
+        ),
+        "|---|---:|---:|---:|---:|",
+    ]
     for name in ("phase1", "phase2"):
         if name in cons:
             c = cons[name]
-            lines.append(f"| {name} | {c['designs_evaluated']} | "
-                         f"{c['min_margin_iterations']:.2e} | {c['min_margin_all_designs']:.2e} | "
-                         f"{c['max_residual_all_designs']:.1e} |")
-    lines += ["", ("Designs analysed: the iterates and the line-search trials; the last two "
-                   "columns also cover every finite-difference perturbation.  Negative margins of "
-                   "order 1e-17 are rounding of a thickness held exactly at its bound."), ""]
+            lines.append(
+                f"| {name} | {c['designs_evaluated']} | "
+                f"{c['min_margin_iterations']:.2e} | {c['min_margin_all_designs']:.2e} | "
+                f"{c['max_residual_all_designs']:.1e} |"
+            )
+    lines += [
+        "",
+        (
+            "Designs analysed: the iterates and the line-search trials; the last two "
+            "columns also cover every finite-difference perturbation.  Negative margins of "
+            "order 1e-17 are rounding of a thickness held exactly at its bound."
+        ),
+        "",
+    ]
     e = result.enrichment
     if e:
-        lines += ["## Enrichment", "",
-                  (f"{e['variables_before']} -> {e['variables_after']} geometric design "
-                   f"variables (new: {', '.join(e['new_variables'])}); after the rebase the "
-                   f"lattice is at rest (max |D| = {e['lattice_reset']:.1e}) and the enriched "
-                   f"model reproduces the phase I surface to {e['surface_change']:.1e}."), ""]
-    lines += ["## Iterations", "",
-              "| phase | iteration | objective | "
-              + " | ".join(f"C_D @ {p.label}" for p in cfg.points)
-              + " | " + " | ".join(f"C_L @ {p.label}" for p in cfg.points) + " | min margin | "
-              "flow time (s) |",
-              "|---|---:|---:|" + "---:|" * (2 * len(cfg.points)) + "---:|---:|"]
+        lines += [
+            "## Enrichment",
+            "",
+            (
+                f"{e['variables_before']} -> {e['variables_after']} geometric design "
+                f"variables (new: {', '.join(e['new_variables'])}); after the rebase the "
+                f"lattice is at rest (max |D| = {e['lattice_reset']:.1e}) and the enriched "
+                f"model reproduces the phase I surface to {e['surface_change']:.1e}."
+            ),
+            "",
+        ]
+    lines += [
+        "## Iterations",
+        "",
+        "| phase | iteration | objective | "
+        + " | ".join(f"C_D @ {p.label}" for p in cfg.points)
+        + " | "
+        + " | ".join(f"C_L @ {p.label}" for p in cfg.points)
+        + " | min margin | "
+        "flow time (s) |",
+        "|---|---:|---:|" + "---:|" * (2 * len(cfg.points)) + "---:|---:|",
+    ]
     for phase in (result.phase1, result.phase2):
         if phase is None:
             continue
         for r in phase.iterations:
-            lines.append(f"| {phase.name} | {r['iteration']} | {r['objective']:.6f} | "
-                         + " | ".join(f"{c:.5f}" for c in r["cd"]) + " | "
-                         + " | ".join(f"{c:.4f}" for c in r["cl"])
-                         + f" | {min(r['margin'].values()):.1e} | {r['seconds']:.0f} |")
+            lines.append(
+                f"| {phase.name} | {r['iteration']} | {r['objective']:.6f} | "
+                + " | ".join(f"{c:.5f}" for c in r["cd"])
+                + " | "
+                + " | ".join(f"{c:.4f}" for c in r["cl"])
+                + f" | {min(r['margin'].values()):.1e} | {r['seconds']:.0f} |"
+            )
     flow = sum(p.seconds for p in (result.phase1, result.phase2) if p)
-    lines += ["", f"Wall time of this run {result.wall_seconds:.0f} s"
-              + (" (resumed from a checkpoint: replayed evaluations cost nothing)"
-                 if result.resumed else "")
-              + f"; flow-analysis time of both phases {flow:.0f} s; "
-              f"{platform.platform()}.", ""]
+    lines += [
+        "",
+        f"Wall time of this run {result.wall_seconds:.0f} s"
+        + (
+            " (resumed from a checkpoint: replayed evaluations cost nothing)"
+            if result.resumed
+            else ""
+        )
+        + f"; flow-analysis time of both phases {flow:.0f} s; "
+        f"{platform.platform()}.",
+        "",
+    ]
     if figures:
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
     return "\n".join(lines)
 
 
 # ---------------------------------------------------------------------------------- figures
-def write_figures(result: StudyResult, out: str | Path, *,
-                  prefix: str = "airfoil-opt-") -> list[Path]:
+def write_figures(
+    result: StudyResult, out: str | Path, *, prefix: str = "airfoil-opt-"
+) -> list[Path]:
     """Write the PNG figures into ``out`` (created if missing); returns their paths."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    for name, fn in (("cp-phase1", lambda: _cp_figure(result, ["initial", "phase1"])),
-                     ("cp-phase2", lambda: _cp_figure(result, ["initial", "phase1", "phase2"])),
-                     ("airfoil-phase1", lambda: _airfoil_figure(result, "phase1", "initial")),
-                     ("airfoil-phase2", lambda: _airfoil_figure(result, "phase2", "phase1")),
-                     ("constraints", lambda: _constraints_figure(result)),
-                     ("history", lambda: _history_figure(result))):
+    for name, fn in (
+        ("cp-phase1", lambda: _cp_figure(result, ["initial", "phase1"])),
+        ("cp-phase2", lambda: _cp_figure(result, ["initial", "phase1", "phase2"])),
+        ("airfoil-phase1", lambda: _airfoil_figure(result, "phase1", "initial")),
+        ("airfoil-phase2", lambda: _airfoil_figure(result, "phase2", "phase1")),
+        ("constraints", lambda: _constraints_figure(result)),
+        ("history", lambda: _history_figure(result)),
+    ):
         fig = fn()
         if fig is None:
             continue
@@ -283,8 +350,11 @@ def write_figures(result: StudyResult, out: str | Path, *,
     return written
 
 
-STYLE = {"initial": {"color": "0.35", "ls": "--"}, "phase1": {"color": "tab:blue", "ls": "-"},
-         "phase2": {"color": "tab:red", "ls": "-"}}
+STYLE = {
+    "initial": {"color": "0.35", "ls": "--"},
+    "phase1": {"color": "tab:blue", "ls": "-"},
+    "phase2": {"color": "tab:red", "ls": "-"},
+}
 
 
 def _cp_figure(result: StudyResult, keys: list[str]) -> Any:
@@ -306,8 +376,11 @@ def _cp_figure(result: StudyResult, keys: list[str]) -> Any:
     ax.set_xlabel("x / c")
     ax.set_ylabel("-Cp (solid: upper, dotted: lower)")
     ax.axhline(0.0, color="0.8", lw=0.6)
-    ax.set_title(f"Primary point M {cfg.points[i].mach:g}, C_L {cfg.points[i].cl_target:g} "
-                 f"(TSFOIL {'x'.join(map(str, cfg.validation_mesh))}, fixed lift)", fontsize=10)
+    ax.set_title(
+        f"Primary point M {cfg.points[i].mach:g}, C_L {cfg.points[i].cl_target:g} "
+        f"(TSFOIL {'x'.join(map(str, cfg.validation_mesh))}, fixed lift)",
+        fontsize=10,
+    )
     ax.legend(fontsize=8, loc="best")
     return fig
 
@@ -323,10 +396,12 @@ def _airfoil_figure(result: StudyResult, key: str, reference: str) -> Any:
     ax = axes[0, 0]
     sy = 2.0
     draw_lattice(ax, shape.lattice, shape.D, scale_y=sy, color="0.65")
-    draw_polyline(ax, ref.points, scale_y=sy, color="0.3", lw=1.0, ls="--",
-                  label=f"{TITLES[reference]}")
-    draw_polyline(ax, shape.points, scale_y=sy, color=STYLE[key]["color"], lw=1.8,
-                  label=TITLES[key])
+    draw_polyline(
+        ax, ref.points, scale_y=sy, color="0.3", lw=1.0, ls="--", label=f"{TITLES[reference]}"
+    )
+    draw_polyline(
+        ax, shape.points, scale_y=sy, color=STYLE[key]["color"], lw=1.8, label=TITLES[key]
+    )
     draw_pilots(ax, shape.points, shape.moved, shape.pinned, scale_y=sy)
     if shape.new:
         p = shape.points[shape.new]
@@ -337,8 +412,10 @@ def _airfoil_figure(result: StudyResult, key: str, reference: str) -> Any:
     ax.set_xticks([])
     ax.set_yticks([])
     th = ", ".join(f"{k} {v:.4f}" for k, v in shape.thickness.items())
-    ax.set_title(f"{TITLES[key]}: airfoil, pilot points and deformed lattice "
-                 f"(thickness x2); {th}", fontsize=9)
+    ax.set_title(
+        f"{TITLES[key]}: airfoil, pilot points and deformed lattice (thickness x2); {th}",
+        fontsize=9,
+    )
     ax.legend(fontsize=7, loc="lower right", ncol=3)
     return fig
 
@@ -364,10 +441,15 @@ def _constraints_figure(result: StudyResult) -> Any:
     for name, iters, off in _iteration_axis(result):
         it = [off + r["iteration"] for r in iters]
         for var in iters[0]["margin"]:
-            ax.plot(it, [1e3 * r["margin"][var] for r in iters], "-o", ms=3,
-                    color=colors.get(var, "k"), label=var if name == "phase1" else None)
-        ax_res.semilogy(it, [max(r["max_residual"], 1e-19) for r in iters], "-o", ms=3,
-                        color="k")
+            ax.plot(
+                it,
+                [1e3 * r["margin"][var] for r in iters],
+                "-o",
+                ms=3,
+                color=colors.get(var, "k"),
+                label=var if name == "phase1" else None,
+            )
+        ax_res.semilogy(it, [max(r["max_residual"], 1e-19) for r in iters], "-o", ms=3, color="k")
     start, notes = 0, []
     for phase in (result.phase1, result.phase2):
         if phase is None:
@@ -375,8 +457,10 @@ def _constraints_figure(result: StudyResult) -> Any:
         for var in phase.evaluations[0].check["margin"]:
             m = [1e3 * e.check["margin"][var] for e in phase.evaluations]
             ax_all.plot(start + np.arange(len(m)), m, ".", ms=3, color=colors.get(var, "k"))
-        notes.append(f"{phase.name}: {len(phase.evaluations)} designs, smallest margin incl. "
-                     f"finite-difference designs {phase.min_margin:+.1e}")
+        notes.append(
+            f"{phase.name}: {len(phase.evaluations)} designs, smallest margin incl. "
+            f"finite-difference designs {phase.min_margin:+.1e}"
+        )
         start += len(phase.evaluations)
         ax_all.axvline(start - 0.5, color="0.7", lw=0.8)
     ax_all.set_title("; ".join(notes), fontsize=7)
@@ -384,8 +468,11 @@ def _constraints_figure(result: StudyResult) -> Any:
         a.axhline(0.0, color="tab:red", lw=1.0, ls="--", label="lower bound" if a is ax else None)
         a.set_ylabel("thickness - bound\n(1e-3 chord)", fontsize=8)
     ax.legend(fontsize=7, ncol=4)
-    ax.set_title("Thickness constraints: iterates (top), every evaluated design incl. line-search "
-                 "trials (middle), residual of all parameters (bottom)", fontsize=8)
+    ax.set_title(
+        "Thickness constraints: iterates (top), every evaluated design incl. line-search "
+        "trials (middle), residual of all parameters (bottom)",
+        fontsize=8,
+    )
     ax.set_xlabel("iteration (phase I, then phase II)", fontsize=8)
     ax_all.set_xlabel("evaluated design (in order)", fontsize=8)
     ax_res.set_ylim(1e-19, 1e-9)
@@ -408,11 +495,23 @@ def _history_figure(result: StudyResult) -> Any:
     cfg = result.config
     for name, iters, off in _iteration_axis(result):
         it = [off + r["iteration"] for r in iters]
-        ax.plot(it, [r["objective"] for r in iters], "-o", ms=3,
-                color="tab:blue" if name == "phase1" else "tab:red", label=name)
+        ax.plot(
+            it,
+            [r["objective"] for r in iters],
+            "-o",
+            ms=3,
+            color="tab:blue" if name == "phase1" else "tab:red",
+            label=name,
+        )
         for j, p in enumerate(cfg.points):
-            ax2.plot(it, [r["cd"][j] for r in iters], "-", lw=1.2, color=f"C{j}",
-                     label=p.label if name == "phase1" else None)
+            ax2.plot(
+                it,
+                [r["cd"][j] for r in iters],
+                "-",
+                lw=1.2,
+                color=f"C{j}",
+                label=p.label if name == "phase1" else None,
+            )
     n1 = len(result.phase1.iterations) - 1
     for a in (ax, ax2):
         a.axvline(n1, color="0.7", lw=0.8)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shapeparam.errors import InputError, ShapeParamError
+
 from .checkpoint import Checkpoint, PhaseLog
 from .evaluator import FlowEvaluator, unit_chord
 from .flow import AirfoilAnalysis, AirfoilSolver
@@ -106,8 +107,9 @@ class StudyConfig:
         object.__setattr__(self, "phase2_pilots", tuple(self.phase2_pilots))
         for key in ("phase1_iterations", "phase2_iterations", "workers"):
             if not isinstance(getattr(self, key), int) or getattr(self, key) < 0:
-                raise InputError(f"`{key}` must be a nonnegative integer, got "
-                                 f"{getattr(self, key)!r}")
+                raise InputError(
+                    f"`{key}` must be a nonnegative integer, got {getattr(self, key)!r}"
+                )
         if sum(p.primary for p in self.points) != 1:
             raise InputError("exactly one design point must be `primary`")
 
@@ -116,9 +118,14 @@ class StudyConfig:
         from .tsfoil import TsfoilSolver
 
         n_x, n_y, n_airfoil = self.mesh if mesh is None else mesh
-        return TsfoilSolver(n_x=n_x, n_y=n_y, n_airfoil=n_airfoil,
-                            max_iterations=self.max_sweeps, tolerance=self.tolerance,
-                            lift_tolerance=self.lift_tolerance)
+        return TsfoilSolver(
+            n_x=n_x,
+            n_y=n_y,
+            n_airfoil=n_airfoil,
+            max_iterations=self.max_sweeps,
+            tolerance=self.tolerance,
+            lift_tolerance=self.lift_tolerance,
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-able settings (the checkpoint's identity)."""
@@ -207,10 +214,17 @@ class StudyResult:
 def _flow_record(res: AirfoilAnalysis | Exception) -> dict[str, Any]:
     if isinstance(res, Exception):
         return {"failed": str(res)}
-    return {"cl": res.cl, "cd": res.cd, "cm": res.cm, "alpha": res.alpha,
-            "converged": res.converged, "sweeps": int(res.info.get("iterations", 0)),
-            "x": res.x.tolist(), "cp_upper": res.cp_upper.tolist(),
-            "cp_lower": res.cp_lower.tolist()}
+    return {
+        "cl": res.cl,
+        "cd": res.cd,
+        "cm": res.cm,
+        "alpha": res.alpha,
+        "converged": res.converged,
+        "sweeps": int(res.info.get("iterations", 0)),
+        "x": res.x.tolist(),
+        "cp_upper": res.cp_upper.tolist(),
+        "cp_lower": res.cp_lower.tolist(),
+    }
 
 
 def _run(cases: list[FlowCase], solver: AirfoilSolver, pool: ParallelAnalyzer | None) -> list[Any]:
@@ -225,8 +239,9 @@ def _run(cases: list[FlowCase], solver: AirfoilSolver, pool: ParallelAnalyzer | 
     return out
 
 
-def _fixed_lift(cases: list[FlowCase], solver: AirfoilSolver, pool: ParallelAnalyzer | None,
-                *, retries: int = 2) -> list[Any]:
+def _fixed_lift(
+    cases: list[FlowCase], solver: AirfoilSolver, pool: ParallelAnalyzer | None, *, retries: int = 2
+) -> list[Any]:
     """Fixed-lift analyses; a failed one is retried here with a 4x, then 16x looser C_L tolerance.
 
     Near C_L 0.81 at M 0.75 TSFOIL's lift rises by about 1 per degree and its converged C_L
@@ -255,10 +270,15 @@ def _shape(space: AirfoilParameterization, new: Sequence[str] = ()) -> PhaseShap
     P = model.points
     theta = space.vector()
     new_vertices = sorted({int(v) for name in new for v in model[name].vertices})
-    return PhaseShape(points=P, lattice=model.deformer, D=model.D,
-                      moved=[v for v in space.moved_vertices() if v not in new_vertices],
-                      pinned=space.pinned_vertices(), new=new_vertices,
-                      thickness=dict(space.check(theta, P)["thickness"]))
+    return PhaseShape(
+        points=P,
+        lattice=model.deformer,
+        D=model.D,
+        moved=[v for v in space.moved_vertices() if v not in new_vertices],
+        pinned=space.pinned_vertices(),
+        new=new_vertices,
+        thickness=dict(space.check(theta, P)["thickness"]),
+    )
 
 
 def run_study(
@@ -300,20 +320,37 @@ def run_study(
         check()  # the install hint before any work
     pool = ParallelAnalyzer(solver, max_workers=cfg.workers) if cfg.workers > 0 else None
     try:
-        space = AirfoilParameterization(cfg.n_points, lattice_shape=cfg.lattice,
-                                        energy=cfg.energy, pilots=cfg.phase1_pilots)
-        bounds = {name: float(space.bounds_array[space.index(name), 0])
-                  for name in space.thickness_names()}
+        space = AirfoilParameterization(
+            cfg.n_points, lattice_shape=cfg.lattice, energy=cfg.energy, pilots=cfg.phase1_pilots
+        )
+        bounds = {
+            name: float(space.bounds_array[space.index(name), 0])
+            for name in space.thickness_names()
+        }
         shapes = {"initial": _shape(space)}
         emit("stage", {"stage": "start angles", "resumed": ck.resumed})
         initial = _start_angles(cfg, space, solver, pool, ck.section("initial"), ck.save)
         x0 = np.concatenate([space.vector(), initial["alpha"]])
 
         emit("stage", {"stage": "phase1", "variables": space.n_variables})
-        ev1 = FlowEvaluator(space, solver, cfg.points, workers=cfg.workers, pool=pool,
-                            geometry_step=cfg.geometry_step, alpha_step=cfg.alpha_step)
-        phase1 = optimize_phase(ev1, x0, name="phase1", max_iter=cfg.phase1_iterations,
-                                log=ck.section("phase1"), save=ck.save, on_event=emit)
+        ev1 = FlowEvaluator(
+            space,
+            solver,
+            cfg.points,
+            workers=cfg.workers,
+            pool=pool,
+            geometry_step=cfg.geometry_step,
+            alpha_step=cfg.alpha_step,
+        )
+        phase1 = optimize_phase(
+            ev1,
+            x0,
+            name="phase1",
+            max_iter=cfg.phase1_iterations,
+            log=ck.section("phase1"),
+            save=ck.save,
+            on_event=emit,
+        )
         theta1, alpha1 = ev1.split(phase1.x)
         space.shape(theta1)
         shapes["phase1"] = _shape(space)
@@ -326,16 +363,30 @@ def run_study(
         enrichment = {
             "surface_change": float(np.abs(P2 - shapes["phase1"].points).max()),
             "lattice_reset": lattice_reset,
-            "variables_before": n_before, "variables_after": space.n_variables,
+            "variables_before": n_before,
+            "variables_after": space.n_variables,
             "new_variables": space.variables[n_before:],
         }
 
         emit("stage", {"stage": "phase2", "variables": space.n_variables})
-        ev2 = FlowEvaluator(space, solver, cfg.points, workers=cfg.workers, pool=pool,
-                            geometry_step=cfg.geometry_step, alpha_step=cfg.alpha_step)
-        phase2 = optimize_phase(ev2, np.concatenate([theta2, alpha1]), name="phase2",
-                                max_iter=cfg.phase2_iterations, log=ck.section("phase2"),
-                                save=ck.save, on_event=emit)
+        ev2 = FlowEvaluator(
+            space,
+            solver,
+            cfg.points,
+            workers=cfg.workers,
+            pool=pool,
+            geometry_step=cfg.geometry_step,
+            alpha_step=cfg.alpha_step,
+        )
+        phase2 = optimize_phase(
+            ev2,
+            np.concatenate([theta2, alpha1]),
+            name="phase2",
+            max_iter=cfg.phase2_iterations,
+            log=ck.section("phase2"),
+            save=ck.save,
+            on_event=emit,
+        )
         theta_f, _ = ev2.split(phase2.x)
         space.shape(theta_f)
         shapes["phase2"] = _shape(space, [s.name for s in cfg.phase2_pilots])
@@ -349,19 +400,38 @@ def run_study(
     if cfg.validate:
         emit("stage", {"stage": "validation", "mesh": list(cfg.validation_mesh)})
         vsolver = validation_solver or cfg.solver(cfg.validation_mesh)
-        alphas = {"initial": phase1.start.alpha, "phase1": phase1.final.alpha,
-                  "phase2": phase2.final.alpha}
-        validation, at_alpha, cp = _validate(cfg, vsolver, shapes, alphas,
-                                             ck.section("validation"), ck.save)
-    return StudyResult(config=cfg, initial=initial, phase1=phase1, phase2=phase2, shapes=shapes,
-                       enrichment=enrichment, validation=validation, cp=cp, bounds=bounds,
-                       wall_seconds=time.perf_counter() - t0, resumed=ck.resumed,
-                       validation_alpha=at_alpha)
+        alphas = {
+            "initial": phase1.start.alpha,
+            "phase1": phase1.final.alpha,
+            "phase2": phase2.final.alpha,
+        }
+        validation, at_alpha, cp = _validate(
+            cfg, vsolver, shapes, alphas, ck.section("validation"), ck.save
+        )
+    return StudyResult(
+        config=cfg,
+        initial=initial,
+        phase1=phase1,
+        phase2=phase2,
+        shapes=shapes,
+        enrichment=enrichment,
+        validation=validation,
+        cp=cp,
+        bounds=bounds,
+        wall_seconds=time.perf_counter() - t0,
+        resumed=ck.resumed,
+        validation_alpha=at_alpha,
+    )
 
 
-def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: AirfoilSolver,
-                  pool: ParallelAnalyzer | None, log: PhaseLog,
-                  save: Callable[[], None]) -> dict[str, Any]:
+def _start_angles(
+    cfg: StudyConfig,
+    space: AirfoilParameterization,
+    solver: AirfoilSolver,
+    pool: ParallelAnalyzer | None,
+    log: PhaseLog,
+    save: Callable[[], None],
+) -> dict[str, Any]:
     """Angles of attack at which the baseline meets each C*_L (fixed-lift analyses)."""
     if "alpha" not in log.extra:
         pts, _ = unit_chord(space.model.points)
@@ -373,8 +443,10 @@ def _start_angles(cfg: StudyConfig, space: AirfoilParameterization, solver: Airf
         log.extra["alpha"] = [float(r.alpha) for r in results]
         log.extra["analyses"] = [_flow_record(r) for r in results]
         save()
-    return {"alpha": np.array(log.extra["alpha"], dtype=np.float64),
-            "analyses": log.extra["analyses"]}
+    return {
+        "alpha": np.array(log.extra["alpha"], dtype=np.float64),
+        "analyses": log.extra["analyses"],
+    }
 
 
 def _validate(
@@ -404,11 +476,15 @@ def _validate(
                         cases.append(FlowCase(pts, mach=p.mach, cl=p.cl_target))
                     else:
                         cases.append(FlowCase(pts, mach=p.mach, alpha=float(alphas[n][j])))
-            results = (_fixed_lift(cases, solver, pool) if key == "fixed_lift"
-                       else _run(cases, solver, pool))
+            results = (
+                _fixed_lift(cases, solver, pool)
+                if key == "fixed_lift"
+                else _run(cases, solver, pool)
+            )
             it = iter(results)
-            log.extra[key] = {n: {p.label: _flow_record(next(it)) for p in cfg.points}
-                              for n in names}
+            log.extra[key] = {
+                n: {p.label: _flow_record(next(it)) for p in cfg.points} for n in names
+            }
             save()
     finally:
         if pool is not None:

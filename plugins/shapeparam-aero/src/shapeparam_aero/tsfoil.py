@@ -62,6 +62,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shapeparam.errors import InputError, ShapeParamError
+
 from .flow import (
     AirfoilAnalysis,
     AirfoilSolver,
@@ -308,9 +309,7 @@ class TsfoilSolver(AirfoilSolver):
             return None
         state = start.state
         if not isinstance(state, _TsfoilState):
-            raise InputError(
-                f"`start` holds a {type(state).__name__} state, not a TSFOIL solution"
-            )
+            raise InputError(f"`start` holds a {type(state).__name__} state, not a TSFOIL solution")
         mesh = (self.n_x, self.n_y, self.n_airfoil)
         if state.mesh != mesh or state.mach != mach:
             raise InputError(

@@ -70,7 +70,9 @@ class LeadingEdgeRadius(ShapeParameter):
     def __init__(self, before: int, vertex: int, after: int, *, name: str | None = None) -> None:
         idx = np.array([before, vertex, after])
         if np.unique(idx).size != 3:
-            raise InputError(f"leading-edge-radius: needs three distinct vertices, got {idx.tolist()}")
+            raise InputError(
+                f"leading-edge-radius: needs three distinct vertices, got {idx.tolist()}"
+            )
         super().__init__(idx, name=name)
 
     # ------------------------------------------------------------------ construction helpers
@@ -90,13 +92,17 @@ class LeadingEdgeRadius(ShapeParameter):
         return cls((le - 1) % n, le, (le + 1) % n, name=name)
 
     @classmethod
-    def of_section(cls, geometry: Geometry, section: str, *, name: str | None = None) -> LeadingEdgeRadius:
+    def of_section(
+        cls, geometry: Geometry, section: str, *, name: str | None = None
+    ) -> LeadingEdgeRadius:
         """The parameter at the leading edge (smallest x) of a named vertex loop, e.g. a wing section."""
         try:
             loop = np.asarray(geometry.sections[section])
         except KeyError:
-            raise InputError(f"leading-edge-radius: no section {section!r}; sections: "
-                             f"{', '.join(geometry.sections) or 'none'}") from None
+            raise InputError(
+                f"leading-edge-radius: no section {section!r}; sections: "
+                f"{', '.join(geometry.sections) or 'none'}"
+            ) from None
         if loop.size < 3:
             raise InputError(f"leading-edge-radius: section {section!r} has fewer than 3 vertices")
         k = int(np.argmin(geometry.points[loop, 0]))
@@ -117,8 +123,10 @@ class LeadingEdgeRadius(ShapeParameter):
         size = float(np.ptp(P, axis=0).max())
         q = float(np.linalg.norm(np.cross(P[1] - P[0], P[2] - P[0])))
         if q <= COLLINEAR_RTOL * size**2:
-            raise InputError(f"{self.label}: vertices {self.vertices.tolist()} are on one line, "
-                             "so no circle passes through them")
+            raise InputError(
+                f"{self.label}: vertices {self.vertices.tolist()} are on one line, "
+                "so no circle passes through them"
+            )
 
     @property
     def size(self) -> int:
@@ -149,8 +157,10 @@ class LeadingEdgeRadius(ShapeParameter):
         dq_b = np.cross(v, nh)
         dq_c = np.cross(nh, u)
         dq_a = -(dq_b + dq_c)
-        grads = [dp / (2 * q) - p * dq / (2 * q * q) for dp, dq in ((dp_a, dq_a), (dp_b, dq_b),
-                                                                    (dp_c, dq_c))]
+        grads = [
+            dp / (2 * q) - p * dq / (2 * q * q)
+            for dp, dq in ((dp_a, dq_a), (dp_b, dq_b), (dp_c, dq_c))
+        ]
         return np.concatenate([g[:d] for g in grads])[None, :]
 
     def __repr__(self) -> str:

@@ -20,5 +20,10 @@ from .arap import ArapEnergy
 from .deformer import IdentityEmbedding, SurfaceDeformer
 from .energies import BiharmonicEnergy, HarmonicEnergy
 
-__all__ = ["SurfaceDeformer", "IdentityEmbedding", "HarmonicEnergy", "BiharmonicEnergy",
-           "ArapEnergy"]
+__all__ = [
+    "ArapEnergy",
+    "BiharmonicEnergy",
+    "HarmonicEnergy",
+    "IdentityEmbedding",
+    "SurfaceDeformer",
+]

@@ -43,7 +43,7 @@ from shapeparam.core.energy import Energy
 from .deformer import SurfaceDeformer
 from .energies import require_surface
 
-__all__ = ["ArapEnergy", "fit_rotations", "clamped_spokes"]
+__all__ = ["ArapEnergy", "clamped_spokes", "fit_rotations"]
 
 
 def fit_rotations(C: NDArray) -> NDArray:
@@ -65,8 +65,13 @@ def clamped_spokes(surface: SurfaceDeformer) -> tuple[NDArray, NDArray, sps.csr_
     edges, w = edges[keep], w[keep]
     n = surface.n_control
     i, j = edges[:, 0], edges[:, 1]
-    S = sps.csr_array((np.concatenate([-w, -w, w, w]),
-                       (np.concatenate([i, j, i, j]), np.concatenate([j, i, i, j]))), shape=(n, n))
+    S = sps.csr_array(
+        (
+            np.concatenate([-w, -w, w, w]),
+            (np.concatenate([i, j, i, j]), np.concatenate([j, i, i, j])),
+        ),
+        shape=(n, n),
+    )
     return edges, w, S
 
 
@@ -133,4 +138,6 @@ class ArapEnergy(Energy):
         e1 = y[i] - y[j]
         ri = e1 - np.einsum("kab,kb->ka", R[i], e)
         rj = e1 - np.einsum("kab,kb->ka", R[j], e)
-        return float(0.5 * np.sum(w * (np.einsum("ka,ka->k", ri, ri) + np.einsum("ka,ka->k", rj, rj))))
+        return float(
+            0.5 * np.sum(w * (np.einsum("ka,ka->k", ri, ri) + np.einsum("ka,ka->k", rj, rj)))
+        )

@@ -39,7 +39,7 @@ from shapeparam.geometry import Geometry, as_points
 
 from .operators import polyline_operators, spokes, triangle_operators
 
-__all__ = ["SurfaceDeformer", "IdentityEmbedding"]
+__all__ = ["IdentityEmbedding", "SurfaceDeformer"]
 
 #: default ``max_distance`` as a fraction of the surface's largest extent
 ON_SURFACE_RTOL = 1e-6
@@ -180,13 +180,19 @@ class SurfaceDeformer(Deformer):
             )
         k = idx.shape[1]
         rows = np.repeat(np.arange(pts.shape[0]), k)
-        W = sps.csr_array((weights.ravel(), (rows, idx.ravel())), shape=(pts.shape[0], self.n_control))
+        W = sps.csr_array(
+            (weights.ravel(), (rows, idx.ravel())), shape=(pts.shape[0], self.n_control)
+        )
         W.sum_duplicates()
         return W
 
     def describe(self) -> dict[str, Any]:
-        return {"name": self.name, "dim": self.dim, "n_control": self.n_control,
-                "kind": "triangles" if self._faces is not None else "polyline"}
+        return {
+            "name": self.name,
+            "dim": self.dim,
+            "n_control": self.n_control,
+            "kind": "triangles" if self._faces is not None else "polyline",
+        }
 
     def __repr__(self) -> str:
         kind = "triangles" if self._faces is not None else "polyline"
@@ -214,8 +220,9 @@ class IdentityEmbedding(Embedding):
 
     def rows(self, vertices: ArrayLike) -> sps.csr_array:
         idx = np.asarray(vertices, dtype=np.int64).ravel()
-        return sps.csr_array((np.ones(idx.size), (np.arange(idx.size), idx)),
-                             shape=(idx.size, self.n_points))
+        return sps.csr_array(
+            (np.ones(idx.size), (np.arange(idx.size), idx)), shape=(idx.size, self.n_points)
+        )
 
 
 def _closest_on_triangles(pts: NDArray, V: NDArray, F: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -227,18 +234,22 @@ def _closest_on_triangles(pts: NDArray, V: NDArray, F: NDArray) -> tuple[NDArray
     else:
         V3, P3 = V, pts
     sq, face, closest = igl.point_mesh_squared_distance(
-        np.ascontiguousarray(P3), np.ascontiguousarray(V3), np.ascontiguousarray(F, dtype=np.int64))
+        np.ascontiguousarray(P3), np.ascontiguousarray(V3), np.ascontiguousarray(F, dtype=np.int64)
+    )
     face = np.asarray(face, dtype=np.int64)
     tri = F[face]
-    bary = igl.barycentric_coordinates(np.ascontiguousarray(closest), V3[tri[:, 0]],
-                                       V3[tri[:, 1]], V3[tri[:, 2]])
+    bary = igl.barycentric_coordinates(
+        np.ascontiguousarray(closest), V3[tri[:, 0]], V3[tri[:, 1]], V3[tri[:, 2]]
+    )
     bary = np.asarray(bary)
     bary[np.abs(bary) < 1e-14] = 0.0
     bary /= bary.sum(axis=1, keepdims=True)
     return tri, bary, np.sqrt(np.maximum(np.asarray(sq), 0.0))
 
 
-def _closest_on_segments(pts: NDArray, V: NDArray, E: NDArray, k: int = 8) -> tuple[NDArray, NDArray, NDArray]:
+def _closest_on_segments(
+    pts: NDArray, V: NDArray, E: NDArray, k: int = 8
+) -> tuple[NDArray, NDArray, NDArray]:
     """Closest segment (among the ``k`` with the nearest midpoints), its weights ``(k, 2)``."""
     a, b = V[E[:, 0]], V[E[:, 1]]
     k = min(k, E.shape[0])

@@ -25,7 +25,7 @@ from shapeparam.errors import EnergyNotApplicableError
 
 from .deformer import SurfaceDeformer
 
-__all__ = ["HarmonicEnergy", "BiharmonicEnergy", "require_surface"]
+__all__ = ["BiharmonicEnergy", "HarmonicEnergy", "require_surface"]
 
 
 def require_surface(deformer: Deformer, energy: str) -> SurfaceDeformer:

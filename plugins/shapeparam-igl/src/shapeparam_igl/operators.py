@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from shapeparam.errors import InputError
 
-__all__ = ["triangle_operators", "polyline_operators", "spokes"]
+__all__ = ["polyline_operators", "spokes", "triangle_operators"]
 
 
 def triangle_operators(points: NDArray, faces: NDArray) -> tuple[sps.csr_array, NDArray]:
@@ -52,8 +52,10 @@ def triangle_operators(points: NDArray, faces: NDArray) -> tuple[sps.csr_array, 
     used[F.ravel()] = True
     if not used.all():
         v = int(np.flatnonzero(~used)[0])
-        raise InputError(f"vertex {v} belongs to no face; the surface backend needs every vertex "
-                         "in the triangulation")
+        raise InputError(
+            f"vertex {v} belongs to no face; the surface backend needs every vertex "
+            "in the triangulation"
+        )
     S = -sps.csr_array(igl.cotmatrix(V, F))
     mass = np.asarray(igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI).diagonal()).ravel()
     return S, mass

@@ -24,12 +24,21 @@ def shapeparam_register_deformers(registry) -> None:
 @hookimpl
 def shapeparam_register_energies(registry) -> None:
     """Register ``"harmonic"``, ``"biharmonic"`` and ``"arap"``."""
-    registry.add_energy("harmonic", "shapeparam_igl.energies:HarmonicEnergy",
-                        description="surface Dirichlet energy, cotangent Laplacian S")
-    registry.add_energy("biharmonic", "shapeparam_igl.energies:BiharmonicEnergy",
-                        description="surface Laplacian energy S M⁻¹ S")
-    registry.add_energy("arap", "shapeparam_igl.arap:ArapEnergy",
-                        description="as-rigid-as-possible on the surface (nonlinear, local-global)")
+    registry.add_energy(
+        "harmonic",
+        "shapeparam_igl.energies:HarmonicEnergy",
+        description="surface Dirichlet energy, cotangent Laplacian S",
+    )
+    registry.add_energy(
+        "biharmonic",
+        "shapeparam_igl.energies:BiharmonicEnergy",
+        description="surface Laplacian energy S M⁻¹ S",
+    )
+    registry.add_energy(
+        "arap",
+        "shapeparam_igl.arap:ArapEnergy",
+        description="as-rigid-as-possible on the surface (nonlinear, local-global)",
+    )
 
 
 @hookimpl

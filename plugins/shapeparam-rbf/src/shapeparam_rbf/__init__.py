@@ -19,11 +19,11 @@ from .energies import BendingEnergy, CentreLaplacianEnergy
 from .kernels import KERNELS, NAME_TO_MIN_DEGREE, Kernel
 
 __all__ = [
-    "RBFDeformer",
-    "RBFEmbedding",
-    "BendingEnergy",
-    "CentreLaplacianEnergy",
     "KERNELS",
     "NAME_TO_MIN_DEGREE",
+    "BendingEnergy",
+    "CentreLaplacianEnergy",
     "Kernel",
+    "RBFDeformer",
+    "RBFEmbedding",
 ]

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from shapeparam.errors import InputError
 
-__all__ = ["grid_centres", "farthest_point_indices", "grid_shape"]
+__all__ = ["farthest_point_indices", "grid_centres", "grid_shape"]
 
 
 def grid_shape(shape: int | Sequence[int], dim: int) -> tuple[int, ...]:
@@ -34,9 +34,7 @@ def grid_shape(shape: int | Sequence[int], dim: int) -> tuple[int, ...]:
     return tuple(out)
 
 
-def grid_centres(
-    points: ArrayLike, shape: int | Sequence[int], padding: float = 0.1
-) -> NDArray:
+def grid_centres(points: ArrayLike, shape: int | Sequence[int], padding: float = 0.1) -> NDArray:
     """Regular grid of centres over the padded bounding box of ``points``.
 
     Parameters

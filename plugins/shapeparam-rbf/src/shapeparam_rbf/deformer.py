@@ -104,7 +104,13 @@ class RBFDeformer(Deformer):
     name: ClassVar[str] = "rbf"
     supported_dims: ClassVar[tuple[int, ...]] = (2, 3)
     option_names: ClassVar[tuple[str, ...]] = (
-        "centres", "grid_shape", "padding", "n_centres", "kernel", "length_scale", "degree",
+        "centres",
+        "grid_shape",
+        "padding",
+        "n_centres",
+        "kernel",
+        "length_scale",
+        "degree",
     )
 
     def __init__(
@@ -154,8 +160,12 @@ class RBFDeformer(Deformer):
         pts = geometry.points if isinstance(geometry, Geometry) else as_points(geometry)
         rbf = cls(grid_centres(pts, grid_shape, padding), **kw)
         rbf._grid_shape = _grid_shape(grid_shape, pts.shape[1])
-        rbf.recipe = {"centres": "grid", "grid_shape": list(rbf._grid_shape), "padding": padding,
-                      **kw}
+        rbf.recipe = {
+            "centres": "grid",
+            "grid_shape": list(rbf._grid_shape),
+            "padding": padding,
+            **kw,
+        }
         return rbf
 
     @classmethod
@@ -195,7 +205,9 @@ class RBFDeformer(Deformer):
                 return cls.around(geometry, **options)
             if centres == "surface":
                 return cls.on_surface(geometry, **options)
-            raise InputError(f"`centres` must be 'grid', 'surface' or an (m, d) array, got {centres!r}")
+            raise InputError(
+                f"`centres` must be 'grid', 'surface' or an (m, d) array, got {centres!r}"
+            )
         return cls(centres, **options)
 
     def get_options(self) -> dict[str, Any]:
@@ -204,8 +216,11 @@ class RBFDeformer(Deformer):
         (its name), ``length_scale`` and ``degree``."""
         if self.recipe is not None:
             return dict(self.recipe)
-        out: dict[str, Any] = {"centres": np.array(self._centres), "kernel": self._kernel.name,
-                               "degree": self._degree}
+        out: dict[str, Any] = {
+            "centres": np.array(self._centres),
+            "kernel": self._kernel.name,
+            "degree": self._degree,
+        }
         if self._length_scale is not None:
             out["length_scale"] = self._length_scale
         return out
@@ -274,8 +289,10 @@ class RBFDeformer(Deformer):
         }
 
     def __repr__(self) -> str:
-        return (f"<RBFDeformer {self._kernel.name} m={self.n_control} d={self.dim} "
-                f"degree={self._degree}>")
+        return (
+            f"<RBFDeformer {self._kernel.name} m={self.n_control} d={self.dim} "
+            f"degree={self._degree}>"
+        )
 
 
 class RBFEmbedding(Embedding):

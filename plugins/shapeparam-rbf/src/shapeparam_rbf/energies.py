@@ -109,7 +109,7 @@ class CentreLaplacianEnergy(Energy):
             from shapeparam.lattice.energies import lattice_laplacian
 
             return sps.csr_array(lattice_laplacian(rbf.grid_shape))
-        k = self.neighbours or 3 ** rbf.dim - 1
+        k = self.neighbours or 3**rbf.dim - 1
         return knn_laplacian(rbf.control_points, k)
 
     def part_matrix(self, deformer: Deformer) -> sps.csr_array:

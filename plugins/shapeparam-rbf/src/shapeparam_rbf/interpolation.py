@@ -103,28 +103,39 @@ class Interpolation:
         p = self.n_poly
         if kernel.compact:
             if p:
-                M = sps.bmat([[self.Phi, sps.csc_array(self.P)], [sps.csc_array(self.P.T), None]],
-                             format="csc")
+                M = sps.bmat(
+                    [[self.Phi, sps.csc_array(self.P)], [sps.csc_array(self.P.T), None]],
+                    format="csc",
+                )
             else:
                 M = sps.csc_array(self.Phi)
             try:
                 self._lu = spla.splu(M)
             except RuntimeError as exc:
-                raise InputError(f"the RBF interpolation matrix of the centres is singular ({exc})") from exc
+                raise InputError(
+                    f"the RBF interpolation matrix of the centres is singular ({exc})"
+                ) from exc
         else:
             M = np.block([[self.Phi, self.P], [self.P.T, np.zeros((p, p))]])
             try:
                 self._lu_dense = sla.lu_factor(M, check_finite=True)
             except (sla.LinAlgError, ValueError) as exc:
-                raise InputError(f"the RBF interpolation matrix of the centres is singular ({exc})") from exc
-            if not np.isfinite(self._lu_dense[0]).all() or np.abs(np.diag(self._lu_dense[0])).min() == 0.0:
+                raise InputError(
+                    f"the RBF interpolation matrix of the centres is singular ({exc})"
+                ) from exc
+            if (
+                not np.isfinite(self._lu_dense[0]).all()
+                or np.abs(np.diag(self._lu_dense[0])).min() == 0.0
+            ):
                 raise InputError("the RBF interpolation matrix of the centres is singular")
         self._maps: tuple[NDArray, NDArray] | None = None
 
     def points_matrices(self, x: NDArray) -> tuple[NDArray | sps.csr_array, NDArray]:
         """``Φ(x, c)`` and ``P(x)`` for points ``x`` ``(n, d)``."""
-        return (kernel_matrix(self.kernel, x, self.centres, self.length_scale),
-                polynomial_matrix(x, self.degree, self.origin, self.scale))
+        return (
+            kernel_matrix(self.kernel, x, self.centres, self.length_scale),
+            polynomial_matrix(x, self.degree, self.origin, self.scale),
+        )
 
     def solve(self, rhs: NDArray) -> NDArray:
         """``M⁻¹ rhs`` for ``rhs`` ``(m + p, q)`` (``M`` is symmetric, so also ``M⁻ᵀ rhs``)."""
@@ -156,14 +167,18 @@ class Interpolation:
 def _check_centres(centres: NDArray, n_poly: int, degree: int) -> None:
     m, d = centres.shape
     if m < max(n_poly, 1):
-        raise InputError(f"an RBF of polynomial degree {degree} needs at least {n_poly} centres, got {m}")
+        raise InputError(
+            f"an RBF of polynomial degree {degree} needs at least {n_poly} centres, got {m}"
+        )
     if m > 1:
         dist, idx = cKDTree(centres).query(centres, k=2)
         scale = float(np.abs(centres - centres.mean(axis=0)).max()) or 1.0
         dup = np.flatnonzero(dist[:, 1] <= 1e-12 * scale)
         if dup.size:
             i = int(dup[0])
-            raise InputError(f"RBF centres {i} and {int(idx[i, 1])} coincide at {centres[i].tolist()}")
+            raise InputError(
+                f"RBF centres {i} and {int(idx[i, 1])} coincide at {centres[i].tolist()}"
+            )
     if degree >= 1:
         rank = np.linalg.matrix_rank(centres - centres.mean(axis=0))
         if rank < d:

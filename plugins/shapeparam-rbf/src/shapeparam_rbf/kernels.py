@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 
 from shapeparam.errors import InputError
 
-__all__ = ["Kernel", "KERNELS", "NAME_TO_MIN_DEGREE", "DEFAULT_KERNEL", "get_kernel"]
+__all__ = ["DEFAULT_KERNEL", "KERNELS", "NAME_TO_MIN_DEGREE", "Kernel", "get_kernel"]
 
 
 @dataclass(frozen=True)
@@ -119,16 +119,43 @@ _EIGHT_PI = 8.0 * math.pi
 KERNELS: dict[str, Kernel] = {
     k.name: k
     for k in (
-        Kernel("thin-plate", _thin_plate, 1, False, False, {2: _EIGHT_PI},
-               "r² log r; the bending-energy minimiser in 2D (global)"),
-        Kernel("biharmonic", _biharmonic, 0, False, False, {3: _EIGHT_PI},
-               "-r; the bending-energy minimiser in 3D (global)"),
-        Kernel("wendland-c2", _wendland_c2, -1, True, True, {},
-               "(1-r/ρ)⁴₊(4r/ρ+1); C² with compact support ρ = length_scale (sparse)"),
-        Kernel("multiquadric", _multiquadric, 0, False, True, {},
-               "-sqrt(1+(r/ℓ)²) (global)"),
-        Kernel("gaussian", _gaussian, -1, False, True, {},
-               "exp(-(r/ℓ)²) (global; ill-conditioned for large ℓ)"),
+        Kernel(
+            "thin-plate",
+            _thin_plate,
+            1,
+            False,
+            False,
+            {2: _EIGHT_PI},
+            "r² log r; the bending-energy minimiser in 2D (global)",
+        ),
+        Kernel(
+            "biharmonic",
+            _biharmonic,
+            0,
+            False,
+            False,
+            {3: _EIGHT_PI},
+            "-r; the bending-energy minimiser in 3D (global)",
+        ),
+        Kernel(
+            "wendland-c2",
+            _wendland_c2,
+            -1,
+            True,
+            True,
+            {},
+            "(1-r/ρ)⁴₊(4r/ρ+1); C² with compact support ρ = length_scale (sparse)",
+        ),
+        Kernel("multiquadric", _multiquadric, 0, False, True, {}, "-sqrt(1+(r/ℓ)²) (global)"),
+        Kernel(
+            "gaussian",
+            _gaussian,
+            -1,
+            False,
+            True,
+            {},
+            "exp(-(r/ℓ)²) (global; ill-conditioned for large ℓ)",
+        ),
     )
 }
 
