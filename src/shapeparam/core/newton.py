@@ -32,6 +32,10 @@ from .stacked import ParameterStack
 __all__ = ["NewtonKKT", "NewtonOutcome", "NonlinearProblem"]
 
 
+#: above this size of a dense basis ``W`` (bytes) the curvature projection uses the grouped rows
+_DENSE_BASIS_BYTES = 256 * 2**20
+
+
 @dataclass(frozen=True, eq=False)
 class NonlinearProblem:
     """What the Newton–KKT iteration needs: matrices and the stacked parameters.
@@ -360,7 +364,9 @@ class NewtonKKT:
         if not dense:
             Wx = expand_basis(W[loc], d)
             return sps.csr_array(Wx.T @ sps.csr_array(Hp) @ Wx)
-        grouped = _window_groups(W, loc)
+        # The dense basis is the faster product (measured 1.75x at 41K vertices); the grouped rows
+        # avoid holding it, so they serve where it would not fit comfortably in memory.
+        grouped = _window_groups(W, loc) if W.shape[0] * nc * 8 > _DENSE_BASIS_BYTES else None
         if grouped is not None:
             return _project_grouped(Hp, grouped, d, nc)
         if self._Wd is None:
