@@ -793,11 +793,13 @@ class ShapeModel:
         """Pickle without the caches (factorization, gain, Newton state): they are rebuilt on
         first use, so a model can be sent to parallel workers.  Targets are stored in parameter
         order (their keys, ``id(parameter)``, do not survive a pickle) and the parameters
-        without their owner reference (a weak reference to this model)."""
+        without their owner reference (a weak reference to this model), and without the plugin
+        registry (looked up again in the worker)."""
         import copy
 
         state = dict(self.__dict__)
-        state.update(_system=None, _gain=None, _newton_state=None)
+        # the registry is a per-process cache (its loaded commands hold click objects): re-resolved
+        state.update(_system=None, _gain=None, _newton_state=None, _registry=None)
         state["_targets"] = [self._targets[id(p)] for p in self._params]
         params = []
         for p in self._params:
