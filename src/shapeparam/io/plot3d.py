@@ -56,6 +56,7 @@ __all__ = [
     "curvilinear_from_block",
     "displacement_from_block",
     "lattice_from_block",
+    "pick_block",
     "read_plot3d",
     "write_lattice",
     "write_plot3d",
@@ -659,7 +660,18 @@ def read_lattice(
     convention, **options
         As for :func:`read_lattices`.
     """
-    lattices = read_lattices(path, convention=convention, **options)
+    return pick_block(read_lattices(path, convention=convention, **options), block, path)
+
+
+def pick_block(items: Sequence[Any], block: int | None, path: PathLike) -> Any:
+    """Block ``block`` of a file's blocks; with ``None``, the only one (else an error naming the file).
+
+    Raises
+    ------
+    InputError
+        ``block`` is out of range, or missing for a file of several blocks.
+    """
+    lattices = list(items)
     if block is None:
         if len(lattices) != 1:
             raise InputError(

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..core.deformer import Deformer
 from ..errors import EmbeddingError, FileFormatError, InputError
 from ..geometry import Geometry, as_points
-from ..io.plot3d import BOX_RTOL, lattice_from_block, read_plot3d
+from ..io.plot3d import BOX_RTOL, lattice_from_block, pick_block, read_plot3d
 from .bspline import CONVENTIONS
 from .embedding import LatticeEmbedding, tensor_basis
 
@@ -564,14 +564,4 @@ def _box_lattice(
     convention, **options
         As for :func:`_box_lattices`.
     """
-    lattices = _box_lattices(path, convention=convention, **options)
-    if block is None:
-        if len(lattices) != 1:
-            raise InputError(
-                f"{path} has {len(lattices)} blocks; choose one with `block` "
-                f"(0..{len(lattices) - 1})"
-            )
-        return lattices[0]
-    if not 0 <= block < len(lattices):
-        raise InputError(f"`block` {block} is out of range 0..{len(lattices) - 1} for {path}")
-    return lattices[block]
+    return pick_block(_box_lattices(path, convention=convention, **options), block, path)
