@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -160,10 +161,12 @@ class Geometry:
     def __len__(self) -> int:
         return self.n_points
 
-    @property
+    @cached_property
     def bounds(self) -> NDArray:
-        """(2, d) array: minimum and maximum corner of the bounding box."""
-        return np.stack([self.points.min(axis=0), self.points.max(axis=0)])
+        """(2, d) array: minimum and maximum corner of the bounding box (read-only)."""
+        b = np.stack([self.points.min(axis=0), self.points.max(axis=0)])
+        b.setflags(write=False)
+        return b
 
     @property
     def edges(self) -> NDArray:

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Geometry
+from ._fold_kernel import folded_elements
 
 __all__ = ["FoldCheck"]
 
@@ -92,6 +93,9 @@ class FoldCheck:
             first = first[alone]
             pairs = np.stack([owner[first], owner[first + 1]], axis=1)
             elements, word = faces, "face"
+        elif geometry.dim == 3:
+            # a 3D point set without faces has no elements (a point cloud, not a polyline)
+            return cls(np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64), "point")
         else:
             n = geometry.n_points
             i = np.arange(n - (0 if geometry.closed else 1))
@@ -104,7 +108,8 @@ class FoldCheck:
         ok = (size[pairs[:, 0]] > 0) & (size[pairs[:, 1]] > 0)
         pairs = pairs[ok]
         cos0 = np.einsum("ij,ij->i", u[pairs[:, 0]], u[pairs[:, 1]])
-        return cls(elements, pairs[cos0 > REST_COS].astype(np.int64), word)
+        elements = np.ascontiguousarray(elements, dtype=np.int64)
+        return cls(elements, np.ascontiguousarray(pairs[cos0 > REST_COS], dtype=np.int64), word)
 
     def folded(self, points: NDArray) -> NDArray:
         """Sorted indices of the elements on a fold of the shape ``points`` ``(n, d)``.
@@ -113,9 +118,5 @@ class FoldCheck:
         """
         if not self.pairs.size:
             return np.zeros(0, dtype=np.int64)
-        u, _ = _directions(np.asarray(points, dtype=np.float64), self.elements)
-        a, b = self.pairs[:, 0], self.pairs[:, 1]
-        with np.errstate(invalid="ignore"):
-            cos = np.einsum("ij,ij->i", u[a], u[b])
-        bad = ~(cos >= 0.0)  # NaN (a collapsed element) counts as folded
-        return np.unique(self.pairs[bad].ravel())
+        pts = np.ascontiguousarray(points, dtype=np.float64)
+        return np.flatnonzero(folded_elements(pts, self.elements, self.pairs)).astype(np.int64)

@@ -1,0 +1,61 @@
+"""Compiled fold test of :mod:`.orientation` (numba, compiled on first use, cached on disk).
+
+One pass over the elements (unnormalized direction: a triangle's cross product, a segment's
+difference) and one over the neighbouring pairs; only the sign of a dot product matters, so no
+direction is normalized and no temporary the size of the surface is made beyond one ``(m, 3)``
+array.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["folded_elements"]
+
+
+@njit(cache=True, nogil=True, boundscheck=False)
+def folded_elements(points: np.ndarray, elements: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """Mask ``(m,)`` of the elements on a pair that faces apart (or collapsed to zero size).
+
+    Parameters
+    ----------
+    points : (n, d) float64 ndarray
+        Deformed shape.
+    elements : (m, 3) or (m, 2) int64 ndarray
+        Triangles or segments.
+    pairs : (p, 2) int64 ndarray
+        Neighbouring elements to compare.
+    """
+    m, k = elements.shape
+    d = points.shape[1]
+    v = np.zeros((m, 3))
+    for e in range(m):
+        i0 = elements[e, 0]
+        i1 = elements[e, 1]
+        if k == 3:
+            i2 = elements[e, 2]
+            ax = points[i1, 0] - points[i0, 0]
+            ay = points[i1, 1] - points[i0, 1]
+            az = points[i1, 2] - points[i0, 2]
+            bx = points[i2, 0] - points[i0, 0]
+            by = points[i2, 1] - points[i0, 1]
+            bz = points[i2, 2] - points[i0, 2]
+            v[e, 0] = ay * bz - az * by
+            v[e, 1] = az * bx - ax * bz
+            v[e, 2] = ax * by - ay * bx
+        else:
+            for c in range(d):
+                v[e, c] = points[i1, c] - points[i0, c]
+    bad = np.zeros(m, dtype=np.bool_)
+    for q in range(pairs.shape[0]):
+        a = pairs[q, 0]
+        b = pairs[q, 1]
+        dot = v[a, 0] * v[b, 0] + v[a, 1] * v[b, 1] + v[a, 2] * v[b, 2]
+        na = v[a, 0] * v[a, 0] + v[a, 1] * v[a, 1] + v[a, 2] * v[a, 2]
+        nb = v[b, 0] * v[b, 0] + v[b, 1] * v[b, 1] + v[b, 2] * v[b, 2]
+        # not (dot >= 0) also catches NaN coordinates; a collapsed element counts as folded
+        if not (dot >= 0.0) or na == 0.0 or nb == 0.0:
+            bad[a] = True
+            bad[b] = True
+    return bad
