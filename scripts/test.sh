@@ -64,7 +64,7 @@ for p in plugins/*/; do
   [ "$p" = "plugins/shapeparam-aero/" ] && continue   # below, where gfortran is
   plugins+=(-e "$p")
 done
-"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao,studio,browser-test,cad,dask]" "${plugins[@]}"
+"$PY" -m pip install -q --disable-pip-version-check -e ".[test,openmdao,studio,browser-test,cad,dask,pardiso]" "${plugins[@]}"
 if command -v gfortran >/dev/null 2>&1; then
   "$PY" -m pip install -q --disable-pip-version-check -e plugins/shapeparam-aero
   # `import pytsfoil` succeeds even when its Fortran build failed: run one tiny analysis (this

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..geometry import Geometry, as_points
 
-__all__ = ["CompositeDeformer", "Deformer", "Embedding", "expand_basis"]
+__all__ = ["CompositeDeformer", "Deformer", "Embedding", "chain_basis", "expand_basis"]
 
 
 def expand_basis(basis: sps.sparray | sps.spmatrix, dim: int) -> sps.csr_array:
@@ -40,6 +40,61 @@ def expand_basis(basis: sps.sparray | sps.spmatrix, dim: int) -> sps.csr_array:
     point ``i``.
     """
     return sps.csr_array(sps.kron(sps.csr_array(basis), sps.identity(dim, format="csr")))
+
+
+def chain_basis(jacobian, basis, dim: int) -> sps.csr_array:
+    """``jacobian @ (W ⊗ I_d)`` ``(m, n_control d)`` without forming the expanded basis.
+
+    Parameters
+    ----------
+    jacobian : (m, k d) ndarray or sparse
+        Derivatives with respect to vertex coordinates, vertex major (column ``i d + j`` is
+        coordinate ``j`` of vertex ``i``).
+    basis : (k, n_control) sparse
+        Scalar basis rows ``W`` of those vertices.
+    dim : int
+        ``d``.
+
+    Notes
+    -----
+    The expanded basis has ``d`` times the entries of ``W`` (38M for a 200K-vertex surface in a
+    5×5×5 lattice); the chain takes one ``(m, k) @ (k, n_control)`` product per coordinate.
+
+    Examples
+    --------
+    >>> W = sps.csr_array(np.array([[1.0, 0.0], [0.5, 0.5]]))
+    >>> J = np.array([[0.0, 1.0, 2.0, 0.0]])  # d y0 + 2 d x1
+    >>> chain_basis(J, W, 2).toarray().tolist()
+    [[1.0, 1.0, 1.0, 0.0]]
+    """
+    W = sps.csr_array(basis)
+    k, nc = W.shape
+    d = int(dim)
+    if sps.issparse(jacobian):
+        J = sps.coo_array(jacobian)
+        m = J.shape[0]
+        if J.shape[1] != k * d:
+            raise InputError(f"the jacobian has {J.shape[1]} columns for {k} x {d} coordinates")
+        rows, cols, vals = [], [], []
+        for c in range(d):
+            sel = J.col % d == c
+            Jc = sps.csr_array((J.data[sel], (J.row[sel], J.col[sel] // d)), shape=(m, k))
+            part = sps.coo_array(Jc @ W)
+            rows.append(part.row)
+            cols.append(part.col * d + c)
+            vals.append(part.data)
+        return sps.csr_array(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, nc * d)
+        )
+    J3 = np.asarray(jacobian, dtype=np.float64)
+    if J3.ndim != 2 or J3.shape[1] != k * d:
+        raise InputError(f"the jacobian has shape {J3.shape}; expected (m, {k * d})")
+    J3 = J3.reshape(J3.shape[0], k, d)
+    out = np.empty((J3.shape[0], nc, d))
+    WT = sps.csr_array(W.T)
+    for c in range(d):
+        out[:, :, c] = (WT @ J3[:, :, c].T).T
+    return sps.csr_array(out.reshape(J3.shape[0], nc * d))
 
 
 class Embedding:
@@ -241,6 +296,15 @@ class Deformer(ABC):
     def parts(self) -> Sequence[Deformer]:
         """The deformers this one is made of (itself, unless it is a composite)."""
         return (self,)
+
+    def dof_ordering(self) -> NDArray | None:
+        """A fill-reducing permutation ``(n_dof,)`` of the unknowns (flat ``D``, control-major),
+        for sparse factorizations of the energy; ``None`` (the default) lets the solver order.
+
+        A structured deformer knows its graph better than a generic ordering does (a lattice
+        returns nested dissection of its grid).
+        """
+        return None
 
     def embed(self, points: ArrayLike) -> Embedding:
         """Embed a point set ``(n, d)``: compute its basis once, for repeated evaluation."""

@@ -22,10 +22,11 @@ costs one ``(N, m)`` matrix–vector product.  ``S⁺`` is the pseudo-inverse by
 (``rcond``): contradictory or redundant rows are met in the least-squares sense — ``J Δ`` is the
 projection of ``r`` on the range of ``J``, as :mod:`shapeparam.core.solver` promises.
 
-The sparse factorization is SuperLU with a symmetric ordering (minimum degree on ``M + Mᵀ``) and
-no off-diagonal pivoting — a Cholesky-like ``L U`` of a symmetric positive definite matrix.
-A (near-)singular ``M`` (parameters that do not fix the energy's null space) is reported by
-:class:`NotDefinite` so that the caller can fall back to the general saddle-point LU.
+The sparse factorization is :func:`~shapeparam.core.spd.factor_spd`: MKL PARDISO's Cholesky
+where installed, SuperLU in symmetric mode otherwise (ordered by the deformer's fill-reducing
+``ordering``, e.g. nested dissection of a lattice).  A (near-)singular ``M`` (parameters that
+do not fix the energy's null space) is reported by :class:`NotDefinite` so that the caller can
+fall back to the general saddle-point LU.
 """
 
 from __future__ import annotations
@@ -33,22 +34,16 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-from ..errors import SolveError
 from .kkt import KKTFactorization
 from .rowspace import _row_space
+from .spd import NotDefinite, factor_spd
 
 __all__ = ["NotDefinite", "SchurKKT"]
 
 #: columns of ``Jᵀ`` solved for at once (bounds the dense right-hand side of the sparse solve)
 SOLVE_BLOCK = 256
-
-
-class NotDefinite(SolveError):
-    """The augmented energy ``K + ρ JᵀJ`` is singular: the parameters leave part of the
-    energy's null space free (the caller falls back to the saddle-point factorization)."""
 
 
 class SchurKKT(KKTFactorization):
@@ -65,6 +60,11 @@ class SchurKKT(KKTFactorization):
         rows); pivots of ``M`` below ``pivot_tol · max`` mean ``M`` is singular.
     pivot_tol : float
         See ``rcond``.
+    ordering : (N,) ndarray of int, optional
+        Fill-reducing permutation of the unknowns for SuperLU (a deformer's
+        :meth:`~shapeparam.core.deformer.Deformer.dof_ordering`).
+    backend : {"auto", "pardiso", "superlu"}
+        The sparse factorization (:func:`~shapeparam.core.spd.factor_spd`).
 
     Raises
     ------
@@ -80,7 +80,16 @@ class SchurKKT(KKTFactorization):
     [1.0, 2.0, 0.0]
     """
 
-    def __init__(self, K, J, *, rcond: float = 1e-10, pivot_tol: float = 1e-12) -> None:
+    def __init__(
+        self,
+        K,
+        J,
+        *,
+        rcond: float = 1e-10,
+        pivot_tol: float = 1e-12,
+        ordering: NDArray | None = None,
+        backend: str = "auto",
+    ) -> None:
         K = sps.csc_array(K)
         J = sps.csr_array(J)
         m, N = J.shape
@@ -91,24 +100,16 @@ class SchurKKT(KKTFactorization):
         jmax = float(np.abs(JtJ.diagonal()).max()) if JtJ.nnz else 0.0
         self.rho = kmax / jmax if jmax > 0 and kmax > 0 else 1.0
         M = sps.csc_array(K + self.rho * JtJ)
-        M.sort_indices()
         try:
-            lu = spla.splu(
-                M,
-                permc_spec="MMD_AT_PLUS_A",
-                diag_pivot_thresh=0.0,
-                options={"SymmetricMode": True},
-            )
-        except RuntimeError as exc:
-            raise NotDefinite(f"K + ρJᵀJ is singular ({exc})") from exc
-        piv = np.abs(lu.U.diagonal())
-        if piv.size and (not np.isfinite(piv).all() or piv.min() <= pivot_tol * piv.max()):
+            self._fac = factor_spd(M, ordering=ordering, backend=backend, pivot_tol=pivot_tol)
+        except NotDefinite as exc:
             raise NotDefinite(
-                "K + ρJᵀJ is numerically singular: the parameters do not fix the energy's "
-                f"null space (smallest pivot {piv.min():.3g} of {piv.max():.3g})"
-            )
-        self._lu = lu
+                f"K + ρJᵀJ is not positive definite: the parameters do not fix the energy's "
+                f"null space ({exc})"
+            ) from exc
         self._M = M
+        #: the sparse factorization's backend, ``"pardiso"`` or ``"superlu"``
+        self.backend = self._fac.backend
         self._rcond = rcond
         # the rank of J decided on J itself, as the dense solver does (not on S, whose
         # eigenvalues square J's condition): the Schur complement is taken on the orthonormal
@@ -140,8 +141,7 @@ class SchurKKT(KKTFactorization):
         return out
 
     def _refined(self, rhs: NDArray) -> NDArray:
-        sol = self._lu.solve(rhs)
-        return sol + self._lu.solve(rhs - self._M @ sol)
+        return self._fac.solve(rhs)
 
     def solve(self, r: NDArray, g: NDArray | None = None) -> NDArray:
         r = np.asarray(r, dtype=np.float64)

@@ -260,7 +260,13 @@ def _unique_rows(J: sps.csr_array) -> tuple[NDArray, NDArray]:
 
 
 def factorize(
-    K, J, *, method: str = "auto", rcond: float = 1e-10, semidefinite: bool = False
+    K,
+    J,
+    *,
+    method: str = "auto",
+    rcond: float = 1e-10,
+    semidefinite: bool = False,
+    ordering: NDArray | None = None,
 ) -> KKTFactorization:
     """Factorize the constrained minimisation for ``K`` ``(N, N)`` and ``J`` ``(m, N)``.
 
@@ -274,6 +280,9 @@ def factorize(
         symmetrically with a Schur complement on the rows of ``J`` and precomputes the gain
         (:class:`~shapeparam.core.schur.SchurKKT`), falling back to the saddle-point LU when
         the parameters do not fix the energy's null space.
+    ordering : (N,) ndarray of int, optional
+        A fill-reducing permutation of the unknowns for the symmetric factorization (the
+        deformer's :meth:`~shapeparam.core.deformer.Deformer.dof_ordering`).
     """
     N = J.shape[1]
     if method == "auto":
@@ -285,7 +294,7 @@ def factorize(
             from .schur import NotDefinite, SchurKKT
 
             try:
-                return SchurKKT(K, J, rcond=rcond)
+                return SchurKKT(K, J, rcond=rcond, ordering=ordering)
             except NotDefinite:
                 pass
         return SparseKKT(K, J, rcond=rcond)

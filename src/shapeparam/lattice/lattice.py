@@ -345,6 +345,12 @@ class Lattice(Deformer):
         """Number of control points ``Π shape``."""
         return int(np.prod(self._shape))
 
+    def dof_ordering(self) -> NDArray:
+        """Nested dissection of the control grid (see :mod:`shapeparam.lattice.ordering`)."""
+        from .ordering import grid_dof_ordering
+
+        return grid_dof_ordering(self._shape, self.dim)
+
     @property
     def degrees(self) -> tuple[int, ...]:
         """Polynomial degree per axis (3, lowered on clamped axes with < 4 points)."""
@@ -431,9 +437,9 @@ class Lattice(Deformer):
         u = self._local(pts)
         active = None
         if self._outside != "extrapolate":
-            all_inside = pts.shape[0] == 0 or bool(
-                (u.min(axis=0) >= -self._tol).all() and (u.max(axis=0) <= 1.0 + self._tol).all()
-            )
+            mn = u.min(axis=0) if pts.shape[0] else np.zeros(self.dim)
+            mx = u.max(axis=0) if pts.shape[0] else np.zeros(self.dim)
+            all_inside = bool((mn >= -self._tol).all() and (mx <= 1.0 + self._tol).all())
             if not all_inside:
                 inside = np.ones(pts.shape[0], dtype=bool)
                 for a in range(self.dim):
@@ -448,7 +454,8 @@ class Lattice(Deformer):
                         "`padding`) or pass outside='ignore' to leave them unmoved"
                     )
                 active = inside
-            np.clip(u, 0.0, 1.0, out=u)
+            if (mn < 0.0).any() or (mx > 1.0).any():  # within the tolerance, or ignored points
+                np.clip(u, 0.0, 1.0, out=u)
         values, first = [], []
         basis = self._convention.rows if rows else self._convention.basis
         for a, n_a in enumerate(self._shape):

@@ -1,0 +1,228 @@
+r"""Sparse Cholesky-type factorizations of symmetric positive definite matrices.
+
+:class:`~shapeparam.core.schur.SchurKKT` factorizes the augmented energy ``M = K + ρJᵀJ``
+``(N, N)`` once and solves with it for many right-hand sides.  Two backends:
+
+* ``"pardiso"`` — Intel MKL PARDISO through :mod:`pypardiso` (a supernodal Cholesky with a
+  METIS ordering; the optional extra ``shapeparam[pardiso]``).  Measured on a 20×20×20 elastic
+  lattice (24,000 unknowns): 1.8 s against 11 s for SuperLU with a nested-dissection ordering.
+* ``"superlu"`` — SciPy's SuperLU in symmetric mode (no off-diagonal pivoting), ordered by the
+  caller's fill-reducing permutation (a deformer's
+  :meth:`~shapeparam.core.deformer.Deformer.dof_ordering`, e.g. nested dissection of a lattice)
+  or by minimum degree on ``M + Mᵀ``; always available.
+
+``"auto"`` takes PARDISO where :mod:`pypardiso` imports and MKL loads, SuperLU otherwise; the
+environment variable ``SHAPEPARAM_SPD_BACKEND`` (``auto``, ``pardiso``, ``superlu``) overrides
+the choice for a whole process.
+
+A matrix that is not (numerically) positive definite raises :class:`NotDefinite`: SuperLU by its
+pivots, PARDISO by a failed Cholesky pivot or by an inverse-iteration estimate of ``M``'s
+smallest eigenvalue (two solves) below ``pivot_tol`` times a bound on the largest.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from ..errors import InputError, SolveError
+
+__all__ = ["BACKENDS", "NotDefinite", "SPDFactor", "factor_spd", "pardiso_available"]
+
+BACKENDS = ("auto", "pardiso", "superlu")
+
+
+class NotDefinite(SolveError):
+    """The matrix to factorize is singular or indefinite (for ``K + ρ JᵀJ``: the parameters
+    leave part of the energy's null space free; the caller falls back to the saddle-point
+    factorization)."""
+
+
+class SPDFactor(Protocol):
+    """A factorization of an SPD matrix ``M`` ``(N, N)``."""
+
+    #: ``"pardiso"`` or ``"superlu"``
+    backend: str
+
+    def solve(self, B: NDArray) -> NDArray:
+        """``M⁻¹ B`` for ``B`` ``(N,)`` or ``(N, k)``."""
+        ...
+
+
+@lru_cache(maxsize=1)
+def pardiso_available() -> bool:
+    """Whether :mod:`pypardiso` imports and finds MKL's runtime library (checked once)."""
+    try:
+        import pypardiso
+
+        solver = pypardiso.PyPardisoSolver(mtype=2)
+    except (ImportError, OSError, AttributeError):  # no pypardiso, or MKL's runtime not found
+        return False
+    # pypardiso searches sys.prefix for the library on every construction (0.3 s); its
+    # documented variable makes the next constructions load the library found now
+    os.environ.setdefault("PYPARDISO_MKL_RT", str(solver.libmkl._name))
+    return True
+
+
+def _chosen(backend: str) -> str:
+    env = os.environ.get("SHAPEPARAM_SPD_BACKEND", "").strip().lower()
+    choice = env or backend
+    if choice not in BACKENDS:
+        source = "SHAPEPARAM_SPD_BACKEND" if env else "`backend`"
+        raise InputError(f"{source} is {choice!r}; choose one of {', '.join(BACKENDS)}")
+    if choice == "auto":
+        return "pardiso" if pardiso_available() else "superlu"
+    if choice == "pardiso" and not pardiso_available():
+        raise InputError(
+            "the 'pardiso' backend needs pypardiso and MKL: pip install 'shapeparam[pardiso]'"
+        )
+    return choice
+
+
+def factor_spd(
+    M,
+    *,
+    ordering: NDArray | None = None,
+    backend: str = "auto",
+    pivot_tol: float = 1e-12,
+) -> SPDFactor:
+    """Factorize a symmetric positive definite ``M`` ``(N, N)``.
+
+    Parameters
+    ----------
+    M : (N, N) sparse array
+        Symmetric positive definite (both triangles stored).
+    ordering : (N,) ndarray of int, optional
+        A fill-reducing permutation for SuperLU (``M[p][:, p]`` is factorized); PARDISO orders
+        by itself.  Default minimum degree on ``M + Mᵀ``.
+    backend : {"auto", "pardiso", "superlu"}
+        See the module text; ``SHAPEPARAM_SPD_BACKEND`` overrides it.
+    pivot_tol : float
+        Relative size below which ``M`` counts as singular.
+
+    Raises
+    ------
+    NotDefinite
+        ``M`` is numerically singular or indefinite.
+
+    Examples
+    --------
+    >>> M = sps.csr_array(np.array([[4.0, 1.0], [1.0, 3.0]]))
+    >>> fac = factor_spd(M, backend="superlu")
+    >>> np.round(fac.solve(np.array([1.0, 2.0])), 12).tolist()
+    [0.090909090909, 0.636363636364]
+    """
+    if _chosen(backend) == "pardiso":
+        return PardisoFactor(M, pivot_tol=pivot_tol)
+    return SuperLUFactor(M, ordering=ordering, pivot_tol=pivot_tol)
+
+
+class SuperLUFactor:
+    """SuperLU in symmetric mode on a symmetrically permuted ``M``; one refinement per solve."""
+
+    backend = "superlu"
+
+    def __init__(self, M, *, ordering: NDArray | None = None, pivot_tol: float = 1e-12) -> None:
+        M = sps.csc_array(M)
+        M.sort_indices()
+        self._M = M
+        if ordering is not None:
+            p = np.asarray(ordering, dtype=np.int64)
+            if p.shape != (M.shape[0],) or not np.array_equal(np.sort(p), np.arange(M.shape[0])):
+                raise InputError(f"`ordering` must be a permutation of 0..{M.shape[0] - 1}")
+            self._perm = p
+            Mp = sps.csc_array(M[p][:, p])
+            Mp.sort_indices()
+            spec = "NATURAL"
+        else:
+            self._perm, Mp, spec = None, M, "MMD_AT_PLUS_A"
+        try:
+            lu = spla.splu(
+                Mp, permc_spec=spec, diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+            )
+        except RuntimeError as exc:
+            raise NotDefinite(f"the matrix is singular ({exc})") from exc
+        piv = np.abs(lu.U.diagonal())
+        if piv.size and (not np.isfinite(piv).all() or piv.min() <= pivot_tol * piv.max()):
+            raise NotDefinite(
+                f"the matrix is numerically singular (smallest pivot {piv.min():.3g} of "
+                f"{piv.max():.3g})"
+            )
+        self._lu = lu
+
+    def _raw(self, B: NDArray) -> NDArray:
+        if self._perm is None:
+            return self._lu.solve(B)
+        out = np.empty_like(B)
+        out[self._perm] = self._lu.solve(np.ascontiguousarray(B[self._perm]))
+        return out
+
+    def solve(self, B: NDArray) -> NDArray:
+        B = np.asarray(B, dtype=np.float64)
+        sol = self._raw(B)
+        return sol + self._raw(B - self._M @ sol)
+
+
+class PardisoFactor:
+    """MKL PARDISO's supernodal Cholesky (``mtype = 2``) of ``M``'s upper triangle."""
+
+    backend = "pardiso"
+
+    def __init__(self, M, *, pivot_tol: float = 1e-12) -> None:
+        import pypardiso
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        A = sps.csr_matrix(sps.triu(sps.csr_array(M), format="csr"))
+        A.sort_indices()
+        if A.shape[0] and not np.diff(A.indptr).all():
+            raise NotDefinite("the matrix has an empty row")
+        self._A = A
+        self._solver = pypardiso.PyPardisoSolver(mtype=2)
+        self._solver.set_phase(12)
+        try:
+            self._solver._call_pardiso(A, np.zeros((A.shape[0], 1)))
+        except PyPardisoError as exc:
+            raise NotDefinite(f"the Cholesky factorization failed (PARDISO: {exc})") from exc
+        self._check_definite(sps.csr_array(M), pivot_tol)
+
+    def _check_definite(self, M, pivot_tol: float) -> None:
+        """Inverse iteration: ``|x| / |M⁻¹ x|`` after two solves bounds ``λ_min`` from above."""
+        N = M.shape[0]
+        if not N:
+            return
+        x = np.random.default_rng(0).standard_normal(N)
+        for _ in range(2):
+            y = self.solve(x)
+            ny = float(np.linalg.norm(y))
+            if not np.isfinite(ny) or ny == 0.0:
+                raise NotDefinite("the matrix is singular (a solve was not finite)")
+            lam_min = float(np.linalg.norm(x)) / ny
+            x = y / ny
+        lam_max = float(np.abs(M).sum(axis=1).max())  # Gershgorin bound
+        if lam_min <= pivot_tol * lam_max:
+            raise NotDefinite(
+                f"the matrix is numerically singular (smallest eigenvalue about {lam_min:.3g} "
+                f"of at most {lam_max:.3g})"
+            )
+
+    def __del__(self) -> None:
+        try:  # release MKL's memory of this factorization (its own handle ``pt``)
+            self._solver.free_memory(everything=True)
+        except (ImportError, AttributeError, TypeError, OSError):  # pragma: no cover - shutdown
+            pass
+
+    def solve(self, B: NDArray) -> NDArray:
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        B = np.asfortranarray(B, dtype=np.float64)
+        self._solver.set_phase(33)
+        try:
+            return self._solver._call_pardiso(self._A, B)
+        except PyPardisoError as exc:  # pragma: no cover - MKL internal failure
+            raise SolveError(f"PARDISO's solve failed ({exc})") from exc

@@ -1,0 +1,111 @@
+"""Sparse SPD factorizations (SuperLU with a lattice ordering, MKL PARDISO) against dense solves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sps
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import shapeparam as sp
+from shapeparam.core.spd import NotDefinite, factor_spd, pardiso_available
+from shapeparam.errors import InputError
+from shapeparam.lattice.ordering import grid_dof_ordering, grid_nested_dissection
+
+BACKENDS = [
+    "superlu",
+    pytest.param(
+        "pardiso",
+        marks=pytest.mark.skipif(
+            not pardiso_available(), reason="pypardiso/MKL not installed (extra [pardiso])"
+        ),
+    ),
+]
+
+
+def lattice_energy(shape, energy="elastic"):
+    pts = np.random.default_rng(0).uniform(-1, 1, size=(40, len(shape)))
+    lat = sp.Lattice.around(sp.Geometry(pts), shape=shape)
+    model = sp.ShapeModel(sp.Geometry(pts), lat, energy=energy)
+    return sps.csr_array(model.K), lat
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("shape", [(6, 5, 4), (9, 7)])
+def test_solves_equal_a_dense_solve(backend, shape):
+    K, lat = lattice_energy(shape)
+    M = sps.csr_array(K + 1e-2 * sps.eye(K.shape[0]))  # SPD
+    B = np.random.default_rng(1).normal(size=(K.shape[0], 5))
+    fac = factor_spd(M, ordering=lat.dof_ordering(), backend=backend)
+    assert fac.backend == backend
+    ref = np.linalg.solve(M.toarray(), B)
+    np.testing.assert_allclose(fac.solve(B), ref, rtol=0, atol=1e-11 * np.abs(ref).max())
+    np.testing.assert_allclose(fac.solve(B[:, 0]), ref[:, 0], atol=1e-11 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_singular_energy_is_not_definite(backend):
+    K, lat = lattice_energy((5, 4, 4), "laplacian")  # affine fields cost nothing
+    with pytest.raises(NotDefinite, match="singular"):
+        factor_spd(K, ordering=lat.dof_ordering(), backend=backend)
+
+
+@settings(max_examples=40, deadline=None)
+@given(shape=st.lists(st.integers(1, 9), min_size=1, max_size=3))
+def test_nested_dissection_is_a_permutation_with_separators_last(shape):
+    shape = tuple(shape)
+    p = grid_nested_dissection(shape)
+    n = int(np.prod(shape))
+    assert np.array_equal(np.sort(p), np.arange(n))
+    q = grid_dof_ordering(shape, 3)
+    assert np.array_equal(np.sort(q), np.arange(3 * n))
+    assert np.array_equal(q[::3] // 3, p)
+    if max(shape) > 2:  # the last node eliminated lies on the first (middle) separator
+        axis = int(np.argmax(shape))
+        assert np.unravel_index(p[-1], shape)[axis] == shape[axis] // 2
+
+
+def test_nested_dissection_fills_less_than_minimum_degree():
+    import scipy.sparse.linalg as spla
+
+    K, lat = lattice_energy((10, 10, 10))
+    M = sps.csc_array(K + 1e-2 * sps.eye(K.shape[0]))
+    p = lat.dof_ordering()
+    opts = {"diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
+    nd = spla.splu(sps.csc_array(M[p][:, p]), permc_spec="NATURAL", **opts)
+    md = spla.splu(M, permc_spec="MMD_AT_PLUS_A", **opts)
+    assert nd.L.nnz < md.L.nnz
+
+
+def test_backend_choice_is_checked(monkeypatch):
+    M = sps.csr_array(np.eye(3))
+    with pytest.raises(InputError, match="choose one of"):
+        factor_spd(M, backend="cholmod")
+    monkeypatch.setenv("SHAPEPARAM_SPD_BACKEND", "umfpack")
+    with pytest.raises(InputError, match="SHAPEPARAM_SPD_BACKEND"):
+        factor_spd(M)
+    monkeypatch.setenv("SHAPEPARAM_SPD_BACKEND", "superlu")
+    assert factor_spd(M, backend="auto").backend == "superlu"
+    with pytest.raises(InputError, match="permutation"):
+        factor_spd(M, ordering=[0, 0, 1], backend="superlu")
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_model_solution_does_not_depend_on_the_backend(backend, monkeypatch):
+    """A large-lattice linear solve through the model equals the dense solver's to 1e-12."""
+    monkeypatch.setenv("SHAPEPARAM_SPD_BACKEND", backend)
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(300, 3)) * [1.0, 0.4, 0.2]
+    g = sp.Geometry(pts)
+    moves = {v: rng.uniform(-0.05, 0.05, 3) for v in (0, 17, 99, 250)}
+    out = {}
+    for solver in ("dense", "sparse"):
+        lattice = sp.Lattice.around(g, shape=(7, 6, 5))
+        model = sp.ShapeModel(g, lattice, energy="elastic", solver=solver)
+        targets = {model.add(sp.PilotPoint(v)): pts[v] + dv for v, dv in moves.items()}
+        out[solver] = model.solve(targets).points
+        if solver == "sparse":
+            fac = model._build_system().fac
+            assert type(fac).__name__ == "SchurKKT" and fac.backend == backend
+    np.testing.assert_allclose(out["sparse"], out["dense"], atol=1e-12)
