@@ -178,23 +178,38 @@ class EnclosedVolume(NonlinearParameter):
         row = scatter_gradient(self._local, g, self.vertices.size) * (self._sign / 6.0)
         return sps.csr_array(row[None, :])
 
-    def hessian(self, P: NDArray, weights: NDArray) -> sps.csr_array:
-        # For a closed surface each undirected edge (a, b) has one face traversing a -> b, with
-        # opposite corner c, and one traversing b -> a, with opposite corner c'.  Summing the
-        # two faces' blocks −[c]×/6 and +[c']×/6 gives block (a, b) = [(c' − c)/6]×, block
-        # (b, a) its transpose: 12 nonzeros per edge, assembled without per-face temporaries.
+    def _edge_vectors(self, P: NDArray, weights: NDArray) -> NDArray:
+        """``s`` ``(E, 3)``: block ``(a, b)`` of the weighted Hessian is ``[s_e]×`` for the
+        undirected edge ``e = (a, b)``, ``a < b`` (see :meth:`hessian`)."""
         w = float(np.asarray(weights).reshape(-1)[0]) * self._sign / 6.0
         Q = np.asarray(P, dtype=np.float64)
         Q = Q - Q.mean(axis=0)
         opp, edge, sign = self._edges()
         n_edges = self._edge_ends[0].size
-        s = (
+        return (
             np.stack(
                 [np.bincount(edge, weights=-sign * Q[opp, j], minlength=n_edges) for j in range(3)],
                 axis=1,
             )
             * w
-        )  # (E, 3): block (a, b) = [s]×
+        )
+
+    def hessian_kron(self, P: NDArray, weights: NDArray) -> tuple[list, NDArray]:
+        """``X = Σ_c S_c ⊗ [e_c]×`` with ``S_c = Σ_e s_e,c E_ab``: three vertex matrices."""
+        s = self._edge_vectors(P, weights)
+        a, b = self._edge_ends
+        k = self.vertices.size
+        mats = [sps.csr_array((s[:, c], (a, b)), shape=(k, k)) for c in range(3)]
+        # [e_c]×: row i is e_i × e_c, i.e. entry (i, j) is -ε_ijc
+        cross = np.stack([np.cross(np.eye(3), np.eye(3)[c]) for c in range(3)])
+        return mats, cross
+
+    def hessian(self, P: NDArray, weights: NDArray) -> sps.csr_array:
+        # For a closed surface each undirected edge (a, b) has one face traversing a -> b, with
+        # opposite corner c, and one traversing b -> a, with opposite corner c'.  Summing the
+        # two faces' blocks −[c]×/6 and +[c']×/6 gives block (a, b) = [(c' − c)/6]×, block
+        # (b, a) its transpose: 12 nonzeros per edge, assembled without per-face temporaries.
+        s = self._edge_vectors(P, weights)  # (E, 3): block (a, b) = [s]×
         a, b = self._edge_ends
         k = self.vertices.size
         # [s]× entries: (0,1) −s2, (0,2) s1, (1,0) s2, (1,2) −s0, (2,0) −s1, (2,1) s0

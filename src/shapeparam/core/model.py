@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError, ShapeParamError, SolveError
 from ..geometry import Geometry
-from .deformer import Deformer, Embedding, expand_basis
+from .deformer import Deformer, Embedding, chain_basis
 from .energy import Energy
 from .limits import check_factorization_size
 from .newton import NewtonKKT, NewtonOutcome, NonlinearProblem
@@ -98,7 +98,6 @@ class _System:
 
     stack: ParameterStack  # the parameters, the vertices they read, their rows in X
     W: sps.csr_array  # (k, n_control) basis rows of `stack.vertices`
-    Wx: sps.csr_array  # (k d, N) = W ⊗ I_d
     P0: NDArray  # (k, d) rest coordinates of `verts`
     linear: bool  # all parameters linear and the energy quadratic
     F0: NDArray | None = None  # (m,) values at rest (linear case)
@@ -475,13 +474,18 @@ class ShapeModel:
             if verts.size
             else sps.csr_array((0, self._deformer.n_control))
         )
-        Wx = expand_basis(W, d)
         linear = stack.linear and self._energy.is_quadratic
-        sys = _System(stack, W, Wx, self._geometry.points[verts], linear)
+        sys = _System(stack, W, self._geometry.points[verts], linear)
         if linear:
             sys.F0 = stack.values(sys.P0)
-            sys.J = sps.csr_array(stack.jacobian(sys.P0) @ Wx)
-            sys.fac = factorize(self.K, sys.J, method=self.solver, semidefinite=True)
+            sys.J = chain_basis(stack.jacobian(sys.P0), W, d)
+            sys.fac = factorize(
+                self.K,
+                sys.J,
+                method=self.solver,
+                semidefinite=True,
+                ordering=self._deformer.dof_ordering() if method == "sparse" else None,
+            )
         self._system = sys
         return sys
 

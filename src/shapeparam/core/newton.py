@@ -16,7 +16,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -24,7 +24,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from ..errors import ShapeParamError, SolveError
-from .deformer import expand_basis
+from .deformer import chain_basis, expand_basis
 from .parameter import ShapeParameter
 from .solver import DENSE_LIMIT, DenseNullSpace, factorize
 from .stacked import ParameterStack
@@ -63,12 +63,10 @@ class NonlinearProblem:
     stack: ParameterStack
     size: float
     linear_term: Callable[[NDArray], NDArray | None] | None = None
-    Wx: sps.csr_array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K", sps.csr_array(self.K))
         object.__setattr__(self, "W", sps.csr_array(self.W))
-        object.__setattr__(self, "Wx", expand_basis(self.W, self.stack.dim))
         N = self.W.shape[1] * self.stack.dim
         if self.K.shape != (N, N):
             raise ShapeParamError(f"`K` has shape {self.K.shape}, expected {(N, N)}")
@@ -278,7 +276,7 @@ class NewtonKKT:
 
     def jacobian(self, P: NDArray) -> sps.csr_array:
         """``J = dF/dD`` ``(m, N)`` at the vertex coordinates ``P`` ``(k, d)``."""
-        return sps.csr_array(self.stack.jacobian(P) @ self.problem.Wx)
+        return chain_basis(self.stack.jacobian(P), self.problem.W, self.shape[1])
 
     def gradient(self, D: NDArray) -> tuple[NDArray, NDArray | None]:
         """``g = K D − b`` (half the energy gradient) and the linear term ``b``."""
@@ -353,6 +351,9 @@ class NewtonKKT:
         d = self.shape[1]
         W = self.problem.W
         nc = W.shape[1]
+        kron = p.hessian_kron(Pp, w) if dense else None
+        if kron is not None and W.shape[0] * nc * 8 <= _DENSE_BASIS_BYTES:
+            return self._project_kron(p, loc, kron)
         Hp = sps.coo_array(p.hessian(Pp, w))
         kd = loc.size * d
         if Hp.shape != (kd, kd):
@@ -369,10 +370,7 @@ class NewtonKKT:
         grouped = _window_groups(W, loc) if W.shape[0] * nc * 8 > _DENSE_BASIS_BYTES else None
         if grouped is not None:
             return _project_grouped(Hp, grouped, d, nc)
-        if self._Wd is None:
-            self._Wd = W.toarray()
-        whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
-        Wp = self._Wd if whole else self._Wd[loc]
+        Wp = self._dense_rows(loc)
         out = np.zeros((nc, d, nc, d))
         ri, ci = Hp.row % d, Hp.col % d
         for i in range(d):
@@ -389,6 +387,42 @@ class NewtonKKT:
                     out[:, j, :, i] = B.T
         H = out.reshape(nc * d, nc * d)
         return 0.5 * (H + H.T)
+
+    def _dense_rows(self, loc: NDArray) -> NDArray:
+        """Dense basis rows ``W[loc]`` ``(k, n_control)`` (the whole dense basis kept once)."""
+        if self._Wd is None:
+            self._Wd = self.problem.W.toarray()
+        whole = loc.size == self._Wd.shape[0] and np.array_equal(loc, np.arange(loc.size))
+        return self._Wd if whole else self._Wd[loc]
+
+    def _project_kron(self, p: ShapeParameter, loc: NDArray, kron: tuple) -> NDArray:
+        """``Wᵀ (X + Xᵀ) W`` for a Hessian given as Kronecker terms ``X = Σ_t M_t ⊗ C_t``
+        (:meth:`~shapeparam.core.parameter.ShapeParameter.hessian_kron`): one projection
+        ``W_pᵀ M_t W_p`` per term."""
+        d = self.shape[1]
+        mats, coefs = kron
+        coefs = np.asarray(coefs, dtype=np.float64)
+        if coefs.shape != (len(mats), d, d):
+            raise ShapeParamError(
+                f"{p.label} returned Kronecker coefficients of shape {coefs.shape}, expected "
+                f"{(len(mats), d, d)}"
+            )
+        Wp = self._dense_rows(loc)
+        nc = Wp.shape[1]
+        X = np.zeros((nc, d, nc, d))
+        for M, C in zip(mats, coefs):
+            M = sps.csr_array(M)
+            if M.shape != (loc.size, loc.size):
+                raise ShapeParamError(
+                    f"{p.label} returned a Kronecker term of shape {M.shape}, expected "
+                    f"{(loc.size, loc.size)}"
+                )
+            if not (np.isfinite(M.data).all() and np.isfinite(C).all()):
+                raise SolveError(f"{p.label} has a non-finite hessian")
+            B = Wp.T @ (M @ Wp)  # (nc, nc)
+            X += B[:, None, :, None] * C[None, :, None, :]
+        X = X.reshape(nc * d, nc * d)
+        return X + X.T
 
     def lagrangian(self, C, tau: float):
         """``H = K + ½ C + τ κ I`` (sparse or dense): the Lagrangian Hessian, damped by ``τ``."""

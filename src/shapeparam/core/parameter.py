@@ -202,6 +202,18 @@ class ShapeParameter(ABC):
             H[:, c] = w @ (jp - jm) / (2 * h)
         return 0.5 * (H + H.T)
 
+    def hessian_kron(self, P: NDArray, weights: NDArray) -> tuple[list, NDArray] | None:
+        """The weighted Hessian as Kronecker terms, where a parameter has that structure.
+
+        Returns ``(mats, coefs)`` with ``mats`` a list of ``t`` sparse ``(k, k)`` vertex matrices
+        and ``coefs`` ``(t, d, d)``, such that :meth:`hessian` ``= X + Xᵀ`` with
+        ``X = Σ_t mats[t] ⊗ coefs[t]`` (vertex-major, as the Hessian's rows).  The Newton
+        iteration then projects each ``mats[t]`` on the basis once — ``t`` products instead of
+        one per coordinate pair — and never assembles the ``(k d, k d)`` Hessian.  Default
+        ``None``: no such structure (the Hessian is projected block by block).
+        """
+        return None
+
     @classmethod
     def contract_examples(cls, geometry: Geometry) -> list[ShapeParameter]:
         """Instances for the contract kit (:mod:`shapeparam.testing`) on the kit's geometry.

@@ -43,7 +43,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from ..errors import ShapeParamError, SolveError
-from .deformer import expand_basis
+from .deformer import chain_basis
 from .parameter import ShapeParameter
 
 __all__ = ["Block", "ParameterStack", "StackedParameters"]
@@ -122,7 +122,7 @@ class StackedParameters:
                 f"`W` has {W.shape[0]} rows for {self.vertices.size} stacked vertices"
             )
         d = self.jacobian.shape[1] // max(self.vertices.size, 1)
-        return sps.csr_array(self.jacobian @ expand_basis(W, d))
+        return chain_basis(self.jacobian, W, d)
 
     def split(self, vector: NDArray) -> dict[str, NDArray]:
         """Cut an ``(m,)`` vector (values, residuals, multipliers) into one piece per parameter."""
