@@ -59,6 +59,10 @@ def as_points(points: ArrayLike, *, name: str = "points", dim: int | None = None
         raise InputError(f"`{name}` must have 2 or 3 columns, got {d}")
     if dim is not None and d != dim:
         raise InputError(f"`{name}` must have {dim} columns (dimension {dim}), got {d}")
+    if arr.size:
+        hi, lo = float(arr.max()), float(arr.min())  # NaN propagates through both
+        if np.isfinite(hi) and np.isfinite(lo) and max(hi, -lo) <= COORDINATE_LIMIT:
+            return arr
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])

@@ -41,7 +41,7 @@ _JIT = {"cache": True, "nogil": True, "boundscheck": False}
 _JIT_SUM = {**_JIT, "fastmath": {"reassoc", "nsz", "arcp", "contract"}}
 
 #: points per piece of a block in the compiled product (its work arrays stay in L1/L2)
-SUB = 512
+SUB = 128
 
 
 @njit(**_JIT)
