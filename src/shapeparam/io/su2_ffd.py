@@ -368,48 +368,71 @@ def write_su2_ffd(path: PathLike, boxes: list[SU2Box], *, overwrite: bool = True
     return p
 
 
-_CFG = re.compile(r"^\s*([A-Z_]+)\s*=\s*(.*?)\s*$")
+_CFG = re.compile(r"^\s*([A-Z_0-9]+)\s*=\s*(.*?)\s*$")
+#: SU2's option tokenizer splits on white space, commas and parentheses; ``;`` separates boxes
+_TOKEN_SPLIT = re.compile(r"[\s,()]+")
+
+
+def _config_keys(path: Path) -> dict[str, tuple[int, str]]:
+    """``KEY= value`` entries of an SU2 config, ``%`` comments dropped and lines ending in
+    ``\\`` joined with the next (SU2's continuation), each with the line it starts on."""
+    keys: dict[str, tuple[int, str]] = {}
+    pending, start = "", 0
+    for lineno, raw in enumerate(decode(path, read_bytes(path)).splitlines(), start=1):
+        text = raw.split("%", 1)[0].rstrip()
+        if not pending:
+            start = lineno
+        if text.endswith("\\"):
+            pending += text[:-1] + " "
+            continue
+        m = _CFG.match(pending + text)
+        pending = ""
+        if m:
+            keys[m.group(1)] = (start, m.group(2))
+    return keys
+
+
+def _config_groups(path: Path, keys: dict[str, tuple[int, str]], key: str) -> list[list[str]]:
+    """The ``;``-separated groups of tokens of an option, as SU2 tokenizes them."""
+    lineno, value = keys[key]
+    groups = [[t for t in _TOKEN_SPLIT.split(g) if t] for g in value.split(";")]
+    if not groups or any(not g for g in groups):
+        raise FileFormatError(
+            path, f"{key}: an empty group in {value!r} (groups are separated by ';')", line=lineno
+        )
+    return groups
 
 
 def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
     """FFD boxes defined by SU2 config keywords (``FFD_DEFINITION``, ``FFD_DEGREE``,
     ``FFD_BLENDING``, ``FFD_BSPLINE_ORDER``), controls placed as SU2 does.
 
+    Values are tokenized as SU2 does (white space, commas and parentheses separate, ``;``
+    separates boxes, a line ending in ``\\`` continues on the next).  A box definition is its
+    tag and the 8 corners' ``x y z`` (24 numbers; in 2D the first four corners are used, and
+    12 numbers suffice); like SU2, numbers after the 24th are ignored.
+
     Parameters
     ----------
     path : str or os.PathLike
         An SU2 ``.cfg`` file.
     dim : {2, 3}
-        Mesh dimension (2D boxes list four corners).
+        Mesh dimension (2D boxes use four corners).
 
     Raises
     ------
     FileFormatError
-        A missing ``FFD_DEFINITION`` or ``FFD_DEGREE``, a definition without 1 + 8*3 (3D) or
-        1 + 4*3 (2D) entries, degrees not positive integers, an unknown blending.
+        A missing ``FFD_DEFINITION`` or ``FFD_DEGREE``, a definition with fewer than 24
+        coordinates (12 in 2D), degrees not positive integers, an unknown blending.
     """
     p = Path(path)
-    keys: dict[str, tuple[int, str]] = {}
-    for lineno, raw in enumerate(decode(p, read_bytes(p)).splitlines(), start=1):
-        text = raw.split("%", 1)[0]
-        m = _CFG.match(text)
-        if m:
-            keys[m.group(1)] = (lineno, m.group(2))
+    keys = _config_keys(p)
     for key in ("FFD_DEFINITION", "FFD_DEGREE"):
         if key not in keys:
             raise FileFormatError(p, f"missing config key {key}")
-
-    def groups(key: str) -> tuple[int, list[list[str]]]:
-        lineno, value = keys[key]
-        found = re.findall(r"\(([^)]*)\)", value)
-        if not found:
-            raise FileFormatError(
-                p, f"{key} must be '( ... ); ( ... )', got {value!r}", line=lineno
-            )
-        return lineno, [[v.strip() for v in g.split(",")] for g in found]
-
-    ldef, defs = groups("FFD_DEFINITION")
-    ldeg, degs = groups("FFD_DEGREE")
+    ldef, ldeg = keys["FFD_DEFINITION"][0], keys["FFD_DEGREE"][0]
+    defs = _config_groups(p, keys, "FFD_DEFINITION")
+    degs = _config_groups(p, keys, "FFD_DEGREE")
     if len(degs) != len(defs):
         raise FileFormatError(
             p, f"{len(defs)} boxes in FFD_DEFINITION but {len(degs)} in FFD_DEGREE", line=ldeg
@@ -425,13 +448,13 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
     if "FFD_BSPLINE_ORDER" in keys:
         lo, value = keys["FFD_BSPLINE_ORDER"]
         try:
-            orders = tuple(int(v) for v in value.strip("() ").split(","))  # type: ignore[assignment]
+            orders = tuple(int(v) for v in _TOKEN_SPLIT.split(value) if v)  # type: ignore[assignment]
         except ValueError:
             raise FileFormatError(p, f"FFD_BSPLINE_ORDER: {value!r}", line=lo) from None
     boxes = []
     n_corners = 8 if dim == 3 else 4
     for b, (definition, degree) in enumerate(zip(defs, degs)):
-        if len(definition) != 1 + 3 * n_corners:
+        if len(definition) < 1 + 3 * n_corners:
             raise FileFormatError(
                 p,
                 f"FFD_DEFINITION box {b}: expected a tag and {3 * n_corners} coordinates "
@@ -439,7 +462,7 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
                 line=ldef,
             )
         tag = definition[0]
-        xyz = _floats(p, ldef, definition[1:], f"FFD_DEFINITION box {tag!r}")
+        xyz = _floats(p, ldef, definition[1 : 1 + 3 * n_corners], f"FFD_DEFINITION box {tag!r}")
         corners = np.zeros((8, 3))
         corners[:n_corners] = np.reshape(xyz, (n_corners, 3))
         try:
@@ -457,6 +480,15 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
             corners[4:, :2] = corners[:4, :2]
             corners[:4, 2], corners[4:, 2] = -0.5, 0.5
             deg[2] = 1
+        if blending == "BSPLINE_UNIFORM" and (
+            len(orders) != 3 or any(not 2 <= o <= d + 1 for o, d in zip(orders[:dim], deg))
+        ):
+            raise FileFormatError(
+                p,
+                f"FFD_BSPLINE_ORDER= {orders} for box {tag!r} of degrees {tuple(deg)}: need "
+                "three orders, each from 2 to the number of control points of its direction",
+                line=keys.get("FFD_BSPLINE_ORDER", (ldeg,))[0],
+            )
         shape = tuple(d + 1 for d in deg)
         boxes.append(
             SU2Box(
