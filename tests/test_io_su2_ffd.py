@@ -152,3 +152,29 @@ def read_su2_config_ffd_text(tmp_path, tag, box, degrees):
     )
     (b,) = read_su2_config_ffd(cfg, dim=2)
     return b
+
+
+def test_su2_boxes_nest_three_levels_deep(tmp_path):
+    from shapeparam.io.su2_ffd import su2_deformers
+    from shapeparam.lattice.nested import NestedLattice
+
+    main = read_su2_config_ffd_text(tmp_path, "MAIN", (-1.0, -1.0, 2.0, 2.0), (3, 2))
+    mid = read_su2_config_ffd_text(tmp_path, "MID", (-0.6, -0.6, 1.0, 1.2), (3, 3))
+    le = read_su2_config_ffd_text(tmp_path, "LE", (-0.5, -0.5, 0.4, 0.6), (2, 2))
+    main.children, mid.parents, mid.children, mid.level = ["MID"], ["MAIN"], ["LE"], 1
+    le.parents, le.level = ["MID"], 2
+    (deformer,) = su2_deformers(read_su2_ffd(write_su2_ffd(tmp_path / "n.su2", [main, mid, le])))
+    assert isinstance(deformer, NestedLattice) and isinstance(deformer.children[0], NestedLattice)
+    pts = np.array([[-0.3, -0.2], [0.3, 0.5], [0.9, 0.9]])  # in LE, in MID only, in MAIN only
+    D = np.zeros((deformer.n_control, 2))
+    D[:, 1] = 0.1  # every control of every box up by 0.1
+    moved = deformer.deform(pts, D)
+    assert np.allclose(moved[:, 1] - pts[:, 1], [0.3, 0.2, 0.1])  # one 0.1 per enclosing box
+    mid.parents, main.children, main.parents = ["LE"], ["MID"], ["LE"]
+    le.children = ["MAIN"]
+    with pytest.raises(Exception, match="not reached from a box without parents"):
+        su2_deformers([main, mid, le])
+    main.parents, le.children = [], ["MID"]  # MAIN -> MID -> LE -> MID
+    mid.parents = ["MAIN"]
+    with pytest.raises(Exception, match="own ancestor: MAIN -> MID -> LE -> MID"):
+        su2_deformers([main, mid, le])

@@ -509,7 +509,8 @@ def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
     """Deformers of SU2 boxes: one per top-level box, a
     :class:`~shapeparam.lattice.nested.NestedLattice` where the box has children (SU2's nested
     FFD: the parent moves the child's control points, the child adds its own; SU2 does not hold
-    a child's boundary layer, so neither does this: ``fix_boundary=False``).
+    a child's boundary layer, so neither does this: ``fix_boundary=False``).  Children with
+    children of their own nest in turn, to any depth.
 
     Parameters
     ----------
@@ -521,7 +522,8 @@ def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
     Raises
     ------
     InputError
-        A child or parent tag that names no box, nesting deeper than one level.
+        A child or parent tag that names no box, a box that is its own ancestor or that no
+        top-level box reaches.
     """
     from ..lattice.nested import NestedLattice
 
@@ -530,25 +532,24 @@ def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
         for t in (*b.parents, *b.children):
             if t not in by_tag:
                 raise InputError(f"SU2 box {b.tag!r} names box {t!r}, which is not in the file")
-    out = []
-    for b in boxes:
-        if b.parents:
-            continue
-        if not b.children:
-            out.append(b.lattice(outside=outside))
-            continue
-        children = [by_tag[t] for t in b.children]
-        for c in children:
-            if c.children:
-                raise InputError(
-                    f"SU2 box {c.tag!r} is a child with children of its own: only one level of "
-                    "nesting is supported"
-                )
-        out.append(
-            NestedLattice(
-                b.lattice(outside=outside),
-                [c.lattice(outside="ignore") for c in children],
-                fix_boundary=False,
+
+    reached: set[str] = set()
+
+    def build(b: SU2Box, policy: str, seen: tuple[str, ...]) -> Any:
+        reached.add(b.tag)
+        if b.tag in seen:
+            raise InputError(
+                f"SU2 box {b.tag!r} is its own ancestor: {' -> '.join((*seen, b.tag))}"
             )
+        if not b.children:
+            return b.lattice(outside=policy)
+        kids = [build(by_tag[t], "ignore", (*seen, b.tag)) for t in b.children]
+        return NestedLattice(b.lattice(outside=policy), kids, fix_boundary=False)
+
+    out = [build(b, outside, ()) for b in boxes if not b.parents]
+    lost = [b.tag for b in boxes if b.tag not in reached]
+    if lost:
+        raise InputError(
+            f"SU2 boxes {lost} are not reached from a box without parents (a parent cycle?)"
         )
     return out

@@ -18,9 +18,15 @@ The deformation parameters stack ``D = [D_p; D_1; D_2; ...]``.  Everything is li
 .. math:: W = \begin{bmatrix} W_p & 0 \\ W_c C & W_c \end{bmatrix}
    \quad\text{(rows of points in no child / in child } c\text{)},
 
-and sensitivities through both levels are exact.  Energies see the parent and the children as
-separate lattices (:attr:`NestedLattice.parts`: block diagonal ``K``).  A point inside several
-children belongs to the first.
+and sensitivities through both levels are exact.
+
+A child may itself be a nested lattice (pyGeo's child of a child, three levels and more): it is
+carried through its own parent's controls only (:attr:`NestedLattice.carried_rows`) — its
+children's controls ride on those and are not carried by the outer parent a second time — so
+a grandchild's controls move by what the moved child gives them plus their own.
+
+Energies see the parent and the children as separate lattices (:attr:`NestedLattice.parts`:
+block diagonal ``K``).  A point inside several children belongs to the first.
 
 Examples
 --------
@@ -54,6 +60,45 @@ def _active(embedding: Embedding) -> NDArray:
     if active is None:
         return np.ones(embedding.n_points, dtype=bool)
     return np.asarray(active, dtype=bool)
+
+
+def _carried_rows(child: Deformer) -> NDArray:
+    """``(n_control,)`` bool: the child's parameters that are control positions its parent
+    carries.  A nested lattice used as a child is carried through its own parent's controls
+    only: its children's rows add detail on top of what it carries, and the enclosing lattice
+    reaches them through it, not a second time."""
+    rows = getattr(child, "carried_rows", None)
+    if rows is None:
+        return np.ones(child.n_control, dtype=bool)
+    return np.asarray(rows, dtype=bool)
+
+
+def _interior_rows(child: Deformer) -> NDArray:
+    """Parameters of a child that keep their own displacement when its boundary is fixed: the
+    interior controls of a lattice; of a nested child, the interior of its parent lattice and
+    every row of its own children (their boundaries are its business)."""
+    if isinstance(child, NestedLattice):
+        inner = _interior_rows(child.parent)
+        return np.concatenate([inner, np.arange(child.parent.n_control, child.n_control)])
+    shape = getattr(child, "shape", None)
+    if shape is None:
+        return np.arange(child.n_control)
+    interior = np.zeros(tuple(shape), dtype=bool)
+    interior[tuple(slice(1, -1) for _ in shape)] = True
+    return np.flatnonzero(interior.ravel())
+
+
+class _NestedEmbedding(Embedding):
+    """An embedding that knows which points the nested lattice deforms (``active``)."""
+
+    def __init__(self, points: NDArray, basis: sps.csr_array, active: NDArray) -> None:
+        super().__init__(points, basis)
+        self._active_mask = np.asarray(active, dtype=bool)
+
+    @property
+    def active(self) -> NDArray:
+        """``(n,)`` bool: the points inside the parent lattice or a child."""
+        return self._active_mask.copy()
 
 
 class NestedLattice(Deformer):
@@ -103,29 +148,31 @@ class NestedLattice(Deformer):
         self._children = children
         self._carry = []
         for c, child in enumerate(children):
+            rides = _carried_rows(child)
+            rows = np.flatnonzero(rides)
             try:
-                self._carry.append(sps.csr_array(parent.basis(child.control_points)))
+                Cr = sps.csr_array(parent.basis(child.control_points[rows]))
             except EmbeddingError as exc:
                 raise InputError(
                     f"child {c}'s control points must lie inside the parent lattice: {exc}"
                 ) from None
-            inside = np.diff(self._carry[-1].indptr) > 0
+            inside = np.diff(Cr.indptr) > 0
             if not inside.all():
-                k = int(np.flatnonzero(~inside)[0])
+                k = int(rows[np.flatnonzero(~inside)[0]])
                 raise InputError(
                     f"child {c}'s control {k} at {child.control_points[k].tolist()} is outside "
                     "the parent lattice"
                 )
+            scatter = sps.csr_array(
+                (np.ones(rows.size), (rows, np.arange(rows.size))),
+                shape=(child.n_control, rows.size),
+            )
+            self._carry.append(sps.csr_array(scatter @ Cr))
         self._fix_boundary = bool(fix_boundary)
-        self._keep = []
-        for child in children:
-            keep = np.arange(child.n_control)
-            shape = getattr(child, "shape", None)
-            if self._fix_boundary and shape is not None:
-                interior = np.zeros(tuple(shape), dtype=bool)
-                interior[tuple(slice(1, -1) for _ in shape)] = True
-                keep = np.flatnonzero(interior.ravel())
-            self._keep.append(keep)
+        self._keep = [
+            _interior_rows(child) if self._fix_boundary else np.arange(child.n_control)
+            for child in children
+        ]
         sizes = [parent.n_control] + [k.size for k in self._keep]
         self._offsets = np.cumsum([0, *sizes])
 
@@ -154,6 +201,20 @@ class NestedLattice(Deformer):
     def own_controls(self, c: int) -> NDArray:
         """Indices of child ``c``'s controls that have parameters of their own."""
         return self._keep[c].copy()
+
+    @property
+    def outside(self) -> str | None:
+        """The parent's policy for points outside it: a nested lattice whose parent ignores
+        outside points can itself be a child (deeper nesting)."""
+        return getattr(self._parent, "outside", None)
+
+    @property
+    def carried_rows(self) -> NDArray:
+        """``(n_control,)`` bool: the rows an enclosing lattice carries when this one is its
+        child — the parent's controls; the children's own rows ride on those already."""
+        rows = np.zeros(self.n_control, dtype=bool)
+        rows[: self._parent.n_control] = True
+        return rows
 
     @property
     def dim(self) -> int:
@@ -206,6 +267,16 @@ class NestedLattice(Deformer):
         EmbeddingError
             A point in no child that the parent cannot embed.
         """
+        return self._basis_and_active(points)[0]
+
+    def embed(self, points: ArrayLike) -> Embedding:
+        """Embed points ``(n, d)`` once; the embedding's ``active`` marks the points inside the
+        parent or a child (all of them unless the parent has ``outside="ignore"``)."""
+        pts = as_points(points, dim=self.dim)
+        W, active = self._basis_and_active(pts)
+        return _NestedEmbedding(pts, W, active)
+
+    def _basis_and_active(self, points: ArrayLike) -> tuple[sps.csr_array, NDArray]:
         pts = as_points(points, dim=self.dim)
         n = pts.shape[0]
         owner = np.full(n, -1)
@@ -222,10 +293,13 @@ class NestedLattice(Deformer):
         scatter = sps.csr_array(
             (np.ones(free.size), (free, np.arange(free.size))), shape=(n, free.size)
         )
-        Wp = scatter @ sps.csr_array(self._parent.basis(pts[free]))
+        free_emb = self._parent.embed(pts[free])
+        Wp = scatter @ sps.csr_array(free_emb.basis)
         for Wc, carry in zip(child_bases, self._carry):
             Wp = Wp + Wc @ carry
-        return sps.csr_array(sps.hstack([sps.csr_array(Wp), *own], format="csr"))
+        active = owner >= 0
+        active[free] = _active(free_emb)
+        return sps.csr_array(sps.hstack([sps.csr_array(Wp), *own], format="csr")), active
 
     def describe(self) -> dict[str, Any]:
         """JSON-able description: the parent and the children."""
