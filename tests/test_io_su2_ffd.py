@@ -87,6 +87,7 @@ def test_write_read_round_trip_is_bit_identical(tmp_path):
         (lambda t: t.replace("FFD_BLENDING= BEZIER", "FFD_BLENDING= NURBS"), "must be one of"),
         (lambda t: t.replace("4\t1\t1\t", "4\t1\t0\t", 1), r"control \(4, 1, 1\) is not given"),
         (lambda t: t.replace("FFD_LEVEL= 0\n", ""), r"expected 'FFD_LEVEL='"),
+        (lambda t: t.replace("FFD_BLENDING= BEZIER\n", ""), r"written by SU2 <= 4.3"),
         (lambda t: t.replace("FFD_NBOX= 1", "NBOX= 1"), "no FFD section"),
     ],
 )

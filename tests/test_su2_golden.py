@@ -176,3 +176,65 @@ def test_config_continuation_lines_and_su2_tokenizing(tmp_path):
     )
     with pytest.raises(FileFormatError, match="FFD_BSPLINE_ORDER"):
         read_su2_config_ffd(cfg, dim=2)
+
+
+def su2_knots(order: int, n: int) -> np.ndarray:
+    """SU2's open uniform knot vector (``CBSplineBlending::SetOrder``): ``order`` zeros,
+    ``(i + 1) / (n - order + 1)`` for the ``n - order`` interior knots, ``order`` ones."""
+    inner = [(i + 1) / (n - order + 1) for i in range(n - order)]
+    return np.array([0.0] * order + inner + [1.0] * order)
+
+
+def cox_de_boor(knots: np.ndarray, order: int, i: int, t: float) -> float:
+    """B-spline basis ``N_{i,order}(t)`` by the recursive definition (half-open spans; the last
+    non-empty span closed at t = 1)."""
+    if order == 1:
+        last = knots[i + 1] == knots[-1] and knots[i] < knots[i + 1]
+        return float(knots[i] <= t < knots[i + 1] or (last and t == knots[-1]))
+    out = 0.0
+    if knots[i + order - 1] > knots[i]:
+        out += (
+            (t - knots[i]) / (knots[i + order - 1] - knots[i]) * cox_de_boor(knots, order - 1, i, t)
+        )
+    if knots[i + order] > knots[i + 1]:
+        out += (
+            (knots[i + order] - t)
+            / (knots[i + order] - knots[i + 1])
+            * cox_de_boor(knots, order - 1, i + 1, t)
+        )
+    return out
+
+
+def test_bspline_uniform_blending_is_su2s_open_uniform_bspline(tmp_path):
+    """A 3D ``BSPLINE_UNIFORM`` box of orders (4, 3, 2) on curved controls: the lattice is SU2's
+    tensor-product B-spline on SU2's knots, evaluated here term by term."""
+    shape, orders = (7, 5, 2), (4, 3, 2)
+    rng = np.random.default_rng(5)
+    i, j, k = np.meshgrid(*[np.linspace(0, 1, n) for n in shape], indexing="ij")
+    grid = np.stack([2.0 * i + 0.1 * np.sin(3 * j), 1.0 * j + 0.05 * i**2, 0.3 * k + 0.1 * i], -1)
+    grid = grid + 0.01 * rng.standard_normal(grid.shape)
+    lines = ["NDIME= 3", "FFD_NBOX= 1", "FFD_NLEVEL= 1", "FFD_TAG= B", "FFD_LEVEL= 0"]
+    lines += [f"FFD_DEGREE_{a}= {n - 1}" for a, n in zip("IJK", shape)]
+    lines += ["FFD_BLENDING= BSPLINE_UNIFORM"]
+    lines += [f"BSPLINE_ORDER_{a}= {o}" for a, o in zip("IJK", orders)]
+    lines += ["FFD_PARENTS= 0", "FFD_CHILDREN= 0", "FFD_CORNER_POINTS= 8"]
+    lines += [" ".join(map(repr, grid[c].tolist())) for c in [(0, 0, 0)] * 8]
+    lines.append(f"FFD_CONTROL_POINTS= {grid[..., 0].size}")
+    lines += [
+        f"{a} {b} {c} " + " ".join(map(repr, grid[a, b, c].tolist()))
+        for a, b, c in np.ndindex(*shape)
+    ]
+    lines.append("FFD_SURFACE_POINTS= 0")
+    (tmp_path / "b.su2").write_text("\n".join(lines) + "\n")
+    (box,) = read_su2_ffd(tmp_path / "b.su2")
+    lat = box.lattice()
+    knots = [su2_knots(o, n) for o, n in zip(orders, shape)]
+    u = np.vstack([rng.uniform(0, 1, (25, 3)), [[1 - 1e-10, 0.5, 1e-10], [0.0, 1 - 1e-10, 0.3]]])
+    ref = np.zeros((len(u), 3))
+    for n, t in enumerate(u):
+        Ns = [
+            np.array([cox_de_boor(kn, o, q, t[a]) for q in range(m)])
+            for a, (kn, o, m) in enumerate(zip(knots, orders, shape))
+        ]
+        ref[n] = np.einsum("a,b,c,abcx->x", *Ns, grid)
+    assert np.abs(lat.evaluate(u) - ref).max() <= 1e-12 * lat.size

@@ -192,7 +192,16 @@ def _read_box(L: _Lines, dim: int) -> SU2Box:
     level = L.integer("FFD_LEVEL")
     degrees = [L.integer("FFD_DEGREE_I", 1), L.integer("FFD_DEGREE_J", 1)]
     degrees.append(L.integer("FFD_DEGREE_K", 1) if dim == 3 else 1)
-    lineno, blending = L.key("FFD_BLENDING")
+    lineno, text = L.next("'FFD_BLENDING='")
+    if text.partition("=")[0].strip().upper() != "FFD_BLENDING":
+        raise FileFormatError(
+            p,
+            f"box {tag!r}: expected 'FFD_BLENDING=', got {text[:60]!r}: FFD information "
+            "written by SU2 <= 4.3 has no blending line and SU2 itself refuses it; run SU2_DEF "
+            "with DV_KIND= FFD_SETTING again",
+            line=lineno,
+        )
+    blending = text.partition("=")[2].strip()
     blending = blending.upper()
     if blending not in BLENDINGS:
         raise FileFormatError(
