@@ -1,5 +1,6 @@
 """Three levels of nested lattices: a child carried by a child carried by the parent, exact
-sensitivities through every level, and pyGeo's own three-cube regression reference."""
+sensitivities through every level, and pyGeo's own three-cube regression references
+(``test_Blocks.py`` tests 1, 2, 4, 5)."""
 
 from __future__ import annotations
 
@@ -157,3 +158,112 @@ def test_a_nested_child_must_fit_in_the_parent(fix_boundary):
     tiny = Lattice((0.3, 0.3, 0.3), (0.2, 0.2, 0.2), (2, 2, 2), outside="ignore")
     with pytest.raises(Exception, match="outside the parent lattice|inside the parent"):
         NestedLattice(big, [NestedLattice(mid, [tiny], fix_boundary=fix_boundary)])
+
+
+# pyGeo's test_Blocks.py cubes: big [0, 3]^3 with its reference axis along x through the cube's
+# mid (y, z); small [0, 2]^3 and tiny [1, 2]^3 with axes along y through their mid (x, z).
+CUBES = {
+    "big": ((0.0, 0.0, 0.0), 3.0, 0, np.array([0.0, 1.5, 1.5])),
+    "small": ((0.0, 0.0, 0.0), 2.0, 1, np.array([1.0, 0.0, 1.0])),
+    "tiny": ((1.0, 1.0, 1.0), 1.0, 1, np.array([1.5, 0.0, 1.5])),
+}
+PYGEO_POINTS = np.array([[0.5, 0.5, 0.5], [1.25, 1.25, 1.25], [1.5, 1.5, 1.5], [2.0, 2.5, 0.5]])
+
+
+def rotation(axis, degrees):
+    a = np.asarray(degrees) * (np.pi / 180.0)
+    c, s = np.cos(a), np.sin(a)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    R = np.eye(3, dtype=np.result_type(a, float))
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+def pygeo_cube_displacements(params):
+    """Control displacements of the three cubes under pyGeo's global variables (translations
+    and rotations about each cube's reference axis).  pyGeo rotates each control about its base
+    point on the reference axis (its projection at rest), the axis and the control as the
+    parent has carried them: ``x = R (G_p(P) - G_p(base)) + G_p(base) + t``.  Every level's
+    motion ``G = (L, b)`` is affine, so a trilinear child carries its own children by it."""
+    L, b, out = np.eye(3), np.zeros(3), []
+    for name, (origin, size, axis, c) in CUBES.items():
+        R = rotation(axis, params.get(f"rotate_{name}", 0.0))
+        t = params.get(f"translate_{name}", np.zeros(3))
+        e = np.eye(3)[axis]
+        P = np.asarray(Lattice(origin, (size,) * 3, (2, 2, 2)).control_points, dtype=float)
+        # base(P) = c + e e^T (P - c): the affine map of the level, composed with the parent's
+        along = np.outer(e, e)
+        L_new = R @ L @ (np.eye(3) - along) + L @ along
+        b_new = (R @ L @ (np.eye(3) - along) @ -c) + L @ (c - along @ c) + b + t
+        before = P @ L.T + b  # where the parent has carried them (the identity at the root)
+        out.append(P @ L_new.T + b_new - before)
+        L, b = L_new, b_new
+    return np.vstack(out)
+
+
+def pygeo_cubes():
+    big = Lattice((0.0, 0.0, 0.0), (3.0,) * 3, (2, 2, 2))
+    small = Lattice((0.0, 0.0, 0.0), (2.0,) * 3, (2, 2, 2), outside="ignore")
+    tiny = Lattice((1.0, 1.0, 1.0), (1.0,) * 3, (2, 2, 2), outside="ignore")
+    return NestedLattice(
+        big, [NestedLattice(small, [tiny], fix_boundary=False)], fix_boundary=False
+    )
+
+
+@pytest.mark.parametrize(
+    "case, dvs",
+    [
+        ("01", {"rotate_small": 45.0, "rotate_tiny": -45.0}),
+        ("02", {"rotate_big": 10.0, "translate_small": [0.5, -1.0, 0.7], "rotate_tiny": -20.0}),
+    ],
+)
+def test_pygeo_nested_cubes_rotated(case, dvs):
+    """pyGeo ``test_Blocks.py`` tests 1 and 2: rotations of nested cubes about their reference
+    axes (and a translation).  Point values to 1e-12; the Jacobian (pyGeo's complex-step
+    reference) from our basis, ``dX/dθ = W dD/dθ`` with ``dD/dθ`` by complex step, to 1e-12."""
+    ref = json.loads(PYGEO_REF.with_name(f"test_Blocks_{case}.ref").read_text())
+    nested = pygeo_cubes()
+    emb = nested.embed(PYGEO_POINTS)
+    params = {k: np.asarray(v, dtype=float) for k, v in dvs.items()}
+    np.testing.assert_allclose(
+        emb.apply(pygeo_cube_displacements(params)),
+        ndarray(ref["pointvals"]),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    J = np.vstack(list(cube_jacobian(emb, params).values()))  # pyGeo's order: big to tiny
+    np.testing.assert_allclose(J, ndarray(ref["jacobian"]), rtol=1e-12, atol=1e-12)
+
+
+def cube_jacobian(emb, params):
+    """Per variable, ``d X / d v`` ``(n_values, 3 n_points)``: our basis times the complex-step
+    derivative of the control displacements."""
+    W = emb.basis.toarray()
+    out = {}
+    for name, value in params.items():
+        rows = []
+        for c in range(value.size):
+            h = np.zeros(value.size, dtype=complex)
+            h.flat[c] = 1e-30j
+            pert = {k: (v + h.reshape(v.shape) if k == name else v) for k, v in params.items()}
+            dD = pygeo_cube_displacements(pert).imag / 1e-30
+            rows.append((W @ dD).ravel())
+        out[name] = np.array(rows)
+    return out
+
+
+def test_pygeo_nested_cubes_translated_and_rotated_sensitivities():
+    """pyGeo ``test_Blocks.py`` test 5: big translated (numpy seed 11), small and tiny rotated
+    by 45 and -45 degrees; pyGeo's complex-step sensitivity dictionary, to its 1e-12."""
+    ref = json.loads(PYGEO_REF.with_name("test_Blocks_05.ref").read_text())
+    params = {
+        "translate_big": np.random.RandomState(11).random_sample(3),
+        "rotate_small": np.array(45.0),
+        "rotate_tiny": np.array(-45.0),
+    }
+    emb = pygeo_cubes().embed(PYGEO_POINTS)
+    names = {"translate_big": "translate_big", "rotate_small": "rotate_y_small"}
+    names["rotate_tiny"] = "rotate_y_tiny"
+    for name, J in cube_jacobian(emb, params).items():
+        sens = ndarray(ref["dIdx"][names[name]])  # (12, n_values): d(point coords)/d v
+        np.testing.assert_allclose(J.T, sens, rtol=1e-12, atol=1e-12)
