@@ -179,3 +179,22 @@ def test_su2_boxes_nest_three_levels_deep(tmp_path):
     mid.parents = ["MAIN"]
     with pytest.raises(Exception, match="own ancestor: MAIN -> MID -> LE -> MID"):
         su2_deformers([main, mid, le])
+
+
+def test_cylindrical_and_spherical_boxes_are_refused_by_name(tmp_path):
+    from shapeparam.errors import InputError
+
+    cfg = tmp_path / "cyl.cfg"
+    box = "(CYL, " + ", ".join(["0.0"] * 24) + ")"
+    for system in ("CYLINDRICAL", "SPHERICAL", "POLAR"):
+        cfg.write_text(
+            f"FFD_DEFINITION= {box}\nFFD_DEGREE= (1, 9, 4)\nFFD_COORD_SYSTEM= {system}\n"
+        )
+        with pytest.raises(InputError, match=f"cyl.cfg:3: FFD_COORD_SYSTEM= {system} is not"):
+            read_su2_config_ffd(cfg)
+    corners = "0,0,0, 1,0,0, 1,1,0, 0,1,0, 0,0,1, 1,0,1, 1,1,1, 0,1,1"
+    cfg.write_text(
+        f"FFD_DEFINITION= (BOX, {corners})\nFFD_DEGREE= (1, 2, 3)\nFFD_COORD_SYSTEM= CARTESIAN\n"
+    )
+    (b,) = read_su2_config_ffd(cfg)
+    assert b.control_grid.shape == (2, 3, 4, 3)

@@ -433,12 +433,23 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
     FileFormatError
         A missing ``FFD_DEFINITION`` or ``FFD_DEGREE``, a definition with fewer than 24
         coordinates (12 in 2D), degrees not positive integers, an unknown blending.
+    InputError
+        ``FFD_COORD_SYSTEM`` other than ``CARTESIAN`` (named, with the line).
     """
     p = Path(path)
     keys = _config_keys(p)
     for key in ("FFD_DEFINITION", "FFD_DEGREE"):
         if key not in keys:
             raise FileFormatError(p, f"missing config key {key}")
+    if "FFD_COORD_SYSTEM" in keys:
+        lcs, system = keys["FFD_COORD_SYSTEM"]
+        if system.strip().upper() != "CARTESIAN":
+            raise InputError(
+                f"{p}:{lcs}: FFD_COORD_SYSTEM= {system.strip()} is not supported: SU2 moves the "
+                "controls of a cylindrical, spherical or polar box in (r, theta, z)-like "
+                "coordinates and maps the result back to x, y, z, a deformation that is not "
+                "linear in the control displacements (only CARTESIAN boxes are read)"
+            )
     ldef, ldeg = keys["FFD_DEFINITION"][0], keys["FFD_DEGREE"][0]
     defs = _config_groups(p, keys, "FFD_DEFINITION")
     degs = _config_groups(p, keys, "FFD_DEGREE")
