@@ -1,6 +1,6 @@
 """Three levels of nested lattices: a child carried by a child carried by the parent, exact
 sensitivities through every level, and pyGeo's own three-cube regression references
-(``test_Blocks.py`` tests 1, 2, 4, 5)."""
+(``test_Blocks.py`` tests 1 to 5)."""
 
 from __future__ import annotations
 
@@ -179,11 +179,21 @@ def rotation(axis, degrees):
     return R
 
 
+#: pyGeo's order of a 2x2x2 block's controls (its global coefficient numbering): the corners
+#: sorted by distance from the origin, ties in corner order (``geo_utils.pointReduce``)
+PYGEO_CORNER_ORDER = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (1, 0, 1), (0, 1, 1)]
+PYGEO_CORNER_ORDER.append((1, 1, 1))
+
+
 def pygeo_cube_displacements(params):
     """Control displacements of the three cubes under pyGeo's global variables (translations
-    and rotations about each cube's reference axis).  pyGeo rotates each control about its base
-    point on the reference axis (its projection at rest), the axis and the control as the
-    parent has carried them: ``x = R (G_p(P) - G_p(base)) + G_p(base) + t``.  Every level's
+    and rotations about each cube's reference axis) and section-local variables.
+
+    pyGeo rotates each control about its base point on the reference axis (its projection at
+    rest), the axis and the control as the parent has carried them, after adding the
+    section-local displacement (``local_<cube>``: one value per control in pyGeo's order, along
+    the section frame's 1 axis, which for ``secIndex="j", orient0="i", orient2="ffd"`` on these
+    cubes is ``-z``):  ``x = R (G_p(P) - G_p(base) + d) + G_p(base) + t``.  Every level's global
     motion ``G = (L, b)`` is affine, so a trilinear child carries its own children by it."""
     L, b, out = np.eye(3), np.zeros(3), []
     for name, (origin, size, axis, c) in CUBES.items():
@@ -191,13 +201,18 @@ def pygeo_cube_displacements(params):
         t = params.get(f"translate_{name}", np.zeros(3))
         e = np.eye(3)[axis]
         P = np.asarray(Lattice(origin, (size,) * 3, (2, 2, 2)).control_points, dtype=float)
-        # base(P) = c + e e^T (P - c): the affine map of the level, composed with the parent's
+        d = np.zeros((8, 3), dtype=np.result_type(*[np.asarray(v) for v in params.values()]))
+        if f"local_{name}" in params:
+            for n, ijk in enumerate(PYGEO_CORNER_ORDER):
+                d[np.ravel_multi_index(ijk, (2, 2, 2)), 2] = -params[f"local_{name}"][n]
         along = np.outer(e, e)
-        L_new = R @ L @ (np.eye(3) - along) + L @ along
-        b_new = (R @ L @ (np.eye(3) - along) @ -c) + L @ (c - along @ c) + b + t
-        before = P @ L.T + b  # where the parent has carried them (the identity at the root)
-        out.append(P @ L_new.T + b_new - before)
-        L, b = L_new, b_new
+        base = c + (P - c) @ along.T
+        final = ((P - base) @ L.T + d) @ R.T + base @ L.T + b + t
+        out.append(final - (P @ L.T + b))  # minus where the parent has carried them
+        L, b = (
+            R @ L @ (np.eye(3) - along) + L @ along,
+            R @ L @ (along - np.eye(3)) @ c + L @ (c - along @ c) + b + t,
+        )
     return np.vstack(out)
 
 
@@ -215,12 +230,21 @@ def pygeo_cubes():
     [
         ("01", {"rotate_small": 45.0, "rotate_tiny": -45.0}),
         ("02", {"rotate_big": 10.0, "translate_small": [0.5, -1.0, 0.7], "rotate_tiny": -20.0}),
+        (
+            "03",
+            {
+                "rotate_small": 10.0,
+                "rotate_tiny": -20.0,
+                "local_tiny": np.random.RandomState(11).random_sample(8),  # the test's seed 11
+            },
+        ),
     ],
 )
 def test_pygeo_nested_cubes_rotated(case, dvs):
-    """pyGeo ``test_Blocks.py`` tests 1 and 2: rotations of nested cubes about their reference
-    axes (and a translation).  Point values to 1e-12; the Jacobian (pyGeo's complex-step
-    reference) from our basis, ``dX/dθ = W dD/dθ`` with ``dD/dθ`` by complex step, to 1e-12."""
+    """pyGeo ``test_Blocks.py`` tests 1, 2 and 3: rotations of nested cubes about their reference
+    axes, a translation, section-local variables on the innermost cube.  Point values to 1e-12;
+    the Jacobian (pyGeo's complex-step reference) from our basis, ``dX/dθ = W dD/dθ`` with
+    ``dD/dθ`` by complex step, to 1e-12."""
     ref = json.loads(PYGEO_REF.with_name(f"test_Blocks_{case}.ref").read_text())
     nested = pygeo_cubes()
     emb = nested.embed(PYGEO_POINTS)
