@@ -192,7 +192,16 @@ def _read_box(L: _Lines, dim: int) -> SU2Box:
     level = L.integer("FFD_LEVEL")
     degrees = [L.integer("FFD_DEGREE_I", 1), L.integer("FFD_DEGREE_J", 1)]
     degrees.append(L.integer("FFD_DEGREE_K", 1) if dim == 3 else 1)
-    lineno, blending = L.key("FFD_BLENDING")
+    lineno, text = L.next("'FFD_BLENDING='")
+    if text.partition("=")[0].strip().upper() != "FFD_BLENDING":
+        raise FileFormatError(
+            p,
+            f"box {tag!r}: expected 'FFD_BLENDING=', got {text[:60]!r}: FFD information "
+            "written by SU2 <= 4.3 has no blending line and SU2 itself refuses it; run SU2_DEF "
+            "with DV_KIND= FFD_SETTING again",
+            line=lineno,
+        )
+    blending = text.partition("=")[2].strip()
     blending = blending.upper()
     if blending not in BLENDINGS:
         raise FileFormatError(
@@ -368,48 +377,82 @@ def write_su2_ffd(path: PathLike, boxes: list[SU2Box], *, overwrite: bool = True
     return p
 
 
-_CFG = re.compile(r"^\s*([A-Z_]+)\s*=\s*(.*?)\s*$")
+_CFG = re.compile(r"^\s*([A-Z_0-9]+)\s*=\s*(.*?)\s*$")
+#: SU2's option tokenizer splits on white space, commas and parentheses; ``;`` separates boxes
+_TOKEN_SPLIT = re.compile(r"[\s,()]+")
+
+
+def _config_keys(path: Path) -> dict[str, tuple[int, str]]:
+    """``KEY= value`` entries of an SU2 config, ``%`` comments dropped and lines ending in
+    ``\\`` joined with the next (SU2's continuation), each with the line it starts on."""
+    keys: dict[str, tuple[int, str]] = {}
+    pending, start = "", 0
+    for lineno, raw in enumerate(decode(path, read_bytes(path)).splitlines(), start=1):
+        text = raw.split("%", 1)[0].rstrip()
+        if not pending:
+            start = lineno
+        if text.endswith("\\"):
+            pending += text[:-1] + " "
+            continue
+        m = _CFG.match(pending + text)
+        pending = ""
+        if m:
+            keys[m.group(1)] = (start, m.group(2))
+    return keys
+
+
+def _config_groups(path: Path, keys: dict[str, tuple[int, str]], key: str) -> list[list[str]]:
+    """The ``;``-separated groups of tokens of an option, as SU2 tokenizes them."""
+    lineno, value = keys[key]
+    groups = [[t for t in _TOKEN_SPLIT.split(g) if t] for g in value.split(";")]
+    if not groups or any(not g for g in groups):
+        raise FileFormatError(
+            path, f"{key}: an empty group in {value!r} (groups are separated by ';')", line=lineno
+        )
+    return groups
 
 
 def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
     """FFD boxes defined by SU2 config keywords (``FFD_DEFINITION``, ``FFD_DEGREE``,
     ``FFD_BLENDING``, ``FFD_BSPLINE_ORDER``), controls placed as SU2 does.
 
+    Values are tokenized as SU2 does (white space, commas and parentheses separate, ``;``
+    separates boxes, a line ending in ``\\`` continues on the next).  A box definition is its
+    tag and the 8 corners' ``x y z`` (24 numbers; in 2D the first four corners are used, and
+    12 numbers suffice); like SU2, numbers after the 24th are ignored.
+
     Parameters
     ----------
     path : str or os.PathLike
         An SU2 ``.cfg`` file.
     dim : {2, 3}
-        Mesh dimension (2D boxes list four corners).
+        Mesh dimension (2D boxes use four corners).
 
     Raises
     ------
     FileFormatError
-        A missing ``FFD_DEFINITION`` or ``FFD_DEGREE``, a definition without 1 + 8*3 (3D) or
-        1 + 4*3 (2D) entries, degrees not positive integers, an unknown blending.
+        A missing ``FFD_DEFINITION`` or ``FFD_DEGREE``, a definition with fewer than 24
+        coordinates (12 in 2D), degrees not positive integers, an unknown blending.
+    InputError
+        ``FFD_COORD_SYSTEM`` other than ``CARTESIAN`` (named, with the line).
     """
     p = Path(path)
-    keys: dict[str, tuple[int, str]] = {}
-    for lineno, raw in enumerate(decode(p, read_bytes(p)).splitlines(), start=1):
-        text = raw.split("%", 1)[0]
-        m = _CFG.match(text)
-        if m:
-            keys[m.group(1)] = (lineno, m.group(2))
+    keys = _config_keys(p)
     for key in ("FFD_DEFINITION", "FFD_DEGREE"):
         if key not in keys:
             raise FileFormatError(p, f"missing config key {key}")
-
-    def groups(key: str) -> tuple[int, list[list[str]]]:
-        lineno, value = keys[key]
-        found = re.findall(r"\(([^)]*)\)", value)
-        if not found:
-            raise FileFormatError(
-                p, f"{key} must be '( ... ); ( ... )', got {value!r}", line=lineno
+    if "FFD_COORD_SYSTEM" in keys:
+        lcs, system = keys["FFD_COORD_SYSTEM"]
+        if system.strip().upper() != "CARTESIAN":
+            raise InputError(
+                f"{p}:{lcs}: FFD_COORD_SYSTEM= {system.strip()} is not supported: SU2 moves the "
+                "controls of a cylindrical, spherical or polar box in (r, theta, z)-like "
+                "coordinates and maps the result back to x, y, z, a deformation that is not "
+                "linear in the control displacements (only CARTESIAN boxes are read)"
             )
-        return lineno, [[v.strip() for v in g.split(",")] for g in found]
-
-    ldef, defs = groups("FFD_DEFINITION")
-    ldeg, degs = groups("FFD_DEGREE")
+    ldef, ldeg = keys["FFD_DEFINITION"][0], keys["FFD_DEGREE"][0]
+    defs = _config_groups(p, keys, "FFD_DEFINITION")
+    degs = _config_groups(p, keys, "FFD_DEGREE")
     if len(degs) != len(defs):
         raise FileFormatError(
             p, f"{len(defs)} boxes in FFD_DEFINITION but {len(degs)} in FFD_DEGREE", line=ldeg
@@ -425,13 +468,13 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
     if "FFD_BSPLINE_ORDER" in keys:
         lo, value = keys["FFD_BSPLINE_ORDER"]
         try:
-            orders = tuple(int(v) for v in value.strip("() ").split(","))  # type: ignore[assignment]
+            orders = tuple(int(v) for v in _TOKEN_SPLIT.split(value) if v)  # type: ignore[assignment]
         except ValueError:
             raise FileFormatError(p, f"FFD_BSPLINE_ORDER: {value!r}", line=lo) from None
     boxes = []
     n_corners = 8 if dim == 3 else 4
     for b, (definition, degree) in enumerate(zip(defs, degs)):
-        if len(definition) != 1 + 3 * n_corners:
+        if len(definition) < 1 + 3 * n_corners:
             raise FileFormatError(
                 p,
                 f"FFD_DEFINITION box {b}: expected a tag and {3 * n_corners} coordinates "
@@ -439,7 +482,7 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
                 line=ldef,
             )
         tag = definition[0]
-        xyz = _floats(p, ldef, definition[1:], f"FFD_DEFINITION box {tag!r}")
+        xyz = _floats(p, ldef, definition[1 : 1 + 3 * n_corners], f"FFD_DEFINITION box {tag!r}")
         corners = np.zeros((8, 3))
         corners[:n_corners] = np.reshape(xyz, (n_corners, 3))
         try:
@@ -457,6 +500,15 @@ def read_su2_config_ffd(path: PathLike, *, dim: int = 3) -> list[SU2Box]:
             corners[4:, :2] = corners[:4, :2]
             corners[:4, 2], corners[4:, 2] = -0.5, 0.5
             deg[2] = 1
+        if blending == "BSPLINE_UNIFORM" and (
+            len(orders) != 3 or any(not 2 <= o <= d + 1 for o, d in zip(orders[:dim], deg))
+        ):
+            raise FileFormatError(
+                p,
+                f"FFD_BSPLINE_ORDER= {orders} for box {tag!r} of degrees {tuple(deg)}: need "
+                "three orders, each from 2 to the number of control points of its direction",
+                line=keys.get("FFD_BSPLINE_ORDER", (ldeg,))[0],
+            )
         shape = tuple(d + 1 for d in deg)
         boxes.append(
             SU2Box(
@@ -477,7 +529,8 @@ def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
     """Deformers of SU2 boxes: one per top-level box, a
     :class:`~shapeparam.lattice.nested.NestedLattice` where the box has children (SU2's nested
     FFD: the parent moves the child's control points, the child adds its own; SU2 does not hold
-    a child's boundary layer, so neither does this: ``fix_boundary=False``).
+    a child's boundary layer, so neither does this: ``fix_boundary=False``).  Children with
+    children of their own nest in turn, to any depth.
 
     Parameters
     ----------
@@ -489,7 +542,8 @@ def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
     Raises
     ------
     InputError
-        A child or parent tag that names no box, nesting deeper than one level.
+        A child or parent tag that names no box, a box that is its own ancestor or that no
+        top-level box reaches.
     """
     from ..lattice.nested import NestedLattice
 
@@ -498,25 +552,24 @@ def su2_deformers(boxes: list[SU2Box], *, outside: str = "ignore") -> list[Any]:
         for t in (*b.parents, *b.children):
             if t not in by_tag:
                 raise InputError(f"SU2 box {b.tag!r} names box {t!r}, which is not in the file")
-    out = []
-    for b in boxes:
-        if b.parents:
-            continue
-        if not b.children:
-            out.append(b.lattice(outside=outside))
-            continue
-        children = [by_tag[t] for t in b.children]
-        for c in children:
-            if c.children:
-                raise InputError(
-                    f"SU2 box {c.tag!r} is a child with children of its own: only one level of "
-                    "nesting is supported"
-                )
-        out.append(
-            NestedLattice(
-                b.lattice(outside=outside),
-                [c.lattice(outside="ignore") for c in children],
-                fix_boundary=False,
+
+    reached: set[str] = set()
+
+    def build(b: SU2Box, policy: str, seen: tuple[str, ...]) -> Any:
+        reached.add(b.tag)
+        if b.tag in seen:
+            raise InputError(
+                f"SU2 box {b.tag!r} is its own ancestor: {' -> '.join((*seen, b.tag))}"
             )
+        if not b.children:
+            return b.lattice(outside=policy)
+        kids = [build(by_tag[t], "ignore", (*seen, b.tag)) for t in b.children]
+        return NestedLattice(b.lattice(outside=policy), kids, fix_boundary=False)
+
+    out = [build(b, outside, ()) for b in boxes if not b.parents]
+    lost = [b.tag for b in boxes if b.tag not in reached]
+    if lost:
+        raise InputError(
+            f"SU2 boxes {lost} are not reached from a box without parents (a parent cycle?)"
         )
     return out
