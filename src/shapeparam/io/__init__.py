@@ -30,6 +30,7 @@ from .plot3d import (
     write_plot3d,
 )
 from .pygem_prm import read_prm, write_prm
+from .su2_dv import read_su2_config_dvs, su2_displacements
 from .su2_ffd import read_su2_config_ffd, read_su2_ffd, write_su2_ffd
 from .vtk import read_vtk, write_vtk
 
@@ -45,12 +46,14 @@ __all__ = [
     "read_lattices",
     "read_plot3d",
     "read_prm",
+    "read_su2_config_dvs",
     "read_su2_config_ffd",
     "read_su2_ffd",
     "read_tri",
     "read_trimesh",
     "read_vtk",
     "refuse_overwrite",
+    "su2_displacements",
     "write_airfoil",
     "write_geometry",
     "write_lattice",
