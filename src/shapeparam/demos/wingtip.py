@@ -105,7 +105,8 @@ def _help(name: str) -> str:
     type=click.Choice(["laplacian", "elastic", "least-squares"]),
     default="laplacian",
     show_default=True,
-    help="Lattice energy that picks the deformation.",
+    help="Lattice energy that picks the deformation (elastic: the C-wing's upside-down "
+    "extension loses thickness between its sections; see docs/wingtip.md).",
 )
 @click.option(
     "--points-per-section",
