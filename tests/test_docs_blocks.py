@@ -15,6 +15,7 @@ import pytest
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 PAGES = {
     "wingtip.md": None,
+    "wing-parameters.md": None,
     "aero.md": "aero",  # needs the aero extra (pytsfoil)
 }
 

@@ -37,6 +37,10 @@ DEMOS: dict[str, tuple[str, str]] = {
         "Paper Fig. 3-7: energies and lattice resolution.",
     ),
     "wingtip": ("shapeparam.demos.wingtip:wingtip", "Paper Fig. 9-12: parametric wingtips."),
+    "wing-parameters": (
+        "shapeparam.demos.wing_parameters:wing_parameters",
+        "Paper Fig. 8: twist, sweep, dihedral, taper and span from rigid sections.",
+    ),
     "nonlinear": (
         "shapeparam.demos.nonlinear:nonlinear",
         "Volume, area, angle and straightness held exactly.",
