@@ -313,6 +313,31 @@ def residual_table(rows: list[dict[str, Any]], title: str) -> Any:
     return table
 
 
+def section_table(motions: list[dict[str, Any]], title: str) -> Any:
+    """A rich table of :func:`shapeparam.case.motion.section_motions`: how far each free section
+    moved."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    table.add_column("section", no_wrap=True)
+    for col in ("moved/chord", "twist °", "rotation °", "chord ×", "shape % c"):
+        table.add_column(col, justify="right", no_wrap=True)
+    table.caption = (
+        "moved: centroid shift; twist: about the span axis, nose up +; rotation: best-fit, all "
+        "axes; shape: max deviation from the moved airfoil"
+    )
+    for m in motions:
+        table.add_row(
+            m["name"],
+            f"{m['translation_chords']:.3g}",
+            f"{m['twist_deg']:+.2f}",
+            f"{m['rotation_deg']:.2f}",
+            f"{m['chord_ratio']:.4f}",
+            f"{m['distortion_pct']:.3g}",
+        )
+    return table
+
+
 def warn_out_of_bounds(rows: list[dict[str, Any]]) -> None:
     """A warning on stderr for every parameter set outside its bounds."""
     console = stderr_console()

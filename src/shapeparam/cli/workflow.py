@@ -276,6 +276,7 @@ def deform(
     inverts cells is refused unless --allow-inverted), and written with only its coordinates
     changed.
     """
+    from ..case.motion import section_motions
     from ..io import write_geometry, write_lattice
 
     quality = None
@@ -297,6 +298,7 @@ def deform(
         result = support.solve(case)
         rows = support.parameter_rows(case, result)
         missed = support.check_targets_met(case, rows, best_fit)
+        motions = section_motions(case, result.points)  # measured before anything is written
         cad_report = None
         if cad_in is not None and mesh_path is not None:
             raise click.UsageError("--cad and --mesh each take --output; give one of them")
@@ -344,6 +346,7 @@ def deform(
         ),
         "timings": result.timings,
         "parameters": rows,
+        "free_sections": motions,
         "targets_met": not missed,
         "missed": [m["name"] for m in missed],
     }
@@ -356,6 +359,8 @@ def deform(
         return
     console = support.stdout_console()
     console.print(support.residual_table(rows, f"{case_file.name}: residuals"))
+    if motions:
+        console.print(support.section_table(motions, "free sections: how far each moved"))
     console.print(
         f"max residual {result.max_residual:.2e}, energy {result.energy:.4g}, "
         f"{result.iterations} iteration(s), max displacement "
