@@ -3,9 +3,15 @@
 :func:`plot_case` draws the baseline and the deformed surface of a :class:`Case`, the
 (displaced) control lattice and the vertices every shape parameter reads, design variables in
 red and constraints in black, each parameter labelled by name.  2D geometries (airfoils) are
-drawn as polylines; 3D surfaces as shaded triangulations in an isometric view, with a top view
+drawn as polylines; 3D surfaces as shaded triangulations in an isometric view, with a front view
 beside it.  Parameters that read many vertices (a volume, a whole loop) are named in the legend
 rather than marked vertex by vertex.
+
+In the 3D views the parameter names are not written at their vertices, where they would pile up
+on each other and on the surface (parameters often share a region, and a front view puts the
+leading and trailing edges on the same spot): they stand in a column beside each view, in the
+order of their projected height, joined to their vertices by leader lines.  Each axis gets at
+most 4 ticks, fewer along a thin one, so the tick labels of a flat wing do not run together.
 """
 
 from __future__ import annotations
@@ -188,7 +194,6 @@ def _draw_3d(
     D: NDArray,
     *,
     lattice: bool,
-    labels: bool,
     elev: float,
     azim: float,
     field: NDArray | None,
@@ -225,14 +230,12 @@ def _draw_3d(
             for line in _grid_lines(grid):
                 ax.plot(*line.T, color="0.6", lw=0.4)
             ax.scatter(*grid.reshape(-1, 3).T, s=3, color="0.45", depthshade=False)
-    for name, role, verts in _marks(case):
+    for _name, role, verts in _marks(case):
         if verts.size > MARK_LIMIT:
             continue
         color, marker = _ROLE_STYLE[role]
         P = points[verts]
         ax.scatter(*P.T, s=12, color=color, marker=marker, depthshade=False)
-        if labels:
-            ax.text(*P.mean(axis=0), f" {name}", fontsize=7, color=color)
     allp = (
         np.vstack([points, *[g.reshape(-1, 3) for g in _lattice_nodes(case.model.deformer, D)]])
         if lattice
@@ -245,10 +248,128 @@ def _draw_3d(
         setter(a, b)
     ax.set_box_aspect(tuple(np.maximum(span + 2 * pad, 0.08 * float(span.max()))))  # true scale
     ax.view_init(elev=elev, azim=azim)
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
+    _thin_ticks(ax, span + 2 * pad)
+    ax.set_xlabel("x", labelpad=2)
+    ax.set_ylabel("y", labelpad=2)
+    ax.set_zlabel("z", labelpad=2)
     return mappable
+
+
+def _thin_ticks(ax: Any, extent: NDArray) -> None:
+    """At most 4 ticks per axis, 2 along an axis under a fifth of the longest, small labels."""
+    from matplotlib.ticker import MaxNLocator
+
+    longest = float(np.max(extent)) or 1.0
+    for axis, length in zip((ax.xaxis, ax.yaxis, ax.zaxis), extent):
+        ratio = float(length) / longest
+        bins = 4 if ratio > 0.5 else 3 if ratio > 0.2 else 2
+        axis.set_major_locator(MaxNLocator(nbins=bins, steps=[1, 2, 2.5, 5, 10]))
+    ax.tick_params(labelsize=7, pad=0)
+
+
+def _anchors(case: Case, points: NDArray) -> list[tuple[str, str, NDArray]]:
+    """(name, role, anchor point) of every parameter marked vertex by vertex."""
+    return [
+        (name, role, points[verts].mean(axis=0))
+        for name, role, verts in _marks(case)
+        if 0 < verts.size <= MARK_LIMIT
+    ]
+
+
+def _leader_labels(
+    ax: Any, anchors: list[tuple[str, str, NDArray]], *, side: str, fontsize: float = 7.0
+) -> list[Any]:
+    """Write the names of ``anchors`` beside a 3D axes, evenly spaced, with leader lines.
+
+    The anchors are projected with the view.  When they spread much wider than tall (a wing
+    seen from the front) the names stand in a row along the bottom of the axes, in the order of
+    the anchors' projected ``x``; otherwise in a column just outside the axes on ``side``
+    (``"left"`` or ``"right"``), in the order of their projected height.  Either way no two
+    names overlap and the leader lines do not cross each other's names.  Returns the
+    annotations.
+    """
+    from mpl_toolkits.mplot3d import proj3d
+
+    if not anchors:
+        return []
+    M = ax.get_proj()
+    to_axes = ax.transAxes.inverted()
+    flat = []
+    for name, role, p in anchors:
+        x2, y2, _ = proj3d.proj_transform(*p, M)
+        fx, fy = to_axes.transform(ax.transData.transform((float(x2), float(y2))))
+        flat.append((name, role, float(x2), float(y2), float(fx), float(fy)))
+    fx = np.array([f[4] for f in flat])
+    fy = np.array([f[5] for f in flat])
+    n = len(flat)
+    wide = np.ptp(fx) > 2.5 * max(float(np.ptp(fy)), 1e-9) and n > 1
+    rows = _rows_needed(ax, [f[0] for f in flat], fontsize) if wide else 0
+    if rows:
+        order = np.argsort(fx)
+        step = min(0.22, 0.9 / max(n - 1, 1))
+        start = 0.5 - 0.5 * step * (n - 1)
+        # staggered on ``rows`` levels when the names are too long for one
+        places = [(start + rank * step, 0.03 + 0.06 * (rank % rows)) for rank in range(n)]
+        align = {"ha": "center", "va": "bottom"}
+    else:
+        order = np.argsort(fy)[::-1]  # top first
+        step = min(0.08, 0.84 / max(n - 1, 1))
+        top = 0.5 + 0.5 * step * (n - 1)
+        x_text, ha = (-0.02, "right") if side == "left" else (1.02, "left")
+        places = [(x_text, top - rank * step) for rank in range(n)]
+        align = {"ha": ha, "va": "center"}
+    out = []
+    for (x_text, y_text), k in zip(places, order):
+        name, role, x, y, _, _ = flat[k]
+        color = _ROLE_STYLE[role][0]
+        out.append(
+            ax.annotate(
+                name,
+                xy=(x, y),
+                xycoords="data",
+                xytext=(x_text, y_text),
+                textcoords="axes fraction",
+                fontsize=fontsize,
+                color=color,
+                arrowprops={"arrowstyle": "-", "color": color, "lw": 0.5, "alpha": 0.7},
+                annotation_clip=False,
+                **align,
+            )
+        )
+    return out
+
+
+def _rows_needed(ax: Any, names: list[str], fontsize: float) -> int:
+    """1 or 2 staggered rows in which these names fit along the axes' width, or 0 if none do."""
+    from matplotlib.textpath import TextPath
+
+    fig = ax.figure
+    width_pt = ax.get_position().width * fig.get_figwidth() * 72.0
+    n = len(names)
+    step = min(0.22, 0.9 / max(n - 1, 1)) * width_pt  # the spacing the row uses
+    widest = max(TextPath((0, 0), name, size=fontsize).get_extents().width for name in names)
+    for rows in (1, 2):
+        if widest + 4.0 < rows * step:  # neighbours on one level are ``rows`` steps apart
+            return rows
+    return 0
+
+
+def _legend_3d(fig: Any, case: Case, *, field: bool) -> None:
+    """One legend under the 3D views: baseline, deformed, the roles, unmarked parameters."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="0.25", lw=0.8, ls="--", label="baseline")]
+    if not field:
+        handles.append(Line2D([], [], color=(0.35, 0.55, 0.85), lw=4, label="deformed"))
+    roles = {role for _, role, verts in _marks(case) if 0 < verts.size <= MARK_LIMIT}
+    for role in ("design-variable", "constraint"):
+        if role in roles:
+            color, marker = _ROLE_STYLE[role]
+            handles.append(Line2D([], [], color=color, marker=marker, ls="none", label=role))
+    many = [name for name, _, verts in _marks(case) if verts.size > MARK_LIMIT]
+    if many:
+        handles.append(Line2D([], [], ls="none", label="also: " + ", ".join(many)))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
 
 
 def plot_case(
@@ -326,7 +447,6 @@ def plot_case(
                 P,
                 Dm,
                 lattice=lattice,
-                labels=labels,
                 elev=elev,
                 azim=azim,
                 field=field,
@@ -338,6 +458,16 @@ def plot_case(
                 ax.set_xlabel("")
     if field is not None and mappable is not None:
         fig.colorbar(mappable, ax=axes[0].tolist(), shrink=0.7, label=field_label)
+    if model.geometry.dim == 3:
+        _legend_3d(fig, case, field=field is not None)
+    if model.geometry.dim == 3 and labels:
+        anchors = _anchors(case, P)
+        width = max((len(name) for name, _, _ in anchors), default=0)
+        margin = min(0.25, 0.02 + 0.0065 * width)  # room for the name columns (7 pt text)
+        if field is None:
+            fig.subplots_adjust(left=margin, right=1.0 - margin, wspace=2 * margin)
+        for ax, side in zip(axes[0], ("left", "right")):
+            _leader_labels(ax, anchors, side=side)
     out = Path(path)
     save_figure(fig, out, dpi=dpi)
     return out
