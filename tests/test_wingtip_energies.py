@@ -91,3 +91,34 @@ def test_energies_agree_once_the_extension_span_is_constrained():
         assert r["worst_free"] < 0.5
     assert abs(lap["mid"] - el["mid"]) < 1e-3
     assert abs(lap["worst_free"] - el["worst_free"]) < 1e-2
+
+
+def _demo(tmp_path, name, *extra):
+    import json
+
+    from shapeparam.cli import main
+
+    out = tmp_path / name
+    args = ["demo", "wingtip", "--out", str(out), "--energy", "elastic", "--n-span", "85"]
+    args += ["--n-chord", "16", "--no-pictures", "--no-family", "--repeat", "1", *extra]
+    assert main(args) == 0
+    return json.loads((out / "wingtip-cwing-report.json").read_text())
+
+
+def test_the_demo_takes_the_extra_station(tmp_path, capsys):
+    plain = _demo(tmp_path, "plain")
+    extra = _demo(tmp_path, "extra", "--station", "4:0.75", "--min-spacing", "0.55")
+    assert len(extra["setup"]["sections"]) == len(plain["setup"]["sections"]) + 2
+    assert [4, 0.75] not in extra["setup"]["dropped_stations"]
+    assert extra["options"]["min_spacing"] == 0.55
+    assert plain["instance"]["tip_midway"]["max_pct"] > 2.0
+    assert extra["instance"]["tip_midway"]["max_pct"] < 0.5
+
+
+@pytest.mark.parametrize("bad", ["4", "x:0.5", "4:half"])
+def test_the_demo_rejects_a_bad_station(tmp_path, capsys, bad):
+    from shapeparam.cli import main
+
+    code = main(["demo", "wingtip", "--out", str(tmp_path), "--station", bad, "--repeat", "1"])
+    assert code == 2
+    assert "SEGMENT:FRACTION" in capsys.readouterr().err

@@ -52,6 +52,24 @@ def _points_per_section(value: str) -> int | str:
     return n
 
 
+def _station(ctx: Any, param: Any, values: tuple[str, ...]) -> tuple[tuple[int, float], ...]:
+    """``SEGMENT:FRACTION`` pairs of ``--station``."""
+    out = []
+    for value in values:
+        seg, sep, frac = value.partition(":")
+        try:
+            if not sep:
+                raise ValueError
+            pair = (int(seg), float(frac))
+        except ValueError:
+            raise click.BadParameter(
+                f"{value!r}: give SEGMENT:FRACTION, e.g. 4:0.75 (a path segment index and a "
+                "fraction in [0, 1] along it)"
+            ) from None
+        out.append(pair)
+    return tuple(out)
+
+
 def _param_option(name: str, help: str) -> Any:
     return click.option(f"--{name.replace('_', '-')}", name, type=float, default=None, help=help)
 
@@ -115,6 +133,22 @@ def _help(name: str) -> str:
     show_default=True,
     help="Vertices pinned per constrained section (integer >= 4, or 'all').",
 )
+@click.option(
+    "--station",
+    "extra_stations",
+    multiple=True,
+    callback=_station,
+    metavar="SEGMENT:FRACTION",
+    help="An extra constrained station after the kind's own (repeatable), e.g. 4:0.75 "
+    "for three quarters along the C-wing's extension.",
+)
+@click.option(
+    "--min-spacing",
+    default=0.7,
+    show_default=True,
+    type=click.FloatRange(min=0.0),
+    help="Stations closer than this many spanwise lattice knot spans to a kept one are dropped.",
+)
 @_param_option("span", _help("span"))
 @_param_option("height", _help("height"))
 @_param_option("cant", _help("cant"))
@@ -158,6 +192,8 @@ def wingtip(
     lattice: tuple[int, ...],
     energy: str,
     pps: str,
+    extra_stations: tuple[tuple[int, float], ...],
+    min_spacing: float,
     family: bool,
     pictures: bool,
     dpi: int,
@@ -186,7 +222,7 @@ def wingtip(
 
     from ..io.atomic import atomic_write
     from ..wing.baseline import write_surface
-    from ..wing.wingtip import WingtipGenerator, wingtip_baseline
+    from ..wing.wingtip import STATIONS, WingtipGenerator, wingtip_baseline
 
     console = Console()
     if len(lattice) != 3:
@@ -211,6 +247,8 @@ def wingtip(
         lattice_shape=lattice,
         energy=energy,
         points_per_section=_points_per_section(pps),
+        stations=(*STATIONS[kind], *extra_stations),
+        min_spacing=min_spacing,
     )
     values = gen.parameters(**overrides)  # validate before the expensive part
     labels = {
@@ -313,6 +351,7 @@ def wingtip(
         "kind": kind,
         "setup": {
             **gen.describe(),
+            "dropped_stations": [list(st) for st in gen.dropped],
             "baseline_s": t_base,
             "times_s": dict(gen.timings),
             "n_chord": n_chord,
