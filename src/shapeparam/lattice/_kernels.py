@@ -40,17 +40,22 @@ _JIT = {"cache": True, "nogil": True, "boundscheck": False}
 #: lanes); their bits depend on the chunking anyway, the forward product's do not
 _JIT_SUM = {**_JIT, "fastmath": {"reassoc", "nsz", "arcp", "contract"}}
 
-#: points per piece of a block in the compiled product (its work arrays stay in L1/L2)
-SUB = 128
+#: bytes of accumulators per piece of a block in the compiled products (half an L1 data cache)
+PIECE_BYTES = 16384
+
+
+def piece_size(rows: int) -> int:
+    """Points per piece for ``rows`` accumulator rows: they stay in L1, 64..512 points."""
+    return int(min(512, max(64, PIECE_BYTES // (8 * max(rows, 1)) // 32 * 32)))
 
 
 @njit(**_JIT)
-def _pieces(bounds):  # pragma: no cover - compiled
-    """``(block, start, end)`` of every piece of at most :data:`SUB` points of every block."""
+def _pieces(bounds, sub):  # pragma: no cover - compiled
+    """``(block, start, end)`` of every piece of at most ``sub`` points of every block."""
     out = []
     for b in range(bounds.shape[0] - 1):
-        for s in range(bounds[b], bounds[b + 1], SUB):
-            out.append((b, s, min(s + SUB, bounds[b + 1])))
+        for s in range(bounds[b], bounds[b + 1], sub):
+            out.append((b, s, min(s + sub, bounds[b + 1])))
     return out
 
 
@@ -128,7 +133,9 @@ def scaled_last(lastT, G, order, c0, lg, buf):  # pragma: no cover - compiled
 
 
 @njit(**_JIT)
-def small_blocks_3d(vT0, vT1, vT2, bounds, windows, order, grid, base, out):  # pragma: no cover
+def small_blocks_3d(
+    vT0, vT1, vT2, bounds, windows, order, grid, base, out, sub
+):  # pragma: no cover
     """``out[p] = base[p] + W[p] @ D`` block by block, all in compiled code (small blocks).
 
     The same arithmetic as the blocked product (head weights times the block's controls,
@@ -151,10 +158,10 @@ def small_blocks_3d(vT0, vT1, vT2, bounds, windows, order, grid, base, out):  # 
     w0, w1, w2 = vT0.shape[0], vT1.shape[0], vT2.shape[0]
     k = out.shape[1]
     wk = w2 * k
-    acc = np.empty((wk, SUB))
-    hw = np.empty(SUB)
-    res = np.empty(SUB)
-    for b, s, e in _pieces(bounds):
+    acc = np.empty((wk, sub))
+    hw = np.empty(sub)
+    res = np.empty(sub)
+    for b, s, e in _pieces(bounds, sub):
         m = e - s
         f0, f1, f2 = windows[b, 0], windows[b, 1], windows[b, 2]
         for q in range(wk):
@@ -189,14 +196,14 @@ def small_blocks_3d(vT0, vT1, vT2, bounds, windows, order, grid, base, out):  # 
 
 
 @njit(**_JIT)
-def small_blocks_2d(vT0, vT1, bounds, windows, order, grid, base, out):  # pragma: no cover
+def small_blocks_2d(vT0, vT1, bounds, windows, order, grid, base, out, sub):  # pragma: no cover
     """The 2D :func:`small_blocks_3d`; ``grid`` ``(n0, n1, k)``, ``windows`` ``(n_blocks, 2)``."""
     w0, w1 = vT0.shape[0], vT1.shape[0]
     k = out.shape[1]
     wk = w1 * k
-    acc = np.empty((wk, SUB))
-    res = np.empty(SUB)
-    for b, s, e in _pieces(bounds):
+    acc = np.empty((wk, sub))
+    res = np.empty(sub)
+    for b, s, e in _pieces(bounds, sub):
         m = e - s
         f0, f1 = windows[b, 0], windows[b, 1]
         for q in range(wk):
@@ -227,13 +234,15 @@ def small_blocks_2d(vT0, vT1, bounds, windows, order, grid, base, out):  # pragm
 
 
 @njit(**_JIT_SUM)
-def small_blocks_transpose_3d(vT0, vT1, vT2, bounds, windows, order, G, grid):  # pragma: no cover
+def small_blocks_transpose_3d(
+    vT0, vT1, vT2, bounds, windows, order, G, grid, sub
+):  # pragma: no cover
     """Accumulate ``Wᵀ G`` into ``grid`` ``(n0, n1, n2, k)`` block by block (zeroed by caller)."""
     w0, w1, w2 = vT0.shape[0], vT1.shape[0], vT2.shape[0]
     k = G.shape[1]
-    lg = np.empty((w2 * k, SUB))
-    hw = np.empty(SUB)
-    for b, s, e in _pieces(bounds):
+    lg = np.empty((w2 * k, sub))
+    hw = np.empty(sub)
+    for b, s, e in _pieces(bounds, sub):
         m = e - s
         f0, f1, f2 = windows[b, 0], windows[b, 1], windows[b, 2]
         for r in range(w2):
@@ -258,12 +267,12 @@ def small_blocks_transpose_3d(vT0, vT1, vT2, bounds, windows, order, G, grid):  
 
 
 @njit(**_JIT_SUM)
-def small_blocks_transpose_2d(vT0, vT1, bounds, windows, order, G, grid):  # pragma: no cover
+def small_blocks_transpose_2d(vT0, vT1, bounds, windows, order, G, grid, sub):  # pragma: no cover
     """The 2D :func:`small_blocks_transpose_3d`; ``grid`` ``(n0, n1, k)``."""
     w0, w1 = vT0.shape[0], vT1.shape[0]
     k = G.shape[1]
-    lg = np.empty((w1 * k, SUB))
-    for b, s, e in _pieces(bounds):
+    lg = np.empty((w1 * k, sub))
+    for b, s, e in _pieces(bounds, sub):
         m = e - s
         f0, f1 = windows[b, 0], windows[b, 1]
         for r in range(w1):

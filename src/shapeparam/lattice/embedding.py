@@ -133,6 +133,8 @@ class LatticeEmbedding(Embedding):
         ``"blocked"``, ``"compiled"`` or ``"sparse"``, as resolved.
     n_blocks : int
         Number of distinct control windows among the active points.
+    piece : int
+        Points per piece of the compiled products (0: chosen so the accumulators stay in L1).
 
     Notes
     -----
@@ -193,6 +195,9 @@ class LatticeEmbedding(Embedding):
         if strategy == "auto":
             strategy = "compiled"
         self.strategy = strategy
+        #: points per piece of the compiled products; 0 picks by the accumulator size
+        #: (:func:`~shapeparam.lattice._kernels.piece_size`)
+        self.piece = 0
         self._positions: NDArray | None = None
 
     # ------------------------------------------------------------------ set-up
@@ -403,10 +408,11 @@ class LatticeEmbedding(Embedding):
         vT, b, win, order = self._vT, self._bounds, self._windows, self._order
         if self.strategy == "compiled":
             full = D.reshape(*self.shape, D.shape[1])
+            sub = self.piece if self.piece else kern.piece_size(vT[-1].shape[0] * D.shape[1])
             if len(vT) == 3:
-                kern.small_blocks_3d(vT[0], vT[1], vT[2], b, win, order, full, base, out)
+                kern.small_blocks_3d(vT[0], vT[1], vT[2], b, win, order, full, base, out, sub)
             else:
-                kern.small_blocks_2d(vT[0], vT[1], b, win, order, full, base, out)
+                kern.small_blocks_2d(vT[0], vT[1], b, win, order, full, base, out, sub)
             return
         k = D.shape[1]
         widths = self._widths
@@ -440,10 +446,11 @@ class LatticeEmbedding(Embedding):
 
         vT, b, win, order = self._vT, self._bounds, self._windows, self._order
         if self.strategy == "compiled":
+            sub = self.piece if self.piece else kern.piece_size(vT[-1].shape[0] * k)
             if len(vT) == 3:
-                kern.small_blocks_transpose_3d(vT[0], vT[1], vT[2], b, win, order, G, full)
+                kern.small_blocks_transpose_3d(vT[0], vT[1], vT[2], b, win, order, G, full, sub)
             else:
-                kern.small_blocks_transpose_2d(vT[0], vT[1], b, win, order, G, full)
+                kern.small_blocks_transpose_2d(vT[0], vT[1], b, win, order, G, full, sub)
             return full.reshape(-1, k)
         widths = self._widths
         h, wl = int(np.prod(widths[:-1])), widths[-1]
