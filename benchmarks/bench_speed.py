@@ -157,11 +157,10 @@ def test_nonlinear_volume_200k(benchmark):
     """A volume held on a 200K-vertex body from rest, then the first exact dD/dX."""
     g = closed_body()
 
-    def fresh():
+    def fresh():  # pedantic's set-up returns (args, kwargs)
         return volume_model(g), {}
 
-    def solve(args):
-        model, targets = args
+    def solve(model, targets):
         return model, model.solve(targets)
 
     benchmark.group = "nonlinear-200k"
