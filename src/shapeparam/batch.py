@@ -10,6 +10,9 @@ executor from :func:`shapeparam.executors.get_executor` — a process pool by de
 * ``OUT/design-00042.error.json`` — instead, for a design that failed, its error; the others go on;
 * ``OUT/summary.json`` — one record per design (status, max residual, energy, seconds).
 
+One batch at a time writes into a directory: a second one started on the same ``OUT`` fails at
+once with :class:`~shapeparam.errors.FileLockedError` naming the running one.
+
 A batch is resumable: designs whose ``.npz`` already exists are skipped, so an interrupted run
 started again does only the rest.  A worker loads the case file once per thread and reuses it.
 
@@ -33,9 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FileFormatError, InputError, ShapeParamError
+from .errors import FileFormatError, FileLockedError, InputError, ShapeParamError
 from .executors import get_executor
 from .io.atomic import atomic_write
+from .io.locking import output_lock
 
 __all__ = ["BatchReport", "evaluate_design", "read_samples", "run_batch"]
 
@@ -218,6 +222,9 @@ def run_batch(
     ------
     InputError
         No samples, or a sample that is not a mapping (named by index).
+    FileLockedError
+        Another batch is writing into ``out_dir`` (it holds the lock of its ``summary.json``);
+        two batches never mix their results in one directory.
     """
     case_path = Path(case_path).resolve()
     if not case_path.is_file():
@@ -230,6 +237,31 @@ def run_batch(
             raise InputError(f"design {i} is not a mapping of names to values: {s!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    try:  # one batch per directory: its summary's lock, held for the whole run
+        with output_lock(out / "summary.json", timeout=0):
+            return _run_locked(
+                case_path, designs, out, executor, max_workers, max_in_flight, on_result
+            )
+    except FileLockedError as exc:
+        if exc.path != (out / "summary.json").resolve() or exc.holder is None:
+            raise
+        raise FileLockedError(
+            out.resolve(),
+            f"is the output directory of a batch already running: {exc.holder}; "
+            "give this batch another directory, or wait for that one to finish",
+            holder=exc.holder,
+        ) from None
+
+
+def _run_locked(
+    case_path: Path,
+    designs: list[Sample],
+    out: Path,
+    executor: Any,
+    max_workers: int | None,
+    max_in_flight: int | None,
+    on_result: Callable[[int, dict[str, Any]], None] | None,
+) -> BatchReport:
     report = BatchReport()
     records: dict[int, dict[str, Any]] = {}
     todo = []

@@ -14,6 +14,7 @@ __all__ = [
     "EmbeddingError",
     "EnergyNotApplicableError",
     "FileFormatError",
+    "FileLockedError",
     "InputError",
     "MeshQualityError",
     "PluginError",
@@ -109,6 +110,21 @@ class FileFormatError(InputError):
         super().__init__(f"{where}: {message}")
         self.path = path
         self.line = line
+
+
+class FileLockedError(FileFormatError):
+    """Another process kept an output file locked for longer than the lock timeout.
+
+    Attributes
+    ----------
+    holder : str or None
+        Who holds the lock ("process 1234 on host (`shapeparam deform ...`), since ..."), as its
+        lock file records it.
+    """
+
+    def __init__(self, path: Any, message: str, *, holder: str | None = None) -> None:
+        super().__init__(path, message)
+        self.holder = holder
 
 
 class TargetsNotMetError(SolveError):

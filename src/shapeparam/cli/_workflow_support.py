@@ -77,8 +77,18 @@ def write_all(writers: Sequence[tuple[Path, Any]]) -> None:
     """Run ``(path, write)`` pairs so that either every output is written or none changes.
 
     Each write is atomic on its own; when a later one fails, the files written before it are
-    removed again, or restored from a hard-link (or copy) backup when they existed before.
+    removed again, or restored from a hard-link (or copy) backup when they existed before.  The
+    locks of all the outputs are held from the first write to the last, so another process
+    writing some of the same files cannot leave a set mixed from two runs.
     """
+    from ..io.locking import output_locks
+
+    writers = [(Path(path), write) for path, write in writers]
+    with output_locks(path for path, _ in writers):
+        _write_all_locked(writers)
+
+
+def _write_all_locked(writers: Sequence[tuple[Path, Any]]) -> None:
     import os
     import secrets
     import shutil

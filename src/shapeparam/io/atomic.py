@@ -4,7 +4,9 @@ Every writer in :mod:`shapeparam.io` opens its output through :func:`atomic_writ
 to a temporary file in the destination directory, which is flushed, synced and moved over the
 destination with :func:`os.replace` only when the writer finished without an exception.  An
 interrupted or failed write therefore leaves no half-written file behind, and an existing file
-at the destination stays exactly as it was.
+at the destination stays exactly as it was.  While it writes, it holds the destination's advisory
+lock (:mod:`shapeparam.io.locking`): a second process writing the same file waits for the first
+to finish (bounded) or fails with an error naming the holder, instead of racing it.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ..errors import FileFormatError, InputError
+from .locking import output_lock
 
 __all__ = ["atomic_write", "refuse_overwrite"]
 
@@ -65,6 +68,7 @@ def atomic_write(
     mode: str = "w",
     overwrite: bool = True,
     encoding: str = "utf-8",
+    lock_timeout: float | None = None,
 ) -> Iterator[IO[Any]]:
     """Open ``path`` for writing so that it only appears once the write succeeded.
 
@@ -81,6 +85,9 @@ def atomic_write(
         file is moved into place.
     encoding : str
         Text encoding for ``mode="w"``.  Newlines are written as ``"\\n"`` on every platform.
+    lock_timeout : float, optional
+        Seconds to wait while another process holds the destination's lock
+        (:func:`shapeparam.io.locking.lock_timeout`: ``SHAPEPARAM_LOCK_TIMEOUT``, else 10).
 
     Yields
     ------
@@ -94,6 +101,8 @@ def atomic_write(
     FileFormatError
         The directory does not exist or the operating system refused the write; the message names
         the file.
+    FileLockedError
+        Another process kept the destination locked for longer than ``lock_timeout``.
 
     Examples
     --------
@@ -116,6 +125,17 @@ def atomic_write(
         raise FileFormatError(dest, "cannot write: it is a directory")
     if not overwrite and dest.exists():
         raise InputError(f"`{dest}` exists and overwrite=False")
+    with output_lock(dest, lock_timeout):
+        if not overwrite and dest.exists():  # written by the process we waited for
+            raise InputError(f"`{dest}` exists and overwrite=False")
+        with _write_unlocked(dest, mode, overwrite, encoding) as handle:
+            yield handle
+
+
+@contextlib.contextmanager
+def _write_unlocked(dest: Path, mode: str, overwrite: bool, encoding: str) -> Iterator[IO[Any]]:
+    """The temporary-file-and-rename part of :func:`atomic_write` (the caller holds the lock)."""
+    directory = dest.parent
     try:
         fd, tmp = _open_temporary(directory, dest.name)
     except OSError as exc:
