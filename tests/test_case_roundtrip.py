@@ -290,3 +290,45 @@ def test_selectors_are_written_back_and_survive_a_remeshing(tmp_path):
     assert abs(P[t30.vertices[0], 0] - 0.3) < 0.01  # still the 30 % station
     indices = save_case(case, tmp_path / "indices.toml", selectors=False).read_text()
     assert "station = 0.3" not in indices
+
+
+def test_section_groups_are_saved_with_their_selectors_and_survive_a_remeshing(tmp_path):
+    """The wing case's rigid sections (plane selectors) land on the same sections of a finer mesh."""
+    import shutil
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[1] / "examples" / "cases"
+    for name in ("wing.toml", "wing.stl"):
+        shutil.copy(examples / name, tmp_path / name)
+    case = load_case(tmp_path / "wing.toml")
+    text = save_case(case, tmp_path / "saved.toml").read_text()
+    assert "vertices" not in text and "pivot" not in text  # no vertex indices left
+    assert text.count("plane = ") == 2 and "along = " in text
+    assert text.count('target = "keep"') == 3  # the straight edges and the volume are held
+    again = load_case(tmp_path / "saved.toml")
+    for c in (case, again):
+        c.set({"tip.tz": 0.3, "tip.ry": 0.05})
+    assert np.array_equal(case.solve().points, again.solve().points)
+
+    # the saved file on a remeshed wing (13 stations of 32 vertices instead of 9 of 24)
+    coarse = case.model.geometry
+    fine_geo = straight_wing(n_span=13, n_chord=32, semispan=3)
+    write_trimesh(tmp_path / "wing.stl", fine_geo)
+    fine = load_case(tmp_path / "saved.toml")
+    P = fine.model.geometry.points
+    assert fine.model.geometry.n_points == fine_geo.n_points != coarse.n_points
+    for name, y in (("root", 0.0), ("tip", 3.0)):
+        group = fine.groups[name]
+        assert np.allclose(P[group.vertices, 1], y, atol=1e-9)  # the same section, new vertices
+        assert len(group.vertices) == len(case.groups[name].vertices)
+        np.testing.assert_allclose(group.pivot, case.groups[name].pivot, atol=1e-9)
+    fine.set({"tip.tz": 0.3})
+    moved = fine.solve().points - P
+    tip = fine.groups["tip"].vertices
+    np.testing.assert_allclose(moved[tip, 2], 0.3, atol=1e-8)  # the rigid tip rose by tz
+    np.testing.assert_allclose(moved[fine.groups["root"].vertices], 0.0, atol=1e-8)
+    held = fine.model.values(fine.model.geometry.points)["volume"]  # the fine mesh's own volume
+    np.testing.assert_allclose(fine.model.values()["volume"], held, rtol=1e-9)
+    # without selectors the groups are written as vertex indices of the coarse mesh
+    indices = save_case(case, tmp_path / "indices.toml", selectors=False).read_text()
+    assert indices.count("vertices = ") >= 2 and "plane = " not in indices

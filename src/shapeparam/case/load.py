@@ -205,11 +205,11 @@ def _parameters(
         case.roles[name] = role
         case.bounds.update(bounds)
         case.specs[name] = (id(entry.parameter), entry.spec)
-        if entry.group is None:
-            written = {
-                k: v for k, v in node.data.items() if k not in ("name", "target", "role", "bounds")
-            }
-            case.selectors[name] = (id(entry.parameter), written)
+        # the table as written (selectors, not vertices), for single parameters and groups alike
+        written = {
+            k: v for k, v in node.data.items() if k not in ("name", "target", "role", "bounds")
+        }
+        case.selectors[name] = (id(entry.parameter), written)
 
 
 def _add(node: Node, model: ShapeModel, parameter: Any, name: str, target: Any) -> None:

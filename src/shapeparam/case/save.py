@@ -1,10 +1,14 @@
 """Writing a parameterization file from a model or a case (the ``save_case(model, path)`` round trip).
 
 :func:`save_case` writes the deformer, the energy, the solver settings and every parameter —
-with the place selectors it was loaded with (``at``, ``station``, ``plane``, ...), else in its
-*resolved* form (vertex indices), with explicit targets — so that :func:`load_case` rebuilds the
+with the place selectors it was loaded with (``at``, ``station``, ``plane``, ... — section groups
+too), else in its *resolved* form (vertex indices), with explicit targets — so that :func:`load_case` rebuilds the
 very same model: same parameters and targets, same deformer and energy, bit-identical solves;
-and a file loaded with selectors, saved again, still applies to a remeshed geometry.
+and a file loaded with selectors, saved again, still applies to a remeshed geometry.  A
+constraint written with selectors whose target is its value on the undeformed geometry (a held
+volume, a straight edge) gets ``target = "keep"``: its numbers (one per vertex of this mesh,
+a volume of this tessellation) would not fit another mesh.  A design variable keeps its number:
+that is the design.
 Roles, bounds and section groups of a :class:`~shapeparam.case.case.Case` are written too.
 
 The geometry must read back exactly.  An existing geometry file is referenced (and checked); a
@@ -115,6 +119,7 @@ def case_document(case: Case, geometry_ref: str, *, selectors: bool = True) -> d
     doc["solver"] = encode_solver(model)
     entries = []
     targets = model.targets
+    baseline = model.values(model.geometry.points)  # each parameter on the undeformed geometry
     values = case.design.values if case.design is not None else {}
     for p in model.parameters:
         entry: dict[str, Any] = {"name": p.name}
@@ -130,16 +135,22 @@ def case_document(case: Case, geometry_ref: str, *, selectors: bool = True) -> d
                 if stored is not None and stored[0] == id(p)
                 else encode_parameter(p, model.geometry)
             )
-            written = case.selectors.get(p.name)
-            if (
-                selectors
-                and written is not None
-                and written[0] == id(p)
-                and case.baseline is model.geometry
-            ):
-                spec = written[1]  # the selectors as loaded: still valid after a remeshing
             target = _target_value(targets[p.name])
             components = p.labels()
+        written = case.selectors.get(p.name)
+        if (
+            selectors
+            and written is not None
+            and written[0] == id(p)
+            and case.baseline is model.geometry
+        ):
+            spec = written[1]  # the selectors as loaded: still valid after a remeshing
+            if (
+                p.name not in case.groups
+                and case.role(p.name) == "constraint"
+                and np.array_equal(baseline[p.name], targets[p.name])
+            ):
+                target = "keep"  # a count of values or a measure of this mesh would not fit another
         entry.update(spec)
         entry["target"] = target
         entry["role"] = case.role(p.name)
