@@ -272,6 +272,10 @@ def output_lock(path: str | os.PathLike[str], timeout: float | None = None) -> I
         finally:
             held[key] -= 1
         return
+    if not lock_file.parent.is_dir():
+        raise FileFormatError(
+            _canonical(path), f"cannot write: directory {str(lock_file.parent)!r} does not exist"
+        )
     try:
         fd = _acquire(lock_file, wait)
     except _LocksUnsupported as exc:
