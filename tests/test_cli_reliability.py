@@ -179,3 +179,105 @@ def test_other_json_commands_still_print_json_in_a_real_process(tmp_path):
     out = shapeparam("backends", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert "entries" in only_json(out.stdout)
+
+
+FOLD = """version = 1
+geometry = "naca0012.dat"
+
+[deformer]
+name = "lattice"
+shape = [40, 8]
+padding = 0.1
+
+[[parameter]]
+name = "p"
+kind = "pilot-point"
+at = [0.5, 0.053]             # vertex 50 on the upper surface
+role = "design-variable"
+
+[[parameter]]
+name = "q"
+kind = "pilot-point"
+at = [0.4843, 0.0539]         # its neighbour 51, held where it is
+"""
+
+
+@pytest.fixture
+def fold(foil):
+    case = foil.with_name("fold.toml")
+    case.write_text(FOLD)
+    return case
+
+
+def _turned_over(points: np.ndarray, baseline: np.ndarray) -> list[int]:
+    """Segments i -> i+1 of a closed outline whose direction reversed (an independent check)."""
+    a = np.roll(points, -1, axis=0) - points
+    b = np.roll(baseline, -1, axis=0) - baseline
+    return np.flatnonzero(np.einsum("ij,ij->i", a, b) < 0).tolist()
+
+
+def test_a_folded_shape_is_refused_naming_the_segments(capsys, fold):
+    out = fold.with_name("o.dat")
+    # p dragged past its held neighbour q: the upper surface folds back on itself
+    code, text, err = run(capsys, "deform", fold, "--set", "p.x=0.44", "-o", out)
+    assert code == 3
+    assert "folds onto itself" in err and "segments turned over" in err
+    assert "(segments 48, 49, 51, 52)" in err and "--allow-folds" in err
+    assert not out.exists()
+    code, text, _ = run(capsys, "deform", fold, "--set", "p.x=0.44", "-o", out, "--json")
+    doc = only_json(text)
+    assert code == 3 and doc["ok"] is False and doc["type"] == "FoldedSurfaceError"
+    assert doc["exit_code"] == 3 and not out.exists()
+    # --best-fit does not accept a fold: the targets are met, the shape is what is wrong
+    assert run(capsys, "deform", fold, "--set", "p.x=0.44", "-o", out, "--best-fit")[0] == 3
+    # a small move does not fold: written, exit 0
+    assert run(capsys, "deform", fold, "--set", "p.x=0.498", "-o", out)[0] == 0
+    assert out.exists()
+
+
+def test_allow_folds_writes_the_shape_and_reports_the_folds(capsys, fold):
+    from shapeparam.io import read_geometry
+
+    out = fold.with_name("o.dat")
+    code, text, err = run(
+        capsys, "deform", fold, "--set", "p.x=0.44", "-o", out, "--allow-folds", "--json"
+    )
+    doc = only_json(text)
+    assert code == 0 and doc["ok"] is True
+    assert doc["flipped"] == [48, 49, 51, 52]
+    assert "folds accepted" in err and "4 of 201 segments" in err
+    base = read_geometry(fold.with_name("naca0012.dat")).points
+    # the file holds the folded shape: an independent orientation test on its numbers
+    points = np.loadtxt(out, skiprows=1)
+    assert points.shape == base.shape
+    assert set(_turned_over(points, base)) >= {49, 51}
+
+
+def test_sensitivities_and_plot_refuse_a_fold_too(capsys, fold, tmp_path):
+    for args in (
+        ("sensitivities", fold, "--set", "p.x=0.44", "-o", tmp_path / "s.vtk"),
+        ("plot", fold, "--set", "p.x=0.44", "-o", tmp_path / "p.png"),
+    ):
+        code, _, err = run(capsys, *args)
+        assert code == 3 and "folds onto itself" in err, args
+        assert not Path(args[-1]).exists()
+
+
+def test_the_library_warns_of_folds_by_default(fold):
+    import warnings
+
+    from shapeparam.case import load_case
+    from shapeparam.errors import FoldWarning
+
+    case = load_case(fold)
+    case.set({"p.x": 0.44})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = case.solve()
+    folds = [w for w in caught if issubclass(w.category, FoldWarning)]
+    assert len(folds) == 1 and "4 of 201 segments over (segments 48, 49, 51, 52)" in str(
+        folds[0].message
+    )
+    assert result.flipped.tolist() == [48, 49, 51, 52]
+    base = case.model.geometry.points
+    assert set(_turned_over(result.points, base)) >= {49, 51}  # the fold is real

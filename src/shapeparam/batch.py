@@ -6,9 +6,11 @@ executor from :func:`shapeparam.executors.get_executor` — a process pool by de
 ``Client`` to run on a cluster — and writes every result *as it finishes*:
 
 * ``OUT/design-00042.npz`` — the deformed points ``(n, d)``, the control displacements, the
-  targets, values and residuals of that design; written atomically (whole or absent);
+  targets, values and residuals of that design, and the elements it turned over (``flipped``,
+  empty for a sound shape); written atomically (whole or absent);
 * ``OUT/design-00042.error.json`` — instead, for a design that failed, its error; the others go on;
-* ``OUT/summary.json`` — one record per design (status, max residual, energy, seconds).
+* ``OUT/summary.json`` — one record per design (status, max residual, energy, the number of
+  elements turned over, seconds).
 
 One batch at a time writes into a directory: a second one started on the same ``OUT`` fails at
 once with :class:`~shapeparam.errors.FileLockedError` naming the running one.
@@ -28,6 +30,7 @@ import json
 import math
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
@@ -36,7 +39,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FileFormatError, FileLockedError, InputError, ShapeParamError
+from .errors import (
+    FileFormatError,
+    FileLockedError,
+    FoldWarning,
+    InputError,
+    ShapeParamError,
+)
 from .executors import get_executor
 from .io.atomic import atomic_write
 from .io.locking import output_lock
@@ -138,7 +147,8 @@ def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
     -------
     dict
         ``points`` ``(n, d)``, ``D`` ``(n_control, d)``, per-parameter ``targets``, ``values``,
-        ``residuals``, and ``max_residual``, ``energy``, ``converged``, ``seconds``.
+        ``residuals``, and ``max_residual``, ``energy``, ``converged``, ``flipped`` (the
+        elements the design turned over, ``(k,)`` int), ``seconds``.
     """
     t0 = time.perf_counter()
     case = _case(str(case_path))
@@ -146,7 +156,9 @@ def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
     saved = {n: t.copy() for n, t in model.targets.items()}
     try:
         case.set(dict(sample))
-        result = case.solve()
+        with warnings.catch_warnings():  # folds are recorded with the design instead
+            warnings.simplefilter("ignore", FoldWarning)
+            result = case.solve()
     finally:
         model.set_targets(saved)  # the next design starts from the file's targets
     return {
@@ -158,6 +170,7 @@ def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
         "max_residual": float(result.max_residual),
         "energy": float(result.energy),
         "converged": bool(result.converged),
+        "flipped": np.asarray(result.flipped, dtype=np.int64),
         "seconds": time.perf_counter() - t0,
     }
 
@@ -171,7 +184,7 @@ def _error_path(out: Path, i: int) -> Path:
 
 
 def _write_result(out: Path, i: int, sample: Sample, res: Mapping[str, Any]) -> None:
-    arrays = {"points": res["points"], "D": res["D"]}
+    arrays = {"points": res["points"], "D": res["D"], "flipped": res["flipped"]}
     for what in ("targets", "values", "residuals"):
         for name, val in res[what].items():
             arrays[f"{what}/{name}"] = np.asarray(val)
@@ -321,5 +334,6 @@ def _finish_one(out: Path, i: int, sample: Sample, fut: Any, report: BatchReport
         "max_residual": res["max_residual"] if math.isfinite(res["max_residual"]) else None,
         "energy": res["energy"] if math.isfinite(res["energy"]) else None,
         "converged": res["converged"],
+        "flipped": len(res["flipped"]),
         "seconds": res["seconds"],
     }

@@ -15,12 +15,15 @@ __all__ = [
     "EnergyNotApplicableError",
     "FileFormatError",
     "FileLockedError",
+    "FoldWarning",
+    "FoldedSurfaceError",
     "InputError",
     "MeshQualityError",
     "PluginError",
     "PointsNotEmbeddedError",
     "RegistryError",
     "ShapeParamError",
+    "ShapeParamWarning",
     "SizeLimitError",
     "SolveError",
     "TargetsNotMetError",
@@ -30,6 +33,14 @@ __all__ = [
 
 class ShapeParamError(Exception):
     """Root of every error shapeparam raises on purpose."""
+
+
+class ShapeParamWarning(UserWarning):
+    """Root of the warnings shapeparam issues (a result to look at, not an error)."""
+
+
+class FoldWarning(ShapeParamWarning):
+    """A solve returned a surface with elements turned over (``ShapeModel(flips="report")``)."""
 
 
 class InputError(ShapeParamError, ValueError):
@@ -143,6 +154,24 @@ class TargetsNotMetError(SolveError):
     def __init__(self, message: str, *, missed: list[dict[str, Any]] | None = None) -> None:
         super().__init__(message)
         self.missed = missed or []
+
+
+class FoldedSurfaceError(TargetsNotMetError):
+    """The solved surface folds onto itself (elements turned over), and folds were not accepted.
+
+    Raised by the commands (``--allow-folds`` accepts such a shape); the library reports folds
+    in ``SolveResult.flipped`` and with a :class:`FoldWarning`, or raises :class:`SolveError`
+    with ``ShapeModel(..., flips="raise")``.
+
+    Attributes
+    ----------
+    flipped : list of int
+        The elements (3D faces, 2D segments) turned over.
+    """
+
+    def __init__(self, message: str, *, flipped: list[int] | None = None) -> None:
+        super().__init__(message)
+        self.flipped = flipped or []
 
 
 class SizeLimitError(InputError):

@@ -21,6 +21,7 @@ import numpy as np
 __all__ = [
     "apply_assignments",
     "check_bounds",
+    "check_folds",
     "check_outputs",
     "check_targets_met",
     "emit_json",
@@ -244,8 +245,49 @@ def solve(case: Any, what: str = "solving") -> Any:
     if prepare is not None:
         with status("building the energy and factorizing the constraint system"):
             prepare()
-    with status(what):
+    import warnings
+
+    from ..errors import FoldWarning
+
+    with status(what), warnings.catch_warnings():
+        warnings.simplefilter("ignore", FoldWarning)  # check_folds reports them
         return case.solve()
+
+
+def check_folds(case: Any, result: Any, allow_folds: bool) -> list[int]:
+    """The elements the solve turned over; an error unless ``allow_folds``.
+
+    Returns
+    -------
+    list of int
+        The flipped faces (3D) or segments (2D), ``result.flipped``.
+
+    Raises
+    ------
+    FoldedSurfaceError
+        Some element turned over and ``allow_folds`` is false; the message names them.
+    """
+    from ..errors import FoldedSurfaceError
+
+    flipped = [int(i) for i in getattr(result, "flipped", [])]
+    if not flipped:
+        return []
+    geometry = case.model.geometry
+    if geometry.faces is not None and geometry.dim == 3:
+        word, total = "face", len(geometry.faces)
+    else:
+        word = "segment"
+        total = geometry.n_points if geometry.closed else geometry.n_points - 1
+    shown = ", ".join(map(str, flipped[:8])) + (", ..." if len(flipped) > 8 else "")
+    what = f"{len(flipped)} of {total} {word}s turned over ({word}s {shown})"
+    if not allow_folds:
+        raise FoldedSurfaceError(
+            f"the solved surface folds onto itself: {what}; nothing written. Change the "
+            "targets, or pass --allow-folds to accept the shape",
+            flipped=flipped,
+        )
+    stderr_console().print(f"[yellow]folds accepted[/yellow]: {what}", markup=True, highlight=False)
+    return flipped
 
 
 def _fmt(values: Sequence[float]) -> str:

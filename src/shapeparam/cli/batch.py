@@ -81,6 +81,7 @@ def batch(
         finally:
             if client is not None:
                 client.close()
+    folded = [r["design"] for r in report.records if r.get("flipped")]
     summary = {
         "case": str(case_file),
         "out": str(out_dir),
@@ -88,7 +89,15 @@ def batch(
         "done": len(report.done),
         "skipped": len(report.skipped),
         "failed": {str(k): v for k, v in sorted(report.failed.items())},
+        "folded": folded,
     }
+    if folded:  # not an error per design (an explorer may pass folds), never silent
+        support.stderr_console().print(
+            f"[yellow]{len(folded)} design(s) fold the surface[/yellow] (elements turned over; "
+            f"`flipped` in their .npz): designs {', '.join(map(str, folded[:20]))}"
+            + (", ..." if len(folded) > 20 else ""),
+            highlight=False,
+        )
     if as_json:
         support.emit_json(summary)
     else:

@@ -121,6 +121,16 @@ def best_fit_option() -> Any:
     )
 
 
+def allow_folds_option() -> Any:
+    """``--allow-folds``: accept a solved shape whose surface folds onto itself."""
+    return click.option(
+        "--allow-folds",
+        is_flag=True,
+        help="Accept a shape whose surface folds onto itself (faces turned over); otherwise "
+        "nothing is written and the exit code is 3.",
+    )
+
+
 def ignore_bounds_option() -> Any:
     """``--ignore-bounds``: allow a target outside a design variable's bounds."""
     return click.option(

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import _workflow_support as support
 from .options import (
+    allow_folds_option,
     best_fit_option,
     force_option,
     ignore_bounds_option,
@@ -246,6 +247,7 @@ def _print_survey(info: dict) -> None:
     help="Refit tolerance in model units [default: 1e-4 of the model's size].",
 )
 @best_fit_option()
+@allow_folds_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
@@ -264,6 +266,7 @@ def deform(
     cad_method: str,
     cad_tolerance: float | None,
     best_fit: bool,
+    allow_folds: bool,
     ignore_bounds: bool,
     force: bool,
     as_json: bool,
@@ -297,6 +300,7 @@ def deform(
         result = support.solve(case)
         rows = support.parameter_rows(case, result)
         missed = support.check_targets_met(case, rows, best_fit)
+        flipped = support.check_folds(case, result, allow_folds)
         cad_report = None
         if cad_in is not None and mesh_path is not None:
             raise click.UsageError("--cad and --mesh each take --output; give one of them")
@@ -346,6 +350,7 @@ def deform(
         "parameters": rows,
         "targets_met": not missed,
         "missed": [m["name"] for m in missed],
+        "flipped": flipped,
     }
     if quality is not None:
         summary["mesh_quality"] = quality.as_dict()
@@ -493,6 +498,7 @@ def _lattices(model, D):
 )
 @set_option()
 @best_fit_option()
+@allow_folds_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
@@ -502,6 +508,7 @@ def sensitivities(
     params: tuple[str, ...],
     assignments: list,
     best_fit: bool,
+    allow_folds: bool,
     ignore_bounds: bool,
     force: bool,
     as_json: bool,
@@ -527,6 +534,7 @@ def sensitivities(
         support.check_outputs([output], case, force)
         result = support.solve(case)
         support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
+        support.check_folds(case, result, allow_folds)
         try:
             with support.status("sensitivities"):
                 labels, S = case.sensitivities(list(params) or None)
@@ -591,6 +599,7 @@ def sensitivities(
     "(outward positive), the part that changes the shape.",
 )
 @best_fit_option()
+@allow_folds_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
@@ -603,6 +612,7 @@ def plot(
     sensitivity: str | None,
     normal: bool,
     best_fit: bool,
+    allow_folds: bool,
     ignore_bounds: bool,
     force: bool,
     as_json: bool,
@@ -626,6 +636,7 @@ def plot(
         support.check_outputs([output], case, force)
         result = support.solve(case)
         support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
+        support.check_folds(case, result, allow_folds)
         field, field_label = None, ""
         if normal and sensitivity is None:
             raise click.BadParameter("--normal needs --sensitivity NAME", param_hint="'--normal'")

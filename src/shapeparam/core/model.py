@@ -149,8 +149,10 @@ class ShapeModel:
     flips : {"report", "raise"}
         What a solve does when elements (3D triangles, 2D segments) of the surface turn over
         against their neighbours (a fold, see :mod:`shapeparam.core.orientation`): report them
-        in :attr:`SolveResult.flipped <shapeparam.core.result.SolveResult.flipped>` (the
-        default), or raise :class:`SolveError` naming them and leave the model unchanged.
+        in :attr:`SolveResult.flipped <shapeparam.core.result.SolveResult.flipped>` and with a
+        :class:`~shapeparam.errors.FoldWarning` naming them (the default; an optimizer may
+        pass through such shapes), or raise :class:`SolveError` naming them and leave the model
+        unchanged.  The commands refuse to write a folded shape unless ``--allow-folds``.
     registry : Registry, optional
         Where names are looked up; default the process-wide registry.
 
@@ -623,18 +625,30 @@ class ShapeModel:
         if self._folds is None:
             self._folds = FoldCheck.of(self._geometry)
         flipped = self._folds.folded(points)
-        if flipped.size and self.flips == "raise":
+        if flipped.size:
             word = self._folds.word
             shown = ", ".join(map(str, flipped[:8].tolist())) + (
                 ", ..." if flipped.size > 8 else ""
             )
-            raise SolveError(
+            what = (
                 f"the solve turned {flipped.size} of {len(self._folds.elements)} {word}s over "
-                f"({word}s {shown}): the targets ask for a surface that folds onto itself; "
-                "change the targets, or pass flips='report' to keep such shapes; model left "
-                "unchanged",
-                residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
-                history=history,
+                f"({word}s {shown}): the targets ask for a surface that folds onto itself"
+            )
+            if self.flips == "raise":
+                raise SolveError(
+                    f"{what}; change the targets, or pass flips='report' to keep such shapes; "
+                    "model left unchanged",
+                    residuals={n: (X[s] - vals[s]) for n, s in zip(names, sl)},
+                    history=history,
+                )
+            import warnings
+
+            from ..errors import FoldWarning
+
+            warnings.warn(
+                f"{what} (listed in result.flipped; flips='raise' makes it an error)",
+                FoldWarning,
+                stacklevel=3,
             )
         return SolveResult(
             points=points,
