@@ -281,3 +281,24 @@ def test_the_library_warns_of_folds_by_default(fold):
     assert result.flipped.tolist() == [48, 49, 51, 52]
     base = case.model.geometry.points
     assert set(_turned_over(result.points, base)) >= {49, 51}  # the fold is real
+
+
+def test_an_outline_that_now_crosses_itself_is_refused(capsys, foil):
+    """A thickness below zero swaps the sides: no segment turns over, but the outline crosses."""
+    from shapeparam.io.airfoil_dat import first_crossing
+
+    case = foil.with_name("thin.toml")
+    case.write_text(
+        'version = 1\ngeometry = "naca0012.dat"\n[deformer]\nname = "lattice"\nshape = [18, 7]\n'
+        '[[parameter]]\nname = "t30"\nkind = "thickness"\nstation = 0.3\n'
+    )
+    out = foil.with_name("o.dat")
+    code, _, err = run(capsys, "deform", case, "--set", "t30=-0.05", "-o", out)
+    assert code == 3 and "the solved outline crosses itself (segment" in err
+    assert "--allow-folds" in err and not out.exists()
+    code, _, err = run(capsys, "deform", case, "--set", "t30=-0.05", "-o", out, "--allow-folds")
+    assert code == 0 and "folds accepted" in err
+    points = np.loadtxt(out, skiprows=1)
+    assert first_crossing(points) is not None  # what was written does cross
+    assert run(capsys, "deform", case, "--set", "t30=0.05", "-o", out, "--force")[0] == 0
+    assert first_crossing(np.loadtxt(out, skiprows=1)) is None

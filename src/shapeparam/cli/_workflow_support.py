@@ -254,6 +254,28 @@ def solve(case: Any, what: str = "solving") -> Any:
         return case.solve()
 
 
+def _check_outline(points: Any, geometry: Any, allow_folds: bool) -> None:
+    """A closed 2D outline that was simple and now crosses itself is a fold too."""
+    from ..errors import FoldedSurfaceError
+    from ..io.airfoil_dat import first_crossing
+
+    crossing = first_crossing(points)
+    if crossing is None or first_crossing(geometry.points) is not None:
+        return
+    i, j = crossing
+    n = len(points)
+    what = (
+        f"the solved outline crosses itself (segment {i}-{i + 1} crosses segment {j}-{(j + 1) % n})"
+    )
+    if not allow_folds:
+        raise FoldedSurfaceError(
+            f"{what}; nothing written. Change the targets (a thickness or an area below zero?), "
+            "or pass --allow-folds to accept the shape",
+            flipped=[i, j],
+        )
+    stderr_console().print(f"[yellow]folds accepted[/yellow]: {what}", highlight=False)
+
+
 def check_folds(case: Any, result: Any, allow_folds: bool) -> list[int]:
     """The elements the solve turned over; an error unless ``allow_folds``.
 
@@ -265,14 +287,17 @@ def check_folds(case: Any, result: Any, allow_folds: bool) -> list[int]:
     Raises
     ------
     FoldedSurfaceError
-        Some element turned over and ``allow_folds`` is false; the message names them.
+        Some element turned over, or a closed 2D outline now crosses itself, and
+        ``allow_folds`` is false; the message names the elements (the crossing segments).
     """
     from ..errors import FoldedSurfaceError
 
     flipped = [int(i) for i in getattr(result, "flipped", [])]
+    geometry = case.model.geometry
+    if not flipped and geometry.dim == 2 and geometry.closed:
+        _check_outline(result.points, geometry, allow_folds)
     if not flipped:
         return []
-    geometry = case.model.geometry
     if geometry.faces is not None and geometry.dim == 3:
         word, total = "face", len(geometry.faces)
     else:

@@ -29,7 +29,7 @@ from ..geometry import Geometry
 from ._text import data_rows, decode, fmt_row, parse_rows, read_bytes
 from .atomic import atomic_write
 
-__all__ = ["read_airfoil", "write_airfoil"]
+__all__ = ["first_crossing", "read_airfoil", "write_airfoil"]
 
 PathLike = str | os.PathLike[str]
 _LAYOUTS = ("selig", "lednicer")
@@ -169,6 +169,31 @@ def _first_crossing(points: NDArray, chunk: int = 512) -> tuple[int, int] | None
             k, j = hits[0]
             return int(start + k), int(j)
     return None
+
+
+def first_crossing(points: NDArray) -> tuple[int, int] | None:
+    """Where a closed 2D outline crosses itself: the first segments ``(i, j)`` that cross.
+
+    Segment ``i`` runs from point ``i`` to point ``i + 1`` (the last one back to point 0).
+
+    Parameters
+    ----------
+    points : (n, 2) ndarray
+        The outline's points, in order.
+
+    Returns
+    -------
+    tuple of int or None
+        ``(i, j)`` with ``i < j``, or ``None`` for a simple outline.
+
+    Examples
+    --------
+    >>> first_crossing(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])) is None
+    True
+    >>> first_crossing(np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]))
+    (0, 2)
+    """
+    return _first_crossing(np.asarray(points, dtype=np.float64))
 
 
 # ---------------------------------------------------------------------------------------- writing
