@@ -88,6 +88,7 @@ def test_deform_mesh_refuses_tight_lattice_and_inverted_cells(foil, tmp_path, ca
             "--set",
             "top-fwd.y=0.9",
             "--ignore-bounds",
+            "--allow-folds",  # the surface folds too; here the mesh's own check is tested
             "--mesh",
             str(src),
             "--out",
@@ -106,6 +107,7 @@ def test_deform_mesh_refuses_tight_lattice_and_inverted_cells(foil, tmp_path, ca
             "--set",
             "top-fwd.y=0.9",
             "--ignore-bounds",
+            "--allow-folds",  # the surface folds too; here the mesh's own check is tested
             "--mesh",
             str(src),
             "--out",

@@ -302,3 +302,37 @@ def test_an_outline_that_now_crosses_itself_is_refused(capsys, foil):
     assert first_crossing(points) is not None  # what was written does cross
     assert run(capsys, "deform", case, "--set", "t30=0.05", "-o", out, "--force")[0] == 0
     assert first_crossing(np.loadtxt(out, skiprows=1)) is None
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--mesh", "M", "--cad", "M"], "--mesh and --cad cannot be combined"),
+        (["--points", "M"], "--points and --points-out go together: add --points-out"),
+        (["--points-out", "p.npy"], "--points and --points-out go together: add --points"),
+        (["--allow-inverted"], "--allow-inverted applies only with --mesh"),
+        (["--freeze-layers", "1"], "--freeze-layers applies only with --mesh"),
+        (["--chunk", "10"], "--chunk applies only with --points or --mesh"),
+        (["--cad-method", "transfer"], "--cad-method applies only with --cad"),
+        (["--cad-tolerance", "1e-3"], "--cad-tolerance applies only with --cad"),
+    ],
+)
+def test_deform_option_rules_are_checked_first_in_one_usage_error(capsys, foil, extra, message):
+    """Checked before the case is read: a broken case file still gets the usage error."""
+    foil.write_text("this is not TOML [")
+    mesh = foil.with_name("naca0012.dat")
+    args = [str(mesh) if a == "M" else a for a in extra]
+    code, text, err = run(capsys, "deform", foil, "-o", foil.with_name("o.dat"), *args, "--json")
+    doc = only_json(text)
+    assert code == 2 and doc["type"] == "UsageError" and message in doc["error"]
+    assert not foil.with_name("o.dat").exists()
+
+
+def test_every_broken_option_rule_is_listed_at_once(capsys, foil):
+    code, _, err = run(
+        capsys, "deform", foil, "-o", "o.dat", "--allow-inverted", "--points", foil, "--chunk", "5"
+    )
+    assert code == 2
+    assert "--points and --points-out go together" in err
+    assert "--allow-inverted applies only with --mesh" in err
+    assert "--chunk" not in err.split("go together")[0]  # --chunk has --points: allowed

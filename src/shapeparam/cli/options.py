@@ -138,3 +138,95 @@ def ignore_bounds_option() -> Any:
         is_flag=True,
         help="Allow targets outside their bounds (otherwise a usage error).",
     )
+
+
+def _given(ctx: click.Context, name: str) -> bool:
+    """Whether the user gave option ``name`` (on the command line or through the environment)."""
+    from click.core import ParameterSource
+
+    source = ctx.get_parameter_source(name)
+    return source in (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT)
+
+
+def _flag(ctx: click.Context, name: str) -> str:
+    for param in ctx.command.params:
+        if param.name == name:
+            longs = [o for o in param.opts if o.startswith("--")]
+            return longs[0] if longs else param.opts[0]
+    raise KeyError(name)  # a rule naming no option of the command: a programming error
+
+
+def option_rules(
+    *,
+    exclusive: tuple[tuple[str, ...], ...] = (),
+    together: tuple[tuple[str, ...], ...] = (),
+    requires: dict[str, tuple[str, ...]] | None = None,
+    why: dict[str, str] | None = None,
+) -> Any:
+    """Declare which options of a command go together, exclude each other or need another.
+
+    The rules are checked once, when the command starts and before it reads anything; every
+    violation is listed in one usage error (exit code 2).  Put the decorator directly above the
+    command's function (below ``@click.command`` and its options).
+
+    Parameters
+    ----------
+    exclusive : tuple of tuple of str
+        Groups of parameter names of which at most one may be given.
+    together : tuple of tuple of str
+        Groups of parameter names given all or none.
+    requires : dict of str to tuple of str
+        Parameter name -> names of which one must be given with it.
+    why : dict of str to str
+        Optional reason per first name of a group or key of ``requires``, added to the message.
+
+    Examples
+    --------
+    >>> @click.command()
+    ... @click.option("--mesh")
+    ... @click.option("--cad")
+    ... @option_rules(exclusive=(("mesh", "cad"),))
+    ... def go(mesh, cad):
+    ...     pass
+    >>> go(["--mesh", "a.su2", "--cad", "b.step"], standalone_mode=False)
+    Traceback (most recent call last):
+    ...
+    click.exceptions.UsageError: --mesh and --cad cannot be combined; give one of them
+    """
+    import functools
+
+    requires = requires or {}
+    why = why or {}
+
+    def reason(key: str) -> str:
+        return f" ({why[key]})" if key in why else ""
+
+    def check(ctx: click.Context) -> None:
+        problems = []
+        for group in exclusive:
+            given = [n for n in group if _given(ctx, n)]
+            if len(given) > 1:
+                names = " and ".join(_flag(ctx, n) for n in given)
+                problems.append(f"{names} cannot be combined{reason(group[0])}; give one of them")
+        for group in together:
+            given = [n for n in group if _given(ctx, n)]
+            if given and len(given) < len(group):
+                missing = ", ".join(_flag(ctx, n) for n in group if n not in given)
+                names = " and ".join(_flag(ctx, n) for n in group)
+                problems.append(f"{names} go together{reason(group[0])}: add {missing}")
+        for name, needs in requires.items():
+            if _given(ctx, name) and not any(_given(ctx, n) for n in needs):
+                other = " or ".join(_flag(ctx, n) for n in needs)
+                problems.append(f"{_flag(ctx, name)} applies only with {other}{reason(name)}")
+        if problems:
+            raise click.UsageError("; ".join(problems), ctx=ctx)
+
+    def decorate(fn: Any) -> Any:
+        @functools.wraps(fn)
+        def run(*args: Any, **kwargs: Any) -> Any:
+            check(click.get_current_context())
+            return fn(*args, **kwargs)
+
+        return run
+
+    return decorate

@@ -23,6 +23,7 @@ from .options import (
     force_option,
     ignore_bounds_option,
     json_option,
+    option_rules,
     output_option,
     set_option,
 )
@@ -251,6 +252,18 @@ def _print_survey(info: dict) -> None:
 @ignore_bounds_option()
 @force_option()
 @json_option()
+@option_rules(
+    exclusive=(("mesh_path", "cad_in"),),
+    together=(("points_in", "points_out"),),
+    requires={
+        "freeze_layers": ("mesh_path",),
+        "allow_inverted": ("mesh_path",),
+        "chunk": ("points_in", "mesh_path"),
+        "cad_method": ("cad_in",),
+        "cad_tolerance": ("cad_in",),
+    },
+    why={"mesh_path": "each one names what --output is"},
+)
 def deform(
     case_file: Path,
     output: Path,
@@ -286,8 +299,6 @@ def deform(
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
         support.check_bounds(case, ignore_bounds)
-        if (points_in is None) != (points_out is None):
-            raise click.UsageError("--points and --points-out go together")
         support.check_outputs([output, lattice_out, points_out], case, force)
         if points_out is not None and points_out.suffix.lower() != ".npy":
             raise click.BadParameter("must be a .npy file", param_hint="'--points-out'")
@@ -302,8 +313,6 @@ def deform(
         missed = support.check_targets_met(case, rows, best_fit)
         flipped = support.check_folds(case, result, allow_folds)
         cad_report = None
-        if cad_in is not None and mesh_path is not None:
-            raise click.UsageError("--cad and --mesh each take --output; give one of them")
         if mesh_path is None and cad_in is None:
             deformed = case.model.deformed_geometry()
             writers = [(output, lambda: write_geometry(output, deformed))]
