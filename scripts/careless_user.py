@@ -636,14 +636,18 @@ def _(tmp):
 def _(tmp):
     path = foil_dir(tmp)
     (tmp / "s.csv").write_text("nope.y\n0.07\n")
-    return cli(tmp, "batch", path, "s.csv", "-o", "runs")
+    return cli(
+        tmp, "batch", path, "--samples", "s.csv", "--out", "runs", outputs=("runs/summary.json",)
+    )
 
 
 @case("8j", "batch with an empty samples file")
 def _(tmp):
     path = foil_dir(tmp)
     (tmp / "s.csv").write_text("")
-    return cli(tmp, "batch", path, "s.csv", "-o", "runs")
+    return cli(
+        tmp, "batch", path, "--samples", "s.csv", "--out", "runs", outputs=("runs/summary.json",)
+    )
 
 
 @case("8k", "a NaN coordinate in a .dat")
@@ -704,7 +708,7 @@ def _(tmp):
     out = lib(go)  # "returned" is right here: the case loads and lands on the tip
     if out.startswith("FAIL returned tip group at y = 3.000..3.000"):
         return "PASS " + out[len("FAIL returned ") :]
-    return out
+    return "FAIL " + out.removeprefix("PASS ")  # an error is the failure here
 
 
 # ----------------------------------------------------------------------------- runner
@@ -742,12 +746,22 @@ def run_all(only: list[str] | None) -> dict[str, dict[str, str]]:
     return results
 
 
+def _short(text: str, width: int = 110) -> str:
+    """A table cell: no temporary paths, no timings, at most ``width`` characters."""
+    import re
+
+    text = re.sub(r"/tmp/careless-[^/ ]+/", "", text)
+    text = re.sub(r", \d+ s\]", "]", text)
+    text = re.sub(r"process \d+ on \S+ \(`[^`]*`\), since [0-9: -]+UTC", "process N (...)", text)
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
 def compare(before: Path, after: Path) -> str:
     a, b = json.loads(before.read_text()), json.loads(after.read_text())
     rows = ["| # | input | before (main) | after |", "|---|---|---|---|"]
     for cid, rec in b.items():
         old = a.get(cid, {}).get("observed", "—")
-        cell = lambda s: s.replace("|", "\\|")[:170]
+        cell = lambda s: _short(s).replace("|", "/")
         rows.append(f"| {cid} | {rec['input']} | {cell(old)} | {cell(rec['observed'])} |")
     return "\n".join(rows)
 

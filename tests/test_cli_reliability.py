@@ -336,3 +336,13 @@ def test_every_broken_option_rule_is_listed_at_once(capsys, foil):
     assert "--points and --points-out go together" in err
     assert "--allow-inverted applies only with --mesh" in err
     assert "--chunk" not in err.split("go together")[0]  # --chunk has --points: allowed
+
+
+def test_a_batch_naming_an_unknown_quantity_runs_nothing(capsys, foil, tmp_path):
+    samples = tmp_path / "s.csv"
+    samples.write_text("top-fwd.y,nope.y\n0.07,0.1\n0.08,0.1\n")
+    out = tmp_path / "runs"
+    code, _, err = run(capsys, "batch", foil, "--samples", samples, "--out", out)
+    assert code == 1 and "unknown parameter or quantity 'nope.y'" in err
+    assert "every design sets 'nope.y'" in err
+    assert not out.exists()  # checked before anything ran or was written

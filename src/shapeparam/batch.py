@@ -234,7 +234,9 @@ def run_batch(
     Raises
     ------
     InputError
-        No samples, or a sample that is not a mapping (named by index).
+        No samples, a sample that is not a mapping (named by index), or a name that every
+        design sets and that is no parameter or quantity of the case (checked before any design
+        runs: each would fail the same way).
     FileLockedError
         Another batch is writing into ``out_dir`` (it holds the lock of its ``summary.json``);
         two batches never mix their results in one directory.
@@ -248,6 +250,7 @@ def run_batch(
     for i, s in enumerate(designs):
         if not isinstance(s, Mapping):
             raise InputError(f"design {i} is not a mapping of names to values: {s!r}")
+    _check_names(case_path, designs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     try:  # one batch per directory: its summary's lock, held for the whole run
@@ -256,7 +259,7 @@ def run_batch(
                 case_path, designs, out, executor, max_workers, max_in_flight, on_result
             )
     except FileLockedError as exc:
-        if exc.path != (out / "summary.json").resolve() or exc.holder is None:
+        if Path(exc.path).resolve() != (out / "summary.json").resolve() or exc.holder is None:
             raise
         raise FileLockedError(
             out.resolve(),
@@ -264,6 +267,22 @@ def run_batch(
             "give this batch another directory, or wait for that one to finish",
             holder=exc.holder,
         ) from None
+
+
+def _check_names(case_path: Path, designs: list[Sample]) -> None:
+    """Refuse a name that every design gives and the case does not have (a misspelt CSV column):
+    each design would fail the same way.  A bad name in some designs only fails those."""
+    from .case import load_case
+
+    common = set(designs[0]).intersection(*designs[1:])
+    if not common:
+        return
+    case = load_case(case_path)
+    for key in sorted(common):
+        try:
+            case.expand([key])
+        except InputError as exc:
+            raise InputError(f"every design sets {key!r}: {exc}; nothing was run") from None
 
 
 def _run_locked(

@@ -274,7 +274,7 @@ def output_lock(path: str | os.PathLike[str], timeout: float | None = None) -> I
         return
     if not lock_file.parent.is_dir():
         raise FileFormatError(
-            _canonical(path), f"cannot write: directory {str(lock_file.parent)!r} does not exist"
+            Path(path), f"cannot write: directory {str(Path(path).parent)!r} does not exist"
         )
     try:
         fd = _acquire(lock_file, wait)
@@ -283,13 +283,13 @@ def output_lock(path: str | os.PathLike[str], timeout: float | None = None) -> I
             os.unlink(lock_file)
         _log.warning(
             "%s: its file system cannot lock files (%s); written without a lock",
-            _canonical(path),
+            Path(path),
             exc.__cause__,
         )
         yield lock_file
         return
     except OSError as exc:
-        raise FileFormatError(_canonical(path), f"cannot write: {exc.strerror or exc}") from exc
+        raise FileFormatError(Path(path), f"cannot write: {exc.strerror or exc}") from exc
     if fd is None:
         holder = _describe_holder(lock_file)
         hint = (
@@ -297,9 +297,7 @@ def output_lock(path: str | os.PathLike[str], timeout: float | None = None) -> I
             if wait > 0
             else f"did not wait ({_ENV}=0)"
         )
-        raise FileLockedError(
-            _canonical(path), f"is being written by {holder}; {hint}", holder=holder
-        )
+        raise FileLockedError(Path(path), f"is being written by {holder}; {hint}", holder=holder)
     held[key] = 1
     try:
         with contextlib.suppress(OSError):  # the record is for messages; the lock is the flock
@@ -337,6 +335,6 @@ def output_locks(
     FileLockedError
         One of the outputs stayed locked by another process; the locks taken are released.
     """
-    ordered = sorted({os.fspath(_canonical(p)) for p in paths})
+    ordered = sorted({os.fspath(_canonical(p)): p for p in paths}.items())
     with contextlib.ExitStack() as stack:
-        yield [stack.enter_context(output_lock(p, timeout)) for p in ordered]
+        yield [stack.enter_context(output_lock(p, timeout)) for _, p in ordered]
