@@ -280,3 +280,30 @@ def test_a_removed_lock_file_is_never_taken_for_the_lock(tmp_path):
             assert not locking._still_linked(stale, fresh)
     finally:
         os.close(stale)
+
+
+def test_two_threads_of_one_process_exclude_each_other(tmp_path):
+    import threading
+
+    out = tmp_path / "t.dat"
+    inside, leave = threading.Event(), threading.Event()
+
+    def hold():
+        with output_lock(out):
+            inside.set()
+            leave.wait(30)
+
+    t = threading.Thread(target=hold)
+    t.start()
+    try:
+        assert inside.wait(30)
+        with pytest.raises(FileLockedError, match=f"process {os.getpid()}"):
+            with atomic_write(out, lock_timeout=0.2) as fh:
+                fh.write("x")
+        assert not out.exists()
+    finally:
+        leave.set()
+        t.join(30)
+    with atomic_write(out, lock_timeout=0) as fh:
+        fh.write("x")
+    assert out.read_text() == "x"
