@@ -6,9 +6,14 @@ executor from :func:`shapeparam.executors.get_executor` — a process pool by de
 ``Client`` to run on a cluster — and writes every result *as it finishes*:
 
 * ``OUT/design-00042.npz`` — the deformed points ``(n, d)``, the control displacements, the
-  targets, values and residuals of that design; written atomically (whole or absent);
+  targets, values and residuals of that design, and the elements it turned over (``flipped``,
+  empty for a sound shape); written atomically (whole or absent);
 * ``OUT/design-00042.error.json`` — instead, for a design that failed, its error; the others go on;
-* ``OUT/summary.json`` — one record per design (status, max residual, energy, seconds).
+* ``OUT/summary.json`` — one record per design (status, max residual, energy, the number of
+  elements turned over, seconds).
+
+One batch at a time writes into a directory: a second one started on the same ``OUT`` fails at
+once with :class:`~shapeparam.errors.FileLockedError` naming the running one.
 
 A batch is resumable: designs whose ``.npz`` already exists are skipped, so an interrupted run
 started again does only the rest.  A worker loads the case file once per thread and reuses it.
@@ -25,6 +30,7 @@ import json
 import math
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
@@ -33,9 +39,16 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FileFormatError, InputError, ShapeParamError
+from .errors import (
+    FileFormatError,
+    FileLockedError,
+    FoldWarning,
+    InputError,
+    ShapeParamError,
+)
 from .executors import get_executor
 from .io.atomic import atomic_write
+from .io.locking import output_lock
 
 __all__ = ["BatchReport", "evaluate_design", "read_samples", "run_batch"]
 
@@ -134,7 +147,8 @@ def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
     -------
     dict
         ``points`` ``(n, d)``, ``D`` ``(n_control, d)``, per-parameter ``targets``, ``values``,
-        ``residuals``, and ``max_residual``, ``energy``, ``converged``, ``seconds``.
+        ``residuals``, and ``max_residual``, ``energy``, ``converged``, ``flipped`` (the
+        elements the design turned over, ``(k,)`` int), ``seconds``.
     """
     t0 = time.perf_counter()
     case = _case(str(case_path))
@@ -142,7 +156,9 @@ def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
     saved = {n: t.copy() for n, t in model.targets.items()}
     try:
         case.set(dict(sample))
-        result = case.solve()
+        with warnings.catch_warnings():  # folds are recorded with the design instead
+            warnings.simplefilter("ignore", FoldWarning)
+            result = case.solve()
     finally:
         model.set_targets(saved)  # the next design starts from the file's targets
     return {
@@ -154,6 +170,7 @@ def evaluate_design(case_path: str, sample: Sample) -> dict[str, Any]:
         "max_residual": float(result.max_residual),
         "energy": float(result.energy),
         "converged": bool(result.converged),
+        "flipped": np.asarray(result.flipped, dtype=np.int64),
         "seconds": time.perf_counter() - t0,
     }
 
@@ -167,7 +184,7 @@ def _error_path(out: Path, i: int) -> Path:
 
 
 def _write_result(out: Path, i: int, sample: Sample, res: Mapping[str, Any]) -> None:
-    arrays = {"points": res["points"], "D": res["D"]}
+    arrays = {"points": res["points"], "D": res["D"], "flipped": res["flipped"]}
     for what in ("targets", "values", "residuals"):
         for name, val in res[what].items():
             arrays[f"{what}/{name}"] = np.asarray(val)
@@ -217,7 +234,12 @@ def run_batch(
     Raises
     ------
     InputError
-        No samples, or a sample that is not a mapping (named by index).
+        No samples, a sample that is not a mapping (named by index), or a name that every
+        design sets and that is no parameter or quantity of the case (checked before any design
+        runs: each would fail the same way).
+    FileLockedError
+        Another batch is writing into ``out_dir`` (it holds the lock of its ``summary.json``);
+        two batches never mix their results in one directory.
     """
     case_path = Path(case_path).resolve()
     if not case_path.is_file():
@@ -228,8 +250,50 @@ def run_batch(
     for i, s in enumerate(designs):
         if not isinstance(s, Mapping):
             raise InputError(f"design {i} is not a mapping of names to values: {s!r}")
+    _check_names(case_path, designs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    try:  # one batch per directory: its summary's lock, held for the whole run
+        with output_lock(out / "summary.json", timeout=0):
+            return _run_locked(
+                case_path, designs, out, executor, max_workers, max_in_flight, on_result
+            )
+    except FileLockedError as exc:
+        if Path(exc.path).resolve() != (out / "summary.json").resolve() or exc.holder is None:
+            raise
+        raise FileLockedError(
+            out.resolve(),
+            f"is the output directory of a batch already running: {exc.holder}; "
+            "give this batch another directory, or wait for that one to finish",
+            holder=exc.holder,
+        ) from None
+
+
+def _check_names(case_path: Path, designs: list[Sample]) -> None:
+    """Refuse a name that every design gives and the case does not have (a misspelt CSV column):
+    each design would fail the same way.  A bad name in some designs only fails those."""
+    from .case import load_case
+
+    common = set(designs[0]).intersection(*designs[1:])
+    if not common:
+        return
+    case = load_case(case_path)
+    for key in sorted(common):
+        try:
+            case.expand([key])
+        except InputError as exc:
+            raise InputError(f"every design sets {key!r}: {exc}; nothing was run") from None
+
+
+def _run_locked(
+    case_path: Path,
+    designs: list[Sample],
+    out: Path,
+    executor: Any,
+    max_workers: int | None,
+    max_in_flight: int | None,
+    on_result: Callable[[int, dict[str, Any]], None] | None,
+) -> BatchReport:
     report = BatchReport()
     records: dict[int, dict[str, Any]] = {}
     todo = []
@@ -289,5 +353,6 @@ def _finish_one(out: Path, i: int, sample: Sample, fut: Any, report: BatchReport
         "max_residual": res["max_residual"] if math.isfinite(res["max_residual"]) else None,
         "energy": res["energy"] if math.isfinite(res["energy"]) else None,
         "converged": res["converged"],
+        "flipped": len(res["flipped"]),
         "seconds": res["seconds"],
     }

@@ -21,6 +21,7 @@ import numpy as np
 __all__ = [
     "apply_assignments",
     "check_bounds",
+    "check_folds",
     "check_outputs",
     "check_targets_met",
     "emit_json",
@@ -77,8 +78,18 @@ def write_all(writers: Sequence[tuple[Path, Any]]) -> None:
     """Run ``(path, write)`` pairs so that either every output is written or none changes.
 
     Each write is atomic on its own; when a later one fails, the files written before it are
-    removed again, or restored from a hard-link (or copy) backup when they existed before.
+    removed again, or restored from a hard-link (or copy) backup when they existed before.  The
+    locks of all the outputs are held from the first write to the last, so another process
+    writing some of the same files cannot leave a set mixed from two runs.
     """
+    from ..io.locking import output_locks
+
+    writers = [(Path(path), write) for path, write in writers]
+    with output_locks(path for path, _ in writers):
+        _write_all_locked(writers)
+
+
+def _write_all_locked(writers: Sequence[tuple[Path, Any]]) -> None:
     import os
     import secrets
     import shutil
@@ -234,8 +245,74 @@ def solve(case: Any, what: str = "solving") -> Any:
     if prepare is not None:
         with status("building the energy and factorizing the constraint system"):
             prepare()
-    with status(what):
+    import warnings
+
+    from ..errors import FoldWarning
+
+    with status(what), warnings.catch_warnings():
+        warnings.simplefilter("ignore", FoldWarning)  # check_folds reports them
         return case.solve()
+
+
+def _check_outline(points: Any, geometry: Any, allow_folds: bool) -> None:
+    """A closed 2D outline that was simple and now crosses itself is a fold too."""
+    from ..errors import FoldedSurfaceError
+    from ..io.airfoil_dat import first_crossing
+
+    crossing = first_crossing(points)
+    if crossing is None or first_crossing(geometry.points) is not None:
+        return
+    i, j = crossing
+    n = len(points)
+    what = (
+        f"the solved outline crosses itself (segment {i}-{i + 1} crosses segment {j}-{(j + 1) % n})"
+    )
+    if not allow_folds:
+        raise FoldedSurfaceError(
+            f"{what}; nothing written. Change the targets (a thickness or an area below zero?), "
+            "or pass --allow-folds to accept the shape",
+            flipped=[i, j],
+        )
+    stderr_console().print(f"[yellow]folds accepted[/yellow]: {what}", highlight=False)
+
+
+def check_folds(case: Any, result: Any, allow_folds: bool) -> list[int]:
+    """The elements the solve turned over; an error unless ``allow_folds``.
+
+    Returns
+    -------
+    list of int
+        The flipped faces (3D) or segments (2D), ``result.flipped``.
+
+    Raises
+    ------
+    FoldedSurfaceError
+        Some element turned over, or a closed 2D outline now crosses itself, and
+        ``allow_folds`` is false; the message names the elements (the crossing segments).
+    """
+    from ..errors import FoldedSurfaceError
+
+    flipped = [int(i) for i in getattr(result, "flipped", [])]
+    geometry = case.model.geometry
+    if not flipped and geometry.dim == 2 and geometry.closed:
+        _check_outline(result.points, geometry, allow_folds)
+    if not flipped:
+        return []
+    if geometry.faces is not None and geometry.dim == 3:
+        word, total = "face", len(geometry.faces)
+    else:
+        word = "segment"
+        total = geometry.n_points if geometry.closed else geometry.n_points - 1
+    shown = ", ".join(map(str, flipped[:8])) + (", ..." if len(flipped) > 8 else "")
+    what = f"{len(flipped)} of {total} {word}s turned over ({word}s {shown})"
+    if not allow_folds:
+        raise FoldedSurfaceError(
+            f"the solved surface folds onto itself: {what}; nothing written. Change the "
+            "targets, or pass --allow-folds to accept the shape",
+            flipped=flipped,
+        )
+    stderr_console().print(f"[yellow]folds accepted[/yellow]: {what}", markup=True, highlight=False)
+    return flipped
 
 
 def _fmt(values: Sequence[float]) -> str:

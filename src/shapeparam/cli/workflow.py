@@ -18,10 +18,12 @@ import numpy as np
 
 from . import _workflow_support as support
 from .options import (
+    allow_folds_option,
     best_fit_option,
     force_option,
     ignore_bounds_option,
     json_option,
+    option_rules,
     output_option,
     set_option,
 )
@@ -246,9 +248,22 @@ def _print_survey(info: dict) -> None:
     help="Refit tolerance in model units [default: 1e-4 of the model's size].",
 )
 @best_fit_option()
+@allow_folds_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
+@option_rules(
+    exclusive=(("mesh_path", "cad_in"),),
+    together=(("points_in", "points_out"),),
+    requires={
+        "freeze_layers": ("mesh_path",),
+        "allow_inverted": ("mesh_path",),
+        "chunk": ("points_in", "mesh_path"),
+        "cad_method": ("cad_in",),
+        "cad_tolerance": ("cad_in",),
+    },
+    why={"mesh_path": "each one names what --output is"},
+)
 def deform(
     case_file: Path,
     output: Path,
@@ -264,6 +279,7 @@ def deform(
     cad_method: str,
     cad_tolerance: float | None,
     best_fit: bool,
+    allow_folds: bool,
     ignore_bounds: bool,
     force: bool,
     as_json: bool,
@@ -284,8 +300,6 @@ def deform(
         case = support.load(case_file)
         support.apply_assignments(case, assignments)
         support.check_bounds(case, ignore_bounds)
-        if (points_in is None) != (points_out is None):
-            raise click.UsageError("--points and --points-out go together")
         support.check_outputs([output, lattice_out, points_out], case, force)
         if points_out is not None and points_out.suffix.lower() != ".npy":
             raise click.BadParameter("must be a .npy file", param_hint="'--points-out'")
@@ -298,10 +312,9 @@ def deform(
         result = support.solve(case)
         rows = support.parameter_rows(case, result)
         missed = support.check_targets_met(case, rows, best_fit)
+        flipped = support.check_folds(case, result, allow_folds)
         motions = section_motions(case, result.points)  # measured before anything is written
         cad_report = None
-        if cad_in is not None and mesh_path is not None:
-            raise click.UsageError("--cad and --mesh each take --output; give one of them")
         if mesh_path is None and cad_in is None:
             deformed = case.model.deformed_geometry()
             writers = [(output, lambda: write_geometry(output, deformed))]
@@ -349,6 +362,7 @@ def deform(
         "free_sections": motions,
         "targets_met": not missed,
         "missed": [m["name"] for m in missed],
+        "flipped": flipped,
     }
     if quality is not None:
         summary["mesh_quality"] = quality.as_dict()
@@ -498,6 +512,7 @@ def _lattices(model, D):
 )
 @set_option()
 @best_fit_option()
+@allow_folds_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
@@ -507,6 +522,7 @@ def sensitivities(
     params: tuple[str, ...],
     assignments: list,
     best_fit: bool,
+    allow_folds: bool,
     ignore_bounds: bool,
     force: bool,
     as_json: bool,
@@ -532,6 +548,7 @@ def sensitivities(
         support.check_outputs([output], case, force)
         result = support.solve(case)
         support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
+        support.check_folds(case, result, allow_folds)
         try:
             with support.status("sensitivities"):
                 labels, S = case.sensitivities(list(params) or None)
@@ -596,6 +613,7 @@ def sensitivities(
     "(outward positive), the part that changes the shape.",
 )
 @best_fit_option()
+@allow_folds_option()
 @ignore_bounds_option()
 @force_option()
 @json_option()
@@ -608,6 +626,7 @@ def plot(
     sensitivity: str | None,
     normal: bool,
     best_fit: bool,
+    allow_folds: bool,
     ignore_bounds: bool,
     force: bool,
     as_json: bool,
@@ -631,6 +650,7 @@ def plot(
         support.check_outputs([output], case, force)
         result = support.solve(case)
         support.check_targets_met(case, support.parameter_rows(case, result), best_fit)
+        support.check_folds(case, result, allow_folds)
         field, field_label = None, ""
         if normal and sensitivity is None:
             raise click.BadParameter("--normal needs --sensitivity NAME", param_hint="'--normal'")
