@@ -54,9 +54,7 @@ MODULES = _with_examples()
 
 #: examples found stale when every module's examples started running; fix the example (or the
 #: code) and remove the entry — the strict xfail fails as soon as it passes
-STALE = {
-    "shapeparam.lattice.nested": "expects n_control 31, the nested lattice has 19",
-}
+STALE: dict[str, str] = {}
 
 
 def test_the_package_has_examples():

@@ -35,8 +35,8 @@ Examples
 >>> parent = Lattice((0, 0), (4, 2), (5, 3))
 >>> child = Lattice((0.5, 0.5), (1, 1), (4, 4), outside="ignore")
 >>> nested = NestedLattice(parent, [child])
->>> nested.n_control
-31
+>>> nested.n_control  # 5 x 3 parent controls + the child's 2 x 2 interior (its boundary rides)
+19
 """
 
 from __future__ import annotations
