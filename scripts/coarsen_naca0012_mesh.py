@@ -2,7 +2,7 @@
 """Write a coarsened copy of OpenFOAM's tutorial NACA 0012 mesh (a subset of its C-grid lines).
 
     python scripts/coarsen_naca0012_mesh.py OUT_CASE [--n-wall 100 --n-wake 24 --n-normal 27]
-        [--source POLYMESH] [--overwrite]
+        [--source POLYMESH] [--overwrite] [--figure PNG]
 
 The source is the installed tutorial mesh (``openfoam-examples``:
 ``incompressible/adjointOptimisationFoam/resources/meshes/naca0012``) unless ``--source`` names
@@ -27,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n-wake", type=int, default=24, help="cells along the wake, each side")
     ap.add_argument("--n-normal", type=int, default=27, help="cells from wall to farfield")
     ap.add_argument("--overwrite", action="store_true")
+    ap.add_argument("--figure", default=None, help="PNG: the fine and the coarse grid lines")
     a = ap.parse_args(argv)
     try:
         d = write_coarse_tutorial_mesh(
@@ -41,7 +42,39 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     print(d)
+    if a.figure:
+        _figure(a.figure, a.source, d)
     return 0
+
+
+def _figure(png: str, source, coarse_dir) -> None:
+    """The fine and the coarse mesh's front-plane edges near the airfoil, side by side."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    from shapeparam.io.foam import read_polymesh
+    from shapeparam_openfoam.coarsen import _front_quads
+    from shapeparam_openfoam.mesh import tutorial_mesh_dir
+
+    fine = read_polymesh(source or tutorial_mesh_dir())
+    coarse = read_polymesh(coarse_dir)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    for col, (mesh, title) in enumerate(((fine, "tutorial"), (coarse, "coarsened copy"))):
+        quads, _ = _front_quads(mesh)
+        xy = mesh.points[:, :2]
+        segs = xy[quads[:, [0, 1, 1, 2, 2, 3, 3, 0]].reshape(-1, 2)]
+        for row, (xlim, ylim) in enumerate((((-0.3, 1.6), (-0.5, 0.5)), ((-16, 16), (-16, 16)))):
+            ax = axes[row, col]
+            ax.add_collection(LineCollection(segs, linewidths=0.25, colors="k"))
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
+            ax.set_aspect("equal")
+            ax.set_title(f"{title}: {mesh.n_cells} cells" + (" (whole domain)" if row else ""))
+    fig.tight_layout()
+    fig.savefig(png, dpi=130)
 
 
 if __name__ == "__main__":

@@ -71,6 +71,12 @@ class AirfoilMeshParameterization:
         Hold the enclosed area (the 2D volume) at its baseline value inside the
         parameterization.
     energy : str
+    freeze_layers : int
+    volume : {"lattice", "laplace"}
+        How the volume mesh follows the wall: moved by the lattice (default), or by OpenFOAM's
+        ``displacementLaplacian`` from the lattice's wall motion
+        (:func:`.motion.laplacian_points`) — the interior motion OpenFOAM's E-SI
+        sensitivities assume.  The wall, and so the chain, is the same either way.
 
     Attributes
     ----------
@@ -93,7 +99,11 @@ class AirfoilMeshParameterization:
         hold_area: bool = True,
         energy: str = "elastic",
         freeze_layers: int = 2,
+        volume: str = "lattice",
     ) -> None:
+        if volume not in ("lattice", "laplace"):
+            raise InputError(f"`volume` must be 'lattice' or 'laplace', got {volume!r}")
+        self.volume = volume
         self.mesh = mesh
         self.wall_patches = list(wall_patches)
         self.loop = wall_loop(mesh, self.wall_patches)
@@ -166,7 +176,29 @@ class AirfoilMeshParameterization:
         targets = {h: self.baseline[h.name] + xi for h, xi in zip(self.design, x)}
         res = self.model.solve(targets)
         mesh, report = deform_checked(self.md, res.D, allow_inverted=allow_inverted)
+        if self.volume == "laplace":
+            mesh, report = self._laplace(mesh, report, allow_inverted)
         return mesh, res, report
+
+    def _laplace(self, moved: VolumeMesh, report, allow_inverted: bool):
+        """The volume re-moved by OpenFOAM's Laplacian from the lattice's wall motion."""
+        from shapeparam.errors import MeshQualityError
+        from shapeparam.volume.check import QualityReport
+        from shapeparam.volume.quality import mesh_quality
+
+        from .motion import laplacian_points
+
+        pts = laplacian_points(self.mesh, moved.points, self.wall_patches)
+        mesh = self.mesh.with_points(pts)
+        after = mesh_quality(mesh)
+        report = QualityReport(report.before, after, report.fold)
+        if after.n_inverted > report.before.n_inverted and not allow_inverted:
+            raise MeshQualityError(
+                f"the Laplacian volume motion inverts {after.n_inverted - report.before.n_inverted}"
+                f" cell(s) of the {after.n_cells}; nothing was written",
+                report=report,
+            )
+        return mesh, report
 
     def gradient(self, dJ_dx: ArrayLike, surface_points: ArrayLike) -> NDArray:
         """Design gradient ``dJ/dX`` ``(n_design,)`` from wall-point sensitivities.

@@ -52,7 +52,7 @@ def adjoint_solver_name(objective: str) -> str:
 
 
 def _entries(d: Mapping[str, Any], indent: str) -> str:
-    return "".join(f"{indent}{k:<16}{format_value(v)};\n" for k, v in d.items())
+    return "".join(f"{indent}{k:<15} {format_value(v)};\n" for k, v in d.items())
 
 
 def optimisation_dict(
@@ -63,12 +63,16 @@ def optimisation_dict(
     adjoint_iterations: int,
     primal_tolerance: float = 1e-7,
     adjoint_tolerance: float = 1e-7,
+    sensitivity: Mapping[str, Any] | None = None,
+    atc: Mapping[str, Any] | None = None,
 ) -> str:
     """``system/optimisationDict`` for one primal solve and one adjoint solve per objective.
 
     The sensitivities are ``surfacePoints`` with ``includeSurfaceArea true``: OpenFOAM's
     default divides each point's derivative by the wall area around the point (a density);
-    with the area included ``pointSensNormal`` is ``dJ/dx_p · n_p`` itself.
+    with the area included ``pointSensNormal`` is ``dJ/dx_p · n_p`` itself.  With
+    ``writeAllSurfaceFiles true`` (the default here) OpenFOAM also writes the whole vector
+    ``pointSensVec`` = ``dJ/dx_p``, tangential part included.
 
     Parameters
     ----------
@@ -79,7 +83,20 @@ def optimisation_dict(
         Patches whose point sensitivities are written (``surfacePoints``).
     primal_iterations, adjoint_iterations : int
         SIMPLE iteration budgets (each stops early at its residual target).
+    primal_tolerance, adjoint_tolerance : float
+        Residual targets.
+    sensitivity : dict, optional
+        Entries added to (or overriding) the ``sensitivities`` dictionary, e.g.
+        ``{"includeMeshMovement": False}`` for the plain surface-integral (SI) form instead of
+        the default E-SI, whose adjoint grid-displacement equation accounts for the motion of
+        the volume mesh.
+    atc : dict, optional
+        Entries of each adjoint solver's ``ATCModel`` dictionary (default ``ATCModel
+        standard``), e.g. ``{"extraConvection": 1}``: extra implicit convection, subtracted
+        explicitly, which steadies the iterations without changing the converged adjoint.
     """
+    sens = {"includeSurfaceArea": True, "writeAllSurfaceFiles": True, **dict(sensitivity or {})}
+    atc_entries = {"ATCModel": "standard", **dict(atc or {})}
     solvers = []
     for name, spec in objectives.items():
         entries = {"weight": 1.0, **spec}
@@ -101,8 +118,7 @@ def optimisation_dict(
                 }}
                 ATCModel
                 {{
-                    ATCModel        standard;
-                }}
+{_entries(atc_entries, " " * 20)}                }}
                 solutionControls
                 {{
                     nIters {int(adjoint_iterations)};
@@ -155,9 +171,9 @@ optimisation
     {{
         type            surfacePoints;
         patches         {patches};
-        // the derivative for each point (not divided by its share of the wall area)
-        includeSurfaceArea true;
-    }}
+        // includeSurfaceArea: the derivative for each point (not divided by its share of
+        // the wall area); writeAllSurfaceFiles: pointSensVec, the whole vector, too
+{_entries(sens, " " * 8)}    }}
 }}
 """
     )

@@ -30,6 +30,7 @@ __all__ = [
     "read_force_coefficients",
     "read_objective",
     "read_point_scalar",
+    "read_point_vector",
 ]
 
 
@@ -94,7 +95,20 @@ def read_force_coefficients(
 
 
 def read_point_scalar(case: Path, pattern: str) -> tuple[str, NDArray]:
-    """A point scalar field from the last time directory whose name starts with ``pattern``."""
+    """A point scalar field ``(n,)`` from the last time directory whose name starts with
+    ``pattern``."""
+    name, vals = _read_point_field(case, pattern, "scalar")
+    return name, vals
+
+
+def read_point_vector(case: Path, pattern: str) -> tuple[str, NDArray]:
+    """A point vector field ``(n, 3)`` from the last time directory whose name starts with
+    ``pattern`` (e.g. ``pointSensVec<adjoint solver>``)."""
+    name, vals = _read_point_field(case, pattern, "vector")
+    return name, vals
+
+
+def _read_point_field(case: Path, pattern: str, kind: str) -> tuple[str, NDArray]:
     t = latest_time(case)
     cands = sorted(p for p in t.iterdir() if p.name.startswith(pattern))
     if not cands:
@@ -107,14 +121,26 @@ def read_point_scalar(case: Path, pattern: str) -> tuple[str, NDArray]:
         import gzip
 
         data = gzip.decompress(data)
-    m = re.search(rb"internalField\s+nonuniform\s+List<scalar>\s*(\d+)\s*\(", data)
+    m = re.search(rb"internalField\s+nonuniform\s+List<" + kind.encode() + rb">\s*(\d+)\s*\(", data)
     if m is None:
-        raise FlowSolverError(f"cannot read {path}: no nonuniform internalField", run_dir=case)
+        raise FlowSolverError(
+            f"cannot read {path}: no nonuniform List<{kind}> internalField", run_dir=case
+        )
     n = int(m.group(1))
-    end = data.index(b")", m.end())
-    vals = np.array(data[m.end() : end].split(), dtype=float)
-    if vals.size != n:
-        raise FlowSolverError(f"{path}: {vals.size} values for {n} points", run_dir=case)
+    if kind == "scalar":
+        end = data.index(b")", m.end())
+        vals = np.array(data[m.end() : end].split(), dtype=float)
+        size = vals.size
+    else:
+        end = data.index(b")\n)", m.end()) + 1
+        vals = np.array(data[m.end() : end].replace(b"(", b" ").replace(b")", b" ").split())
+        vals = vals.astype(float)
+        size = vals.size // 3
+        if vals.size % 3:
+            raise FlowSolverError(f"{path}: a vector with fewer than 3 components", run_dir=case)
+        vals = vals.reshape(-1, 3)
+    if size != n:
+        raise FlowSolverError(f"{path}: {size} values for {n} points", run_dir=case)
     return path.name.split(".")[0], vals
 
 

@@ -70,6 +70,15 @@ class OpenFOAMSolver(FlowSolver):
         Residual target of the adjoint solves (default ``tolerance``).
     timeout : float, optional
         Seconds before a run is abandoned.
+    sensitivity : dict, optional
+        Extra entries of OpenFOAM's ``sensitivities`` dictionary (see
+        :func:`.dicts.optimisation_dict`).
+    atc : dict, optional
+        Entries of the adjoint solvers' ``ATCModel`` dictionary (see
+        :func:`.dicts.optimisation_dict`).
+    normal_only : bool
+        Use only the normal part ``s_p n_p`` of the wall-point sensitivities
+        (``pointSensNormal``, default) instead of the whole vector ``pointSensVec``.
     """
 
     name: ClassVar[str] = "openfoam"
@@ -90,6 +99,9 @@ class OpenFOAMSolver(FlowSolver):
         tolerance: float = 1e-7,
         adjoint_tolerance: float | None = None,
         timeout: float | None = None,
+        sensitivity: Mapping[str, Any] | None = None,
+        atc: Mapping[str, Any] | None = None,
+        normal_only: bool = True,
     ) -> None:
         self.template = Path(template)
         for sub in ("0", "constant", "system"):
@@ -108,6 +120,9 @@ class OpenFOAMSolver(FlowSolver):
             tolerance if adjoint_tolerance is None else adjoint_tolerance
         )
         self.timeout = timeout
+        self.sensitivity = dict(sensitivity or {})
+        self.atc = dict(atc or {})
+        self.normal_only = bool(normal_only)
         self._baseline: VolumeMesh | None = None
 
     # ------------------------------------------------------------------ availability
@@ -183,6 +198,10 @@ class OpenFOAMSolver(FlowSolver):
             "primal_iterations": n_primal,
             "adjoint_iterations": n_adjoint if adjoint else 1,
             "tolerance": self.tolerance,
+            "adjoint_tolerance": self.adjoint_tolerance,
+            "sensitivity": self.sensitivity,
+            "atc": self.atc,
+            "normal_only": self.normal_only,
             "template": str(self.template),
             "mesh": str(self.mesh_dir),
         }
@@ -207,6 +226,8 @@ class OpenFOAMSolver(FlowSolver):
                 adjoint_iterations=spec["adjoint_iterations"],
                 primal_tolerance=self.tolerance,
                 adjoint_tolerance=self.adjoint_tolerance,
+                sensitivity=self.sensitivity,
+                atc=self.atc,
             )
         )
         control = run_dir / "system" / "controlDict"
@@ -280,16 +301,18 @@ class OpenFOAMSolver(FlowSolver):
             mesh = read_polymesh(case)
             surface, normals = results.point_normals(mesh, self.wall_patches)
             for name in self.objectives:
-                _, s = results.read_point_scalar(
-                    case, f"pointSensNormal{dicts.adjoint_solver_name(name)}"
-                )
+                adj = dicts.adjoint_solver_name(name)
+                if self.normal_only:
+                    _, s = results.read_point_scalar(case, f"pointSensNormal{adj}")
+                else:
+                    _, s = results.read_point_vector(case, f"pointSensVec{adj}")
                 if s.shape[0] != mesh.n_points:
                     raise FlowSolverError(
                         f"sensitivity of {name!r} has {s.shape[0]} values for "
                         f"{mesh.n_points} points",
                         run_dir=case,
                     )
-                sens[name] = s[surface, None] * normals
+                sens[name] = s[surface, None] * normals if self.normal_only else s[surface]
         converged = (
             bool(primal[1])
             and all(
