@@ -1,4 +1,4 @@
-"""SU2 native volume meshes (``.su2``, ASCII, single zone): reader and writer.
+"""SU2 native volume meshes (``.su2``, ASCII): reader and writer, one zone or several.
 
 The format, as SU2 reads it (sections found by keyword, ``%`` starts a comment)::
 
@@ -19,10 +19,16 @@ Element types: line 3, triangle 5, quad 9, tetrahedron 10, hexahedron 12, prism 
 pyramid 14.  :func:`write_su2` of a mesh read from a file reproduces that file byte for byte
 except the coordinates of the point lines (trailing point indices, comments and line endings
 kept); a mesh built in memory is written in SU2's canonical layout.
+
+A multi-zone file starts with ``NZONE= n`` and holds ``IZONE= 1`` ... ``IZONE= n`` sections, each
+a mesh as above (``NDIME`` may be given once before the first): :func:`read_su2_zones` and
+:func:`write_su2_zones` read and write it (a rewrite again changes the coordinates only);
+:func:`read_su2` refuses it, pointing there.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 from pathlib import Path
 
@@ -32,7 +38,7 @@ from ..errors import FileFormatError, InputError
 from .atomic import atomic_write
 from .volume_mesh import CELL_CORNERS, VTK_IDS, CellBlock, VolumeMesh, blocks_from
 
-__all__ = ["read_su2", "write_su2"]
+__all__ = ["read_su2", "read_su2_zones", "write_su2", "write_su2_zones"]
 
 PathLike = str | os.PathLike[str]
 _TYPE_OF_ID = {v: k for k, v in VTK_IDS.items()}
@@ -138,25 +144,114 @@ def read_su2(path: PathLike) -> VolumeMesh:
         the section (the message names the line).
     """
     p = Path(path)
+    data, lines = _read_lines(p)
+    starts, n_zones = _zones(p, lines)
+    if n_zones > 1:
+        raise FileFormatError(
+            p,
+            f"a multi-zone SU2 mesh (NZONE= {n_zones}): read it with read_su2_zones",
+            line=starts[0] + 1 if starts else None,
+        )
+    return _parse(p, data, lines, 0, len(lines))
+
+
+def read_su2_zones(path: PathLike) -> list[VolumeMesh]:
+    """Read every zone of an ASCII SU2 mesh (``NZONE= n``, then ``IZONE= 1`` ... sections).
+
+    A single-zone file gives a list of one mesh.  Each zone's ``extra`` records its zone number
+    and point lines, so that :func:`write_su2_zones` reproduces the file except the
+    coordinates.
+
+    Raises
+    ------
+    FileFormatError
+        ``NZONE`` disagrees with the ``IZONE`` sections, zones out of order, or any error of
+        :func:`read_su2` inside a zone (the line is the file's).
+    """
+    p = Path(path)
+    data, lines = _read_lines(p)
+    starts, n_zones = _zones(p, lines)
+    if n_zones <= 1 and not starts:
+        return [_parse(p, data, lines, 0, len(lines))]
+    head = _preamble_ndime(p, lines, starts[0])
+    bounds = [*starts, len(lines)]
+    return [
+        _parse(p, data, lines, lo + 1, hi, zone=k, ndime=head)
+        for k, (lo, hi) in enumerate(itertools.pairwise(bounds))
+    ]
+
+
+def _read_lines(p: Path) -> tuple[bytes, list[bytes]]:
     try:
         data = p.read_bytes()
     except OSError as exc:
         raise FileFormatError(p, f"cannot read: {exc.strerror or exc}") from exc
-    lines = data.splitlines(keepends=True)
-    ndime = None
+    return data, data.splitlines(keepends=True)
+
+
+def _zones(p: Path, lines: list[bytes]) -> tuple[list[int], int]:
+    """Line indices of the ``IZONE=`` keywords and the ``NZONE`` count (1 if absent)."""
+    n_zones, starts, at = 1, [], None
+    for i, line in enumerate(lines):
+        kw = _keyword(line)
+        if kw is None:
+            continue
+        if kw[0] == "NZONE":
+            n_zones, at = _count(p, kw[1], "NZONE", i + 1), i + 1
+        elif kw[0] == "IZONE":
+            k = _count(p, kw[1], "IZONE", i + 1)
+            if k != len(starts) + 1:
+                raise FileFormatError(
+                    p, f"IZONE= {k} where zone {len(starts) + 1} was expected", line=i + 1
+                )
+            starts.append(i)
+    if starts and len(starts) != n_zones:
+        raise FileFormatError(
+            p,
+            f"multi-zone: NZONE= {n_zones} but {len(starts)} IZONE= sections (truncated?)",
+            line=at,
+        )
+    if n_zones > 1 and not starts:
+        raise FileFormatError(p, f"multi-zone: NZONE= {n_zones} but no IZONE= sections", line=at)
+    return starts, n_zones
+
+
+def _preamble_ndime(p: Path, lines: list[bytes], end: int) -> int | None:
+    """An ``NDIME`` given once before the first zone (zones may then omit theirs)."""
+    for i in range(end):
+        kw = _keyword(lines[i])
+        if kw is not None and kw[0] == "NDIME":
+            return _count(p, kw[1], "NDIME", i + 1)
+    return None
+
+
+def _parse(
+    p: Path,
+    data: bytes,
+    lines: list[bytes],
+    lo: int,
+    hi: int,
+    *,
+    zone: int | None = None,
+    ndime: int | None = None,
+) -> VolumeMesh:
+    """The mesh in ``lines[lo:hi]`` (one zone, or the whole single-zone file)."""
+    where = "" if zone is None else f"zone {zone + 1}: "
     cells: tuple[CellBlock, ...] = ()
     points = None
     point_lines: list[int] = []
     markers: dict[str, tuple[CellBlock, ...]] = {}
     seen: set[str] = set()
-    i = 0
-    while i < len(lines):
+    if ndime is not None:
+        seen.add("NDIME")
+    i = lo
+    while i < hi:
         kw = _keyword(lines[i])
         if kw is None:
             if _strip(lines[i]):
                 raise FileFormatError(
                     p,
-                    f"unexpected line {_strip(lines[i]).decode(errors='replace')[:40]!r} "
+                    f"{where}unexpected line {_strip(lines[i]).decode(errors='replace')[:40]!r} "
                     "outside any section",
                     line=i + 1,
                 )
@@ -165,8 +260,6 @@ def read_su2(path: PathLike) -> VolumeMesh:
         key, value = kw
         lineno = i + 1
         i += 1
-        if key == "NZONE" and _count(p, value, key, lineno) > 1:
-            raise FileFormatError(p, "multi-zone SU2 meshes are not supported", line=lineno)
         if key in ("NZONE", "IZONE"):
             continue
         if key == "NDIME":
@@ -204,23 +297,23 @@ def read_su2(path: PathLike) -> VolumeMesh:
         elif key == "NMARK":
             n_mark = _count(p, value, key, lineno)
             for _ in range(n_mark):
-                while i < len(lines) and not _strip(lines[i]):
+                while i < hi and not _strip(lines[i]):
                     i += 1
-                tag = _keyword(lines[i]) if i < len(lines) else None
+                tag = _keyword(lines[i]) if i < hi else None
                 if tag is None or tag[0] != "MARKER_TAG":
                     raise FileFormatError(
                         p,
                         f"NMARK= {n_mark}: expected MARKER_TAG= after {len(markers)} markers",
-                        line=min(i + 1, len(lines)),
+                        line=min(i + 1, hi),
                     )
                 name = tag[1]
                 i += 1
-                while i < len(lines) and not _strip(lines[i]):
+                while i < hi and not _strip(lines[i]):
                     i += 1
-                elems = _keyword(lines[i]) if i < len(lines) else None
+                elems = _keyword(lines[i]) if i < hi else None
                 if elems is None or elems[0] != "MARKER_ELEMS":
                     raise FileFormatError(
-                        p, f"marker {name!r}: expected MARKER_ELEMS=", line=min(i + 1, len(lines))
+                        p, f"marker {name!r}: expected MARKER_ELEMS=", line=min(i + 1, hi)
                     )
                 m = _count(p, elems[1], "MARKER_ELEMS", i + 1)
                 idx, i = _data_lines(p, lines, i + 1, m, f"marker {name!r}")
@@ -231,7 +324,7 @@ def read_su2(path: PathLike) -> VolumeMesh:
         seen.add(key)
     for key in ("NDIME", "NELEM", "NPOIN"):
         if key not in seen:
-            raise FileFormatError(p, f"no {key}= section (not an SU2 mesh, or truncated)")
+            raise FileFormatError(p, f"{where}no {key}= section (not an SU2 mesh, or truncated)")
     try:
         return VolumeMesh(
             points,
@@ -239,10 +332,15 @@ def read_su2(path: PathLike) -> VolumeMesh:
             markers,
             source=p,
             format="su2",
-            extra={"point_lines": point_lines, "n_lines": len(lines), "size": len(data)},
+            extra={
+                "point_lines": point_lines,
+                "n_lines": len(lines),
+                "size": len(data),
+                "zone": zone,
+            },
         )
     except InputError as exc:  # an element refers to a missing point
-        raise FileFormatError(p, str(exc)) from None
+        raise FileFormatError(p, f"{where}{exc}") from None
 
 
 def _fmt(row: np.ndarray) -> bytes:
@@ -281,7 +379,50 @@ def write_su2(path: PathLike, mesh: VolumeMesh, *, overwrite: bool = False) -> P
     return out
 
 
-def _rewrite_source(mesh: VolumeMesh) -> bytes:
+def write_su2_zones(path: PathLike, zones: list[VolumeMesh], *, overwrite: bool = False) -> Path:
+    """Write several zones as one multi-zone SU2 file (``NZONE= n``, ``IZONE= k`` sections).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    zones : list of VolumeMesh
+        All the zones of one file read by :func:`read_su2_zones` (then only their coordinates
+        change, byte for byte otherwise), or meshes built in memory (canonical layout).
+    overwrite : bool
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    out = Path(path)
+    if not zones:
+        raise InputError("`zones` must hold at least one mesh")
+    for k, z in enumerate(zones):
+        if z.topology is not None:
+            raise FileFormatError(
+                out, f"zone {k + 1} is an OpenFOAM polyhedral mesh; it cannot be written as SU2"
+            )
+    sources = {None if z.source is None else Path(z.source) for z in zones}
+    from_file = all(z.format == "su2" and z.source is not None for z in zones)
+    if (
+        from_file
+        and len(sources) == 1
+        and [z.extra.get("zone") for z in zones] == list(range(len(zones)))
+    ):
+        body = _rewrite_source(*zones)
+    else:
+        parts = [f"NZONE= {len(zones)}\n".encode()]
+        for k, z in enumerate(zones):
+            parts.append(f"IZONE= {k + 1}\n".encode())
+            parts.append(_canonical(z))
+        body = b"".join(parts)
+    with atomic_write(out, mode="wb", overwrite=overwrite) as fh:
+        fh.write(body)
+    return out
+
+
+def _rewrite_source(*meshes: VolumeMesh) -> bytes:
+    mesh = meshes[0]
     src = Path(mesh.source)
     try:
         data = src.read_bytes()
@@ -290,9 +431,16 @@ def _rewrite_source(mesh: VolumeMesh) -> bytes:
             src, f"cannot re-read the source mesh: {exc.strerror or exc}"
         ) from exc
     lines = data.splitlines(keepends=True)
-    point_lines = mesh.extra["point_lines"]
     if len(lines) != mesh.extra["n_lines"] or len(data) != mesh.extra["size"]:
         raise FileFormatError(src, "the source mesh changed since it was read; read it again")
+    for m in meshes:
+        _rewrite_points(lines, m)
+    return b"".join(lines)
+
+
+def _rewrite_points(lines: list[bytes], mesh: VolumeMesh) -> None:
+    """Replace the coordinates on ``mesh``'s point lines of its source file, in place."""
+    point_lines = mesh.extra["point_lines"]
     d = mesh.dim
     for r, li in enumerate(point_lines):
         line = lines[li]
@@ -303,7 +451,6 @@ def _rewrite_source(mesh: VolumeMesh) -> bytes:
         rest = b"\t".join(tok[d:])
         new = _fmt(mesh.points[r]) + (b"\t" + rest if rest else b"")
         lines[li] = new + (pct + comment if pct else b"") + ending
-    return b"".join(lines)
 
 
 def _canonical(mesh: VolumeMesh) -> bytes:
