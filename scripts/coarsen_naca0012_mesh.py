@@ -74,7 +74,7 @@ def _figure(png: str, source, coarse_dir) -> None:
             ax.set_aspect("equal")
             ax.set_title(f"{title}: {mesh.n_cells} cells" + (" (whole domain)" if row else ""))
     fig.tight_layout()
-    fig.savefig(png, dpi=130)
+    fig.savefig(png, dpi=90)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,11 @@
 * point sensitivities: the ``pointScalarField`` ``pointSensNormal<adjoint solver>…`` in the
   last time directory — with ``includeSurfaceArea true`` (see :mod:`.dicts`) the derivative
   :math:`s_p = \\partial J / \\partial x_p \\cdot n_p` for a normal displacement of each wall
-  point — turned into vectors ``dJ/dx_p = s_p n_p`` with the wall's unit point normals (the
-  tangential part, which OpenFOAM does not write, is left out).
+  point — turned into vectors ``dJ/dx_p = s_p n_p`` with the wall's unit point normals.  The
+  whole vector ``pointSensVec…`` (written with ``writeAllSurfaceFiles true``) can be read with
+  :func:`read_point_vector`; its tangential part is not a derivative of the objective (measured:
+  the chained gradient with it is 30-70 % off, docs/openfoam.md), so the normal part is the
+  default.
 """
 
 from __future__ import annotations
