@@ -238,3 +238,22 @@ def test_bspline_uniform_blending_is_su2s_open_uniform_bspline(tmp_path):
         ]
         ref[n] = np.einsum("a,b,c,abcx->x", *Ns, grid)
     assert np.abs(lat.evaluate(u) - ref).max() <= 1e-12 * lat.size
+
+
+@pytest.mark.parametrize(
+    "path", [DATA / "wedge" / "mesh_wedge_inv_FFD.su2", DATA / "venturi" / "mesh_out.su2"]
+)
+def test_meshes_with_an_ffd_section_read_as_volume_meshes(path, tmp_path):
+    """SU2_DEF's meshes carry their FFD box (and periodic data) after the markers: the volume
+    reader skips those rows, and a rewrite keeps them byte for byte."""
+    from shapeparam.io.su2 import read_su2, write_su2
+
+    mesh = read_su2(path)
+    pts, _ = mesh_points_and_marker(path, next(iter(mesh.markers)))
+    np.testing.assert_array_equal(mesh.points, pts)
+    moved = mesh.with_points(mesh.points + 1e-3)
+    out = write_su2(tmp_path / "moved.su2", moved)
+    before, after = path.read_bytes(), out.read_bytes()
+    tail = before.index(b"FFD_NBOX=")
+    assert after[after.index(b"FFD_NBOX=") :] == before[tail:]
+    np.testing.assert_allclose(read_su2(out).points, pts + 1e-3, rtol=0, atol=1e-15)

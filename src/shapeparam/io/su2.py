@@ -181,6 +181,11 @@ def read_su2_zones(path: PathLike) -> list[VolumeMesh]:
     ]
 
 
+#: sections SU2 writes after the mesh whose data rows are not geometry (the FFD box that SU2_DEF
+#: embeds, periodic transforms); their rows are skipped, and kept as they are on a rewrite
+_DATA_SECTIONS = ("FFD_", "NPERIODIC", "PERIODIC_INDEX")
+
+
 def _read_lines(p: Path) -> tuple[bytes, list[bytes]]:
     try:
         data = p.read_bytes()
@@ -320,7 +325,11 @@ def _parse(
                 allowed = ("line",) if ndime == 2 else ("triangle", "quad")
                 markers[name] = _elements(p, lines, idx, f"marker {name!r}", allowed)
         else:
-            continue  # other keywords (e.g. NPERIODIC) carry no geometry
+            if key.startswith(_DATA_SECTIONS):
+                # an FFD box or periodic transform: its rows carry no geometry of the mesh
+                while i < hi and _keyword(lines[i]) is None:
+                    i += 1
+            continue  # other keywords carry no geometry
         seen.add(key)
     for key in ("NDIME", "NELEM", "NPOIN"):
         if key not in seen:
