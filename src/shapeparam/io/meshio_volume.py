@@ -4,7 +4,9 @@ Volume cells (tetrahedra, hexahedra, prisms, pyramids — or triangles and quads
 become :attr:`VolumeMesh.cells`; lower-dimensional cells are boundary elements, grouped into
 markers by 0/1 cell-data arrays ``marker:NAME`` (as :func:`write_meshio_volume` writes them,
 one per marker, which ParaView shows by name) or else into one marker ``"boundary"``.  CGNS goes
-through meshio's HDF5 reader and writer (``h5py``): points and cells only, so markers are not kept in a CGNS file.
+through meshio's HDF5 reader and writer (``h5py``): points and cells only — markers are not read
+from a CGNS file, and a mesh with markers is refused for CGNS output rather than written without
+them.
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ def write_meshio_volume(path: PathLike, mesh: VolumeMesh, *, overwrite: bool = F
     Raises
     ------
     FileFormatError
-        The mesh has OpenFOAM polyhedra, or meshio failed to write it.
+        The mesh has OpenFOAM polyhedra, markers for a CGNS file (they would be lost), or meshio
+        failed to write it.
     """
     out = Path(path)
     if mesh.topology is not None:
@@ -104,6 +107,13 @@ def write_meshio_volume(path: PathLike, mesh: VolumeMesh, *, overwrite: bool = F
     owner = [-1] * len(blocks)  # marker index of each block (-1: volume cells)
     names = list(mesh.markers)
     is_cgns = out.suffix.lower() == ".cgns"
+    if is_cgns and names:
+        raise FileFormatError(
+            out,
+            f"CGNS is written without boundary markers here, and this mesh has {len(names)} "
+            f"({', '.join(names[:4])}{', ...' if len(names) > 4 else ''}); write .su2, .vtu or "
+            "an OpenFOAM case to keep them",
+        )
     if not is_cgns:
         for mid, name in enumerate(names):
             for b in mesh.markers[name]:
