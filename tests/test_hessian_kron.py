@@ -33,22 +33,24 @@ def test_volume_kron_terms_assemble_to_the_hessian(seed, weight):
     np.testing.assert_allclose(X + X.T, H, rtol=0, atol=1e-15 * max(1.0, abs(weight)))
 
 
-def volume_model(g: Geometry) -> tuple[sp.ShapeModel, dict]:
-    model = sp.ShapeModel(g, sp.Lattice.around(g, shape=(4, 4, 4)), energy="elastic")
+def volume_model(g: Geometry, shape=(4, 4, 4)) -> tuple[sp.ShapeModel, dict]:
+    model = sp.ShapeModel(g, sp.Lattice.around(g, shape=shape), energy="elastic")
     model.add(EnclosedVolume.of(g), name="volume")
     nose = model.add(sp.PilotPoint(g.nearest((1, 0, 0))), name="nose")
     top = model.add(sp.PilotPoint(g.nearest((0, 0, 0.3)), components="z"), name="top")
     return model, {nose: [1.2, 0.0, 0.05], top: 0.36}
 
 
-def test_newton_through_kron_terms_equals_the_block_projection(monkeypatch):
-    """Same solve and same exact gain (1e-12) with and without the Kronecker path."""
+@pytest.mark.parametrize("shape", [(4, 4, 4), (5, 5, 5), (6, 4, 5)])
+def test_newton_through_kron_terms_equals_the_block_projection(monkeypatch, shape):
+    """Same solve and same exact gain (1e-12) with and without the Kronecker path, on lattices
+    of one and of several cell windows."""
     g = body()
     out = {}
     for path in ("kron", "blocks"):
         if path == "blocks":
             monkeypatch.setattr(EnclosedVolume, "hessian_kron", lambda self, P, w: None)
-        model, targets = volume_model(g)
+        model, targets = volume_model(g, shape)
         res = model.solve(targets)
         out[path] = (res.points, model.gain())
     np.testing.assert_allclose(out["kron"][0], out["blocks"][0], rtol=0, atol=1e-12)
