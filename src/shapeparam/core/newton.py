@@ -213,8 +213,11 @@ class NewtonKKT:
     ARMIJO = 1e-4
     MIN_STEP = 1e-8
     MAX_CORRECTIONS = 4
-    #: reuse a scalar parameter's curvature while its vertices move less than this (× size)
-    REUSE = 1e-6
+    #: reuse a scalar parameter's projected curvature while its vertices move less than this
+    #: (× size): the Hessian's error is then of the order of the last step, so the iteration
+    #: stays superlinear (a chord step near the solution), and a 200K-vertex volume solve skips
+    #: one of its four curvature projections (measured 6.5–8 s -> 5.7 s at load 1)
+    REUSE = 1e-3
     #: ... and for the sensitivities, which must be exact at the solution
     REUSE_EXACT = 1e-10
     #: damping ``τ`` of the Newton model, relative to the largest entry of K
