@@ -159,3 +159,82 @@ def test_upper_triangle_equals_scipy_triu(n, density, seed):
     np.testing.assert_array_equal(indptr, ref.indptr)
     np.testing.assert_array_equal(indices, ref.indices)
     np.testing.assert_array_equal(data, ref.data)
+
+
+def pilot_rows(lat, n_pilots, seed=0):
+    """``J`` ``(d · n_pilots, N)``: the rows that move ``n_pilots`` random points of the lattice."""
+    pts = np.random.default_rng(seed).uniform(-0.9, 0.9, size=(n_pilots, lat.dim))
+    W = sps.csr_array(lat.embed(pts).rows(np.arange(n_pilots)))
+    return sps.csr_array(sps.kron(W, sps.identity(lat.dim), format="csr"))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(
+    ("shape", "energy", "n_pilots"), [((6, 5, 4), "elastic", 7), ((9, 7), "laplacian", 5)]
+)
+def test_augmented_solves_equal_a_dense_solve_of_the_formed_matrix(
+    backend, shape, energy, n_pilots
+):
+    """``factor_augmented`` solves with ``K + ρJᵀJ``, where ``K`` alone is singular."""
+    from shapeparam.core.spd import factor_augmented
+
+    K, lat = lattice_energy(shape, energy)
+    J = pilot_rows(lat, n_pilots)
+    rho = 3.7
+    M = (K + rho * (J.T @ J)).toarray()
+    B = np.random.default_rng(5).normal(size=(K.shape[0], 4))
+    fac = factor_augmented(K, J, rho, ordering=lat.dof_ordering(), backend=backend)
+    assert fac.backend == backend
+    if backend == "pardiso":  # the quasi-definite [[K, Jᵀ], [J, -I/ρ]], not the formed M
+        assert type(fac).__name__ == "AugmentedPardisoFactor"
+    ref = np.linalg.solve(M, B)
+    tol = 1e-10 * np.abs(ref).max()
+    np.testing.assert_allclose(fac.solve(B), ref, rtol=0, atol=tol)
+    np.testing.assert_allclose(fac.solve(B, refine=False), ref, rtol=0, atol=tol)
+    out = np.full((K.shape[0], 7), 7.0, order="F")
+    fac.solve_into(np.asfortranarray(B[:, :3]), out[:, 2:5], refine=False)
+    np.testing.assert_allclose(out[:, 2:5], ref[:, :3], rtol=0, atol=tol)
+    assert (out[:, [0, 1, 5, 6]] == 7.0).all()
+
+
+def test_augmented_upper_triangle_is_that_of_the_assembled_block_matrix():
+    from shapeparam.core.spd import _augmented_upper
+
+    K, lat = lattice_energy((4, 3, 3))
+    J = pilot_rows(lat, 3)
+    J.data[::5] = 0.0  # explicit zeros are kept as given
+    data, indptr, indices = _augmented_upper(K, J, 2.5)
+    m = J.shape[0]
+    A = sps.bmat([[K, J.T], [J, -sps.identity(m) / 2.5]], format="csr")
+    up = sps.csr_array((data, indices, indptr), shape=A.shape)
+    assert np.array_equal((up - sps.triu(A)).toarray(), np.zeros(A.shape))
+    for i in range(A.shape[0]):  # sorted rows, the diagonal first
+        row = indices[indptr[i] : indptr[i + 1]]
+        assert row[0] == i and np.all(np.diff(row) > 0)
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="pypardiso/MKL not installed (extra [pardiso])")
+def test_a_perturbed_pivot_falls_back_to_the_cholesky_of_the_formed_matrix(monkeypatch):
+    """Should PARDISO's LDLᵀ of the quasi-definite matrix perturb a pivot, ``M`` is formed and
+    factorized by Cholesky instead — with the same solutions."""
+    import shapeparam.core.spd as spd
+
+    K, lat = lattice_energy((5, 4, 4))
+    J = pilot_rows(lat, 6)
+    B = np.random.default_rng(6).normal(size=(K.shape[0], 2))
+    ref = np.linalg.solve((K + 2.0 * (J.T @ J)).toarray(), B)
+    monkeypatch.setattr(spd._Pardiso, "perturbed", property(lambda self: 1))
+    fac = spd.factor_augmented(K, J, 2.0, backend="pardiso")
+    assert type(fac).__name__ == "PardisoFactor"
+    np.testing.assert_allclose(fac.solve(B), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rows_that_leave_the_null_space_free_are_not_definite(backend):
+    """A Laplacian does not see translations; rows on ``x`` alone leave ``y`` and ``z`` free."""
+    from shapeparam.core.spd import factor_augmented
+
+    K, lat = lattice_energy((5, 4, 4), "laplacian")
+    J = sps.csr_array(pilot_rows(lat, 4)[::3])
+    with pytest.raises(NotDefinite, match="singular|failed"):
+        factor_augmented(K, J, 1.0, ordering=lat.dof_ordering(), backend=backend)

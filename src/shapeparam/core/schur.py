@@ -30,9 +30,11 @@ solved without iterative refinement (a third of the cost): ``S`` is formed from 
 so ``J Δ = S S⁻¹ r`` is met to rounding whatever ``Y``'s error, which only moves ``Δ`` off the
 energy minimum by as much (relative residual ~1e-12).
 
-The sparse factorization is :func:`~shapeparam.core.spd.factor_spd`: MKL PARDISO's Cholesky
-where installed, SuperLU in symmetric mode otherwise (ordered by the deformer's fill-reducing
-``ordering``, e.g. nested dissection of a lattice).  A (near-)singular ``M`` (parameters that
+The sparse factorization is :func:`~shapeparam.core.spd.factor_augmented`: MKL PARDISO's
+``LDLᵀ`` of the quasi-definite ``[[K, Jᵀ], [J, -I/ρ]]`` where installed (``M`` is never formed,
+and its factor is much sparser: ``JᵀJ`` would couple whole B-spline windows), SuperLU in
+symmetric mode on ``M`` otherwise (ordered by the deformer's fill-reducing ``ordering``, e.g.
+nested dissection of a lattice).  A (near-)singular ``M`` (parameters that
 do not fix the energy's null space) is reported by :class:`NotDefinite` so that the caller can
 fall back to the general saddle-point LU.
 """
@@ -46,7 +48,7 @@ from numpy.typing import NDArray
 
 from .kkt import KKTFactorization
 from .rowspace import _row_space, well_conditioned
-from .spd import NotDefinite, factor_spd
+from .spd import NotDefinite, factor_augmented
 
 __all__ = ["NotDefinite", "SchurKKT"]
 
@@ -72,7 +74,7 @@ class SchurKKT(KKTFactorization):
         Fill-reducing permutation of the unknowns for SuperLU (a deformer's
         :meth:`~shapeparam.core.deformer.Deformer.dof_ordering`).
     backend : {"auto", "pardiso", "superlu"}
-        The sparse factorization (:func:`~shapeparam.core.spd.factor_spd`).
+        The sparse factorization (:func:`~shapeparam.core.spd.factor_augmented`).
 
     Raises
     ------
@@ -100,22 +102,25 @@ class SchurKKT(KKTFactorization):
     ) -> None:
         K = sps.csr_array(K)
         J = sps.csr_array(J)
+        if not J.has_canonical_format:  # duplicates summed (the squares below are of entries)
+            J = J.copy()
+            J.sum_duplicates()
         m, N = J.shape
         self.n_rows, self.n_dof = m, N
         self._J = J
-        JtJ = sps.csr_array(sps.csr_array(J.T) @ J)
         kmax = float(np.abs(K.diagonal()).max()) if K.nnz else 0.0
-        jmax = float(np.abs(JtJ.diagonal()).max()) if JtJ.nnz else 0.0
+        # the largest diagonal entry of JᵀJ (a column's sum of squares), JᵀJ not formed
+        jmax = float(np.bincount(J.indices, J.data**2, minlength=N).max()) if J.nnz else 0.0
         self.rho = kmax / jmax if jmax > 0 and kmax > 0 else 1.0
-        M = sps.csr_array(K + self.rho * JtJ)  # symmetric: CSR rows are its columns
         try:
-            self._fac = factor_spd(M, ordering=ordering, backend=backend, pivot_tol=pivot_tol)
+            self._fac = factor_augmented(
+                K, J, self.rho, ordering=ordering, backend=backend, pivot_tol=pivot_tol
+            )
         except NotDefinite as exc:
             raise NotDefinite(
                 f"K + ρJᵀJ is not positive definite: the parameters do not fix the energy's "
                 f"null space ({exc})"
             ) from exc
-        self._M = M
         #: the sparse factorization's backend, ``"pardiso"`` or ``"superlu"``
         self.backend = self._fac.backend
         self._rcond = rcond
