@@ -50,7 +50,8 @@ def main() -> None:
     timed(energies, "elastic_stiffness", "energy matrix K")
     timed(schur, "factor_augmented", "sparse factorization of K + rho JtJ (incl. check)")
     timed(spd._SolvesByBlocks, "_check_definite", "  of which the definiteness check")
-    timed(schur.SchurKKT, "_solve_many", "gain substitutions Y = M^-1 Jt")
+    for owner in (spd._SolvesByBlocks, spd.AugmentedPardisoFactor, spd.SuperLUFactor):
+        timed(owner, "solve_columns", "gain substitutions Y = M^-1 Jt")
     timed(schur, "well_conditioned", "rank check (eigenvalues of J Jt)")
     timed(schur, "_inverse", "S^-1")
     timed(schur.SchurKKT, "__init__", "SchurKKT in all")

@@ -238,3 +238,36 @@ def test_rows_that_leave_the_null_space_free_are_not_definite(backend):
     J = sps.csr_array(pilot_rows(lat, 4)[::3])
     with pytest.raises(NotDefinite, match="singular|failed"):
         factor_augmented(K, J, 1.0, ordering=lat.dof_ordering(), backend=backend)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("augmented", [False, True])
+def test_solve_columns_of_sparse_and_dense_blocks(backend, augmented, monkeypatch):
+    """Many columns in blocks (three blocks of 4 here), from a sparse ``B`` with duplicate
+    entries (summed) or a dense one; each column comes out contiguous."""
+    import shapeparam.core.spd as spd
+
+    monkeypatch.setattr(spd, "SOLVE_BLOCK", 4)
+    K, lat = lattice_energy((5, 4, 3))
+    J = pilot_rows(lat, 4)
+    if augmented:
+        fac = spd.factor_augmented(K, J, 1.5, ordering=lat.dof_ordering(), backend=backend)
+        M = (K + 1.5 * (J.T @ J)).toarray()
+    else:
+        M = (K + 1e-2 * sps.eye(K.shape[0])).toarray()
+        fac = spd.factor_spd(sps.csr_array(M), ordering=lat.dof_ordering(), backend=backend)
+    N = K.shape[0]
+    rng = np.random.default_rng(7)
+    B = sps.csc_array(sps.random(N, 11, density=0.1, random_state=rng))
+    dense = B.toarray()
+    ref = np.linalg.solve(M, dense)
+    # the same matrix with its first entry split in two halves stored twice
+    data = np.concatenate([[0.5 * B.data[0]], [0.5 * B.data[0]], B.data[1:]])
+    indices = np.concatenate([[B.indices[0]], B.indices])
+    indptr = B.indptr + (np.arange(B.indptr.size) > 0)
+    split = sps.csc_array((data, indices, indptr), shape=B.shape)
+    assert not split.has_canonical_format
+    for rhs in (split, B, dense):
+        out = fac.solve_columns(rhs, refine=False)
+        assert out.shape == (N, 11) and out.strides[0] == 8
+        np.testing.assert_allclose(out, ref, rtol=0, atol=1e-10 * np.abs(ref).max())

@@ -52,9 +52,6 @@ from .spd import NotDefinite, factor_augmented
 
 __all__ = ["NotDefinite", "SchurKKT"]
 
-#: columns of ``Jᵀ`` solved for at once (bounds the dense right-hand side of the sparse solve)
-SOLVE_BLOCK = 256
-
 
 class SchurKKT(KKTFactorization):
     """Symmetric factorization of ``K + ρ JᵀJ`` and a dense Schur complement on ``J``'s rows.
@@ -143,7 +140,7 @@ class SchurKKT(KKTFactorization):
         # Y = M⁻¹ Cᵀ (N, k) without iterative refinement: S is formed from the same Y, so
         # C Δ = S S⁻¹ r holds to rounding whatever Y's error; that error (relative residual
         # ~1e-12) only moves Δ off the energy minimum by as much
-        Y = self._solve_many(self._C.T, refine=False)
+        Y = self._fac.solve_columns(self._C.T, refine=False)
         S = np.asarray(self._C @ Y)
         if full_rank:  # C has independent rows and M is definite: S is invertible
             self._Spinv = _inverse(S)
@@ -152,22 +149,6 @@ class SchurKKT(KKTFactorization):
         self._Y = Y
         self._folded = False  # whether _Y holds Y S⁻¹ (after the first gain())
         self._gain = None
-
-    def _solve_many(self, B, *, refine: bool = True) -> NDArray:
-        """``M⁻¹ B`` ``(N, k)``, Fortran-ordered, for a sparse or dense ``B``, in column blocks
-        solved straight into the result."""
-        N, k = B.shape
-        out = np.empty((N, k), order="F")
-        B = sps.csc_array(B) if sps.issparse(B) else np.asarray(B)
-        for a in range(0, k, SOLVE_BLOCK):
-            blk = B[:, a : a + SOLVE_BLOCK]
-            rhs = (
-                blk.toarray(order="F")
-                if sps.issparse(blk)
-                else np.asfortranarray(blk, dtype=np.float64)
-            )
-            self._fac.solve_into(rhs, out[:, a : a + SOLVE_BLOCK], refine=refine)
-        return out
 
     def _refined(self, rhs: NDArray) -> NDArray:
         return self._fac.solve(rhs)

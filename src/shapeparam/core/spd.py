@@ -81,6 +81,33 @@ class SPDFactor(Protocol):
         """``out ← M⁻¹ B`` for Fortran-ordered ``B`` and ``out`` ``(N, k)``."""
         ...
 
+    def solve_columns(self, B, *, refine: bool = True) -> NDArray:
+        """``M⁻¹ B`` ``(N, k)`` for a sparse or dense ``B`` ``(N, k)``, solved by column blocks;
+        Fortran-ordered columns (each column contiguous, perhaps a row slice of a taller
+        array)."""
+        ...
+
+
+#: columns solved for at once by ``solve_columns`` (bounds the dense right-hand side)
+SOLVE_BLOCK = 256
+
+
+def _columns_by_blocks(fac, B, refine: bool) -> NDArray:
+    """``M⁻¹ B`` ``(N, k)``, Fortran-ordered, through ``fac.solve_into`` on column blocks
+    written straight into the result."""
+    N, k = B.shape
+    out = np.empty((N, k), order="F")
+    B = sps.csc_array(B) if sps.issparse(B) else np.asarray(B)
+    for a in range(0, k, SOLVE_BLOCK):
+        blk = B[:, a : a + SOLVE_BLOCK]
+        rhs = (
+            blk.toarray(order="F")
+            if sps.issparse(blk)
+            else np.asfortranarray(blk, dtype=np.float64)
+        )
+        fac.solve_into(rhs, out[:, a : a + SOLVE_BLOCK], refine=refine)
+    return out
+
 
 @lru_cache(maxsize=1)
 def pardiso_available() -> bool:
@@ -251,6 +278,10 @@ class SuperLUFactor:
     def solve_into(self, B: NDArray, out: NDArray, *, refine: bool = True) -> None:
         """``out ← M⁻¹ B`` ``(N, k)`` (the same as :meth:`solve`, written into ``out``)."""
         out[...] = self.solve(B, refine=refine)
+
+    def solve_columns(self, B, *, refine: bool = True) -> NDArray:
+        """``M⁻¹ B`` ``(N, k)`` for a sparse or dense ``B``, by column blocks."""
+        return _columns_by_blocks(self, B, refine)
 
 
 #: PARDISO's iterative refinement steps per refined solve (its default)
@@ -426,6 +457,10 @@ class _SolvesByBlocks:
     def solve_into(self, B: NDArray, out: NDArray, *, refine: bool = True) -> None:
         raise NotImplementedError
 
+    def solve_columns(self, B, *, refine: bool = True) -> NDArray:
+        """``M⁻¹ B`` ``(N, k)`` for a sparse or dense ``B``, by column blocks."""
+        return _columns_by_blocks(self, B, refine)
+
     def solve(self, B: NDArray, *, refine: bool = True) -> NDArray:
         B = np.asarray(B, dtype=np.float64)
         B2 = np.asfortranarray(B.reshape(B.shape[0], -1))
@@ -523,6 +558,38 @@ class AugmentedPardisoFactor(_SolvesByBlocks):
         rhs[:N] = B
         self._fac.solve_into(rhs, sol, refine)
         out[...] = sol[:N]
+
+    def solve_columns(self, B, *, refine: bool = True) -> NDArray:
+        """``M⁻¹ B`` ``(N, k)``: the first ``N`` rows of a Fortran-ordered ``(N + m, k)``
+        array whose column blocks PARDISO writes directly (no copies of the solutions).  A
+        sparse ``B`` is scattered into the right-hand side block by block (no dense copy)."""
+        N, k = B.shape
+        n = N + self._m
+        out = np.empty((n, k), order="F")
+        width = min(k, SOLVE_BLOCK)
+        rhs = np.zeros((n, width), order="F")
+        self._fac.iparm[7] = REFINEMENT_STEPS if refine else 0
+        sparse = sps.issparse(B)
+        if sparse:
+            B = sps.csc_array(B)
+            if not B.has_canonical_format:  # the scatter below needs each entry once
+                B = B.copy()
+                B.sum_duplicates()
+        else:
+            B = np.asarray(B, dtype=np.float64)
+        for a in range(0, k, SOLVE_BLOCK):
+            w = min(SOLVE_BLOCK, k - a)
+            r = rhs[:, :w]
+            if sparse:
+                blk = B[:, a : a + w]
+                cols = np.repeat(np.arange(w), np.diff(blk.indptr))
+                r[blk.indices, cols] = blk.data
+            else:
+                r[:N] = B[:, a : a + w]
+            self._fac.call(33, r, out[:, a : a + w])
+            if sparse:
+                r[blk.indices, cols] = 0.0
+        return out[:N]
 
     def _workspace(self, k: int) -> tuple[NDArray, NDArray]:
         """Fortran-ordered ``(N + m, k)`` right-hand side (last ``m`` rows zero: PARDISO leaves
