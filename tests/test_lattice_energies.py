@@ -559,3 +559,59 @@ def test_cell_assembly_equals_a_dense_scatter_and_is_exactly_symmetric(dim, data
     idx = np.indices(shape).reshape(dim, -1).T
     near = np.abs(idx[:, None, :] - idx[None, :, :]).max(axis=-1) <= 1
     assert np.array_equal(got.toarray() != 0, np.kron(near, np.ones((dim, dim))) != 0)
+
+
+# ------------------------------------------------------------------------------ box lattices
+@pytest.mark.parametrize("dim", [2, 3])
+@SETTINGS
+@given(data=st.data())
+def test_box_lattice_kronecker_stiffness_equals_the_cell_by_cell_sum(dim, data):
+    """Rectilinear grids, turned (mirrored too) and moved: the Kronecker products give the
+    cell-by-cell matrix to rounding, bitwise symmetric, with the rigid motions free."""
+    from shapeparam.lattice.box_elastic import box_axes
+    from shapeparam.lattice.energies import _cell_stiffness
+
+    grid = data.draw(random_grids(dim, 5 if dim == 2 else 4))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    if data.draw(st.booleans()):  # a mirror image
+        grid = grid * np.r_[-1.0, np.ones(dim - 1)]
+    scale = data.draw(st.floats(1e-3, 1e3))  # the offset in proportion: cells stay exact
+    grid = scale * (grid + rng.uniform(-5, 5, size=dim))
+    frame = box_axes(grid)
+    assert frame is not None
+    coords, U = frame
+    np.testing.assert_allclose(U.T @ U, np.eye(dim), atol=1e-14)
+    nu = data.draw(st.floats(-0.9, 0.49))
+    lam, mu = lame_parameters(1.0, nu)
+    got = elastic_stiffness(grid, 1.0, nu)
+    ref = _cell_stiffness(grid, lam, mu)
+    assert isinstance(got, sps.csr_array) and got.has_canonical_format
+    assert abs(got - ref).max() <= 1e-13 * abs(ref).max()
+    assert abs(got - got.T).max() == 0.0
+    D = rigid_motion(grid, rng)
+    assert np.abs(got @ D).max() <= 1e-11 * abs(got).max() * np.abs(D).max()
+
+
+def test_grids_that_are_not_boxes_are_summed_cell_by_cell():
+    from shapeparam.lattice.box_elastic import box_axes
+    from shapeparam.lattice.energies import _cell_stiffness
+
+    box = tensor_grid([np.linspace(0, 1, 4), np.linspace(0, 2, 5), np.linspace(0, 1, 3)])
+    assert box_axes(box) is not None
+    sheared = box + box[..., 1:2] * np.array([0.3, 0.0, 0.0])  # cells are parallelepipeds
+    bumped = box.copy()
+    bumped[1, 2, 1] += 1e-9  # one control off the box by 1e-9 of its size
+    bent = box.copy()
+    bent[..., 2] += 0.1 * box[..., 0] ** 2  # a curved lattice
+    lam, mu = lame_parameters(1.0, 0.3)
+    for grid in (sheared, bumped, bent):
+        assert box_axes(grid) is None
+        assert abs(elastic_stiffness(grid) - _cell_stiffness(grid, lam, mu)).max() == 0.0
+
+
+def test_a_box_with_a_sliver_cell_is_named_as_degenerate():
+    """A cell 1e-14 as thick as the others: the cell-by-cell check names it."""
+    x = np.array([0.0, 1.0, 1.0 + 1e-14, 2.0])
+    grid = tensor_grid([x, np.linspace(0, 1, 3), np.linspace(0, 1, 3)])
+    with pytest.raises(InputError, match=r"cell \(1, 0, 0\) is degenerate"):
+        elastic_stiffness(grid)

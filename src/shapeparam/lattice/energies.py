@@ -93,6 +93,7 @@ from numpy.typing import NDArray
 
 from ..core.energy import Energy
 from ..errors import EnergyNotApplicableError, InputError
+from .box_elastic import box_axes, box_stiffness
 
 __all__ = [
     "DEFAULT_STENCIL",
@@ -311,7 +312,17 @@ def elastic_stiffness(
         raise InputError(f"the elastic energy needs >= 2 controls per axis, got shape {shape}")
     if not np.isfinite(grid).all():
         raise InputError("`control_grid` has a non-finite entry")
+    box = box_axes(grid)
+    if box is not None and _cells_are_sound(box[0]):
+        return box_stiffness(*box, lam, mu)  # a box lattice: Kronecker products, ~5x faster
+    return _cell_stiffness(grid, lam, mu)
 
+
+def _cell_stiffness(grid: NDArray, lam: float, mu: float) -> sps.csr_array:
+    """:func:`elastic_stiffness` summed cell by cell, Gauss point by Gauss point (any checked
+    ``grid``, boxes included)."""
+    d = grid.shape[-1]
+    shape = grid.shape[:-1]
     corners = np.array(list(itertools.product((0, 1), repeat=d)), dtype=np.int64)  # (m, d)
     xi_c = 2.0 * corners - 1.0  # natural coordinates of the corners, ±1
     cells_shape = tuple(s - 1 for s in shape)
@@ -414,6 +425,13 @@ def _assemble_cells(Ke: NDArray, corners: NDArray, shape: tuple[int, ...]) -> sp
     counts = np.repeat(valid.sum(axis=1) * d, d)
     indptr = np.concatenate([[0], np.cumsum(counts)])
     return sps.csr_array((data, indices, indptr), shape=(n * d, n * d))
+
+
+def _cells_are_sound(coords: list[NDArray]) -> bool:
+    """Whether a box lattice's cells pass :func:`_check_cells` (the smallest cell's volume is
+    not below ``1e-12`` of the largest); otherwise the cell-by-cell path names the culprit."""
+    h = [np.diff(c) for c in coords]
+    return math.prod(float(x.min()) for x in h) > 1e-12 * math.prod(float(x.max()) for x in h)
 
 
 def _safe(J: NDArray, det: NDArray) -> NDArray:
