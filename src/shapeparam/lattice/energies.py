@@ -298,6 +298,13 @@ def elastic_stiffness(
     InputError
         Bad material constants, a grid of the wrong shape or with non-finite entries, an axis
         with fewer than 2 controls, or a degenerate/inverted cell (named by its index).
+
+    Notes
+    -----
+    A *box* lattice (a rectilinear grid in some orthonormal frame, e.g. the clamped Greville
+    abscissae of :meth:`Lattice.around`) is assembled from Kronecker products of 1D matrices
+    (:mod:`shapeparam.lattice.box_elastic`), ~5× faster; any other grid cell by cell.  Both
+    give the same matrix to rounding.
     """
     lam, mu = lame_parameters(youngs_modulus, poisson_ratio)
     grid = np.asarray(grid, dtype=np.float64)
