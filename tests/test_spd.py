@@ -271,3 +271,19 @@ def test_solve_columns_of_sparse_and_dense_blocks(backend, augmented, monkeypatc
         out = fac.solve_columns(rhs, refine=False)
         assert out.shape == (N, 11) and out.strides[0] == 8
         np.testing.assert_allclose(out, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize(
+    ("K", "J", "rho", "culprit"),
+    [
+        (np.eye(3), np.ones((1, 4)), 1.0, r"J \(1, 4\)"),
+        (np.ones((3, 2)), np.ones((1, 2)), 1.0, r"K \(3, 2\)"),
+        (np.eye(3), np.ones((1, 3)), -1.0, "rho"),
+        (np.eye(3), np.ones((1, 3)), float("nan"), "rho"),
+    ],
+)
+def test_factor_augmented_names_bad_input(K, J, rho, culprit):
+    from shapeparam.core.spd import factor_augmented
+
+    with pytest.raises(InputError, match=culprit):
+        factor_augmented(sps.csr_array(K), sps.csr_array(J), rho)

@@ -208,6 +208,8 @@ def factor_augmented(
 
     Raises
     ------
+    InputError
+        ``K`` not square, ``J`` of another width, or ``ρ`` not finite and positive.
     NotDefinite
         ``M`` is numerically singular or indefinite.
 
@@ -221,6 +223,13 @@ def factor_augmented(
     """
     K = sps.csr_array(K)
     J = sps.csr_array(J)
+    N = K.shape[0]
+    if K.shape != (N, N) or J.shape[1] != N:
+        raise InputError(
+            f"factor_augmented needs K (N, N) and J (m, N); got K {K.shape} and J {J.shape}"
+        )
+    if not (np.isfinite(rho) and rho > 0):
+        raise InputError(f"factor_augmented needs a finite `rho` > 0, got {rho!r}")
     if _chosen(backend) == "pardiso" and J.shape[0]:
         try:
             return AugmentedPardisoFactor(K, J, rho, pivot_tol=pivot_tol)
